@@ -1,0 +1,108 @@
+"""The ``contactopt`` command: list, model show, run, roa.
+
+Exit status: 0 on success, 1 when a check failed (the folder is still written), 2 on bad
+usage (the study contract of DESIGN.md).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _cmd_list(args) -> int:
+    from .robots import all_models
+    from .studies import all_studies
+
+    print("studies:")
+    for name, study in all_studies().items():
+        print(f"  {name:28s} {study.description}")
+    print("models:")
+    for name, entry in all_models().items():
+        print(f"  {name:28s} {entry.description}")
+    return 0
+
+
+def _cmd_model_show(args) -> int:
+    from .robots import build_model
+    from .viz.model_plot import draw_model
+
+    try:
+        system = build_model(args.name)
+    except KeyError as err:
+        print(f"error: {err.args[0]}", file=sys.stderr)
+        return 2
+    print(system.describe())
+    out = Path(args.out or f"{args.name}.png")
+    draw_model(system, path=out)
+    print(f"drawing written to {out}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from .studies import StudyRun, get_study
+
+    try:
+        study = get_study(args.study)
+    except KeyError as err:
+        print(f"error: {err.args[0]}", file=sys.stderr)
+        return 2
+    run = StudyRun(study=study.name, out=Path(args.out or f"runs/{study.name}"),
+                   quick=args.quick, seed=args.seed)
+    try:
+        study.run(run)
+    except KeyboardInterrupt:
+        run.notes.append("interrupted by the user: results are partial")
+        path = run.write(finished=False)
+        print(f"interrupted; partial results in {path.parent}", file=sys.stderr)
+        return 1
+    path = run.write()
+    for name, passed in run.checks.items():
+        print(f"  [{'ok' if passed else 'FAILED'}] {name}")
+    print(f"{study.name}: {'success' if run.success else 'FAILED'}; results in {path.parent}")
+    return 0 if run.success else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="contactopt", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="list studies and models").set_defaults(func=_cmd_list)
+
+    model = sub.add_parser("model", help="inspect a model of the zoo")
+    model_sub = model.add_subparsers(dest="model_command", required=True)
+    show = model_sub.add_parser("show", help="print a model and draw its nominal pose")
+    show.add_argument("name")
+    show.add_argument("--out", help="PNG path (default NAME.png)")
+    show.set_defaults(func=_cmd_model_show)
+
+    run = sub.add_parser("run", help="run a study end to end")
+    run.add_argument("study")
+    run.add_argument("--out", help="output folder (default runs/STUDY)")
+    run.add_argument("--quick", action="store_true", help="small version for CI")
+    run.add_argument("--seed", type=int, default=0)
+    run.set_defaults(func=_cmd_run)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return parser
+
+
+def _register_roa(sub) -> None:
+    try:
+        from .sos.roa_cli import register
+    except ImportError:  # the SOS engine's command is added with that layer
+        return
+    register(sub)
+
+
+_EXTRA_COMMANDS = (_register_roa,)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

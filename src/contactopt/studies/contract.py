@@ -1,0 +1,108 @@
+"""The study contract of DESIGN.md: what ``contactopt run STUDY`` promises.
+
+A study writes one folder: ``metrics.json`` (one flat object with ``study``, ``quick``,
+``success``, ``checks`` and the study's named numbers), its saved results, PNG figures
+and a self-contained ``report.html``. ``success`` is true only when every independent
+check passed. An interrupted run still writes what it has, marked unfinished.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Study:
+    """A runnable study: ``run(ctx)`` fills ``ctx`` with metrics, checks and figures."""
+
+    name: str
+    description: str
+    run: Callable[["StudyRun"], None]
+
+
+def _jsonable(value):
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    return value
+
+
+@dataclass
+class StudyRun:
+    """The workspace of one study run: where it writes and what it has found so far."""
+
+    study: str
+    out: Path
+    quick: bool = False
+    seed: int = 0
+    metrics: dict = field(default_factory=dict)
+    checks: dict = field(default_factory=dict)
+    check_details: dict = field(default_factory=dict)
+    figures: list = field(default_factory=list)
+    parameters: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    started: float = field(default_factory=time.perf_counter)
+
+    def __post_init__(self):
+        self.out = Path(self.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+
+    @property
+    def rng(self) -> np.random.Generator:
+        return np.random.default_rng(self.seed)
+
+    def metric(self, name: str, value) -> None:
+        """Record a named number (times in seconds, suffixed ``_s``)."""
+        self.metrics[name] = _jsonable(value)
+
+    def check(self, name: str, passed: bool, detail: str = "") -> bool:
+        """Record an independent check; ``success`` requires every check to pass."""
+        self.checks[name] = bool(passed)
+        if detail:
+            self.check_details[name] = detail
+        return bool(passed)
+
+    def figure(self, fig, name: str, caption: str = "") -> Path:
+        """Save a matplotlib figure as ``name.png`` in the run folder."""
+        path = self.out / f"{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        self.figures.append((path.name, caption))
+        return path
+
+    @property
+    def success(self) -> bool:
+        return bool(self.checks) and all(self.checks.values())
+
+    def write(self, *, finished: bool = True) -> Path:
+        """Write ``metrics.json`` and ``report.html``; returns the metrics path."""
+        body = {"study": self.study, "quick": self.quick, "seed": self.seed,
+                "success": self.success and finished, "finished": finished,
+                "checks": dict(self.checks),
+                "elapsed_s": time.perf_counter() - self.started}
+        body.update(self.metrics)
+        path = self.out / "metrics.json"
+        path.write_text(json.dumps(_jsonable(body), indent=2, sort_keys=False) + "\n")
+        from ..viz.report import write_report
+
+        write_report(self.out, body, self.check_details, self.figures, self.parameters,
+                     self.notes)
+        return path

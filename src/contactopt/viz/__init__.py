@@ -1,0 +1,1 @@
+"""Plots, model drawings, animations and self-contained HTML reports."""
