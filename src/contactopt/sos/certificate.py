@@ -1,0 +1,255 @@
+"""Results of SOS programs and their solver-independent check (3.25)–(3.26).
+
+An :class:`SosResult` holds the decision vector, the solver's status and statistics and
+the program's description (every identity with its Gram basis), so ``check()`` can
+recompute, without the solver:
+
+- each identity p(x) (+ slack·m(x)ᵀm(x)) − m(x)ᵀ Q m(x): the largest coefficient residual;
+- each Gram matrix's smallest eigenvalue, before and after projecting the residual onto
+  the Gram matrix (the minimum-Frobenius-norm E with m(x)ᵀ E m(x) = residual; it spreads
+  each residual coefficient evenly over the entries that produce that monomial). When
+  Q + E is PSD and nothing is left over, the identity holds exactly for Q + E;
+- each S-procedure claim "p ≥ 0 on {g ≥ 0}" by sampling: at random points where every
+  g_i ≥ 0, p must be nonnegative (up to tolerance).
+
+Results are saved as JSON (metadata, human-readable) plus NPZ (arrays), loaded with
+``allow_pickle=False``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SolveError
+from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, ScalarInequality,
+                      SosConstraint)
+from .monomials import gram_pairs, row_lookup
+from .options import CheckOptions, SolveStatus
+from .polynomial import Poly
+
+
+@dataclass(frozen=True)
+class CheckItem:
+    """The outcome of checking one constraint."""
+
+    name: str
+    kind: str
+    passed: bool
+    residual: float = 0.0
+    min_eig: float = float("nan")
+    projected_min_eig: float = float("nan")
+    exact: bool = False
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class CertificateReport:
+    """All checks of one result; ``valid`` only when every item passed."""
+
+    items: tuple
+    status: SolveStatus
+
+    @property
+    def valid(self) -> bool:
+        ok = self.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE)
+        return ok and all(item.passed for item in self.items)
+
+    @property
+    def exact(self) -> bool:
+        grams = [i for i in self.items if i.kind == "sos"]
+        return self.valid and all(i.exact for i in grams)
+
+    def failures(self) -> list[CheckItem]:
+        return [i for i in self.items if not i.passed]
+
+    def summary(self) -> str:
+        bad = self.failures()
+        head = f"certificate {'valid' if self.valid else 'INVALID'} (status {self.status.value})"
+        return head + "".join(f"\n  {i.name}: {i.detail}" for i in bad)
+
+
+@dataclass(frozen=True)
+class SosResult:
+    """The outcome of :meth:`SosProgram.solve` (see module docstring)."""
+
+    program: str
+    status: SolveStatus
+    solver: str
+    solver_status: str
+    objective: float
+    x: np.ndarray
+    build_time_s: float
+    solve_time_s: float
+    iterations: int
+    sos_constraints: tuple = ()
+    equalities: tuple = ()
+    inequalities: tuple = ()
+    psd_constraints: tuple = ()
+    claims: tuple = ()
+    duals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @staticmethod
+    def from_solve(program, conic, raw, build_time_s: float) -> "SosResult":
+        x = np.asarray(raw.x, dtype=float)[: conic.n_program]
+        objective = -raw.objective if conic.sense_max else raw.objective
+        return SosResult(program.name, raw.status, raw.solver, raw.solver_status, objective,
+                         x, build_time_s, raw.solve_time_s, raw.iterations,
+                         tuple(program.sos_constraints), tuple(program.equalities),
+                         tuple(program.inequalities), tuple(program.psd_constraints),
+                         tuple(program.claims), np.asarray(raw.y, dtype=float))
+
+    @property
+    def success(self) -> bool:
+        return self.status is SolveStatus.SOLVED
+
+    def raise_if_failed(self, options) -> None:
+        if options.raise_on_failure and self.status in (SolveStatus.SOLVER_ERROR,
+                                                        SolveStatus.ITERATION_LIMIT):
+            raise SolveError(f"SOS program {self.program!r}: {self.solver} stopped with "
+                             f"{self.solver_status!r} ({self.status.value}); the last iterate "
+                             "is attached; try solver=Solver.SCS or a lower degree",
+                             status=self.status, last_iterate=self)
+
+    def value(self, expr: Poly) -> Poly | float:
+        """A decision expression at the solution: a number for scalars, else a Poly."""
+        p = expr.at(self.x)
+        if p.nvars == 0:
+            return float(p.const.sum())
+        return p
+
+    def gram(self, handle) -> np.ndarray:
+        gram = handle.gram if hasattr(handle, "gram") else handle
+        return gram.matrix(self.x)
+
+    # ---- the independent check ----------------------------------------------------------
+    def check(self, options: CheckOptions | None = None) -> CertificateReport:
+        """Recompute every identity, eigenvalue and sampled claim (module docstring)."""
+        options = CheckOptions() if options is None else options
+        items = [_check_sos(c, self.x, options) for c in self.sos_constraints]
+        items += [_check_equality(e, self.x, options) for e in self.equalities]
+        items += [_check_inequality(e, self.x, options) for e in self.inequalities]
+        items += [_check_psd(p.name, p.gram, self.x, options) for p in self.psd_constraints]
+        rng = np.random.default_rng(options.seed)
+        items += [_check_claim(c, self.x, options, rng) for c in self.claims]
+        return CertificateReport(tuple(items), self.status)
+
+    # ---- persistence --------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write ``path`` (JSON metadata) and ``path`` with suffix ``.npz`` (arrays)."""
+        from .serialize import result_to_files
+
+        return result_to_files(self, Path(path))
+
+    @staticmethod
+    def load(path) -> "SosResult":
+        from .serialize import result_from_files
+
+        return result_from_files(Path(path))
+
+
+def _gram_coefficients(gram: GramHandle, q: np.ndarray):
+    gm = gram_pairs(gram.basis)
+    vals = np.bincount(gm.target, weights=q[gm.rows, gm.cols] * gm.weights,
+                       minlength=gm.monomials.shape[0])
+    return gm, vals
+
+
+def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> CheckItem:
+    ident = con.identity().at(x)
+    gram = con.gram
+    scale = 1.0 + (np.abs(ident.const).max() if ident.nterms else 0.0)
+    if gram.size == 0:
+        res = float(np.abs(ident.const).max()) if ident.nterms else 0.0
+        ok = res <= options.residual_tol * scale
+        return CheckItem(con.name, "sos", ok, res, exact=res == 0.0,
+                         detail="" if ok else f"empty Gram basis but residual {res:.3g}")
+    q = gram.matrix(x)
+    gm, gvals = _gram_coefficients(gram, q)
+    # residual on the Gram's monomials and on the identity's other monomials
+    pos = row_lookup(gm.monomials, ident.exps)
+    r = -gvals.copy()
+    inside = pos >= 0
+    np.add.at(r, pos[inside], ident.const[inside])
+    outside = float(np.abs(ident.const[~inside]).max()) if np.any(~inside) else 0.0
+    res = max(float(np.abs(r).max()), outside)
+    eig = np.linalg.eigvalsh(q)
+    counts = np.bincount(gm.target, weights=gm.weights, minlength=gm.monomials.shape[0])
+    e = np.zeros_like(q)
+    per_entry = (r / counts)[gm.target]
+    e[gm.rows, gm.cols] = per_entry
+    e[gm.cols, gm.rows] = per_entry
+    proj_eig = float(np.linalg.eigvalsh(q + e)[0])
+    rounding = 8 * np.finfo(float).eps * q.shape[0] * max(1.0, float(np.abs(eig).max()))
+    exact = outside == 0.0 and proj_eig > rounding
+    eig_ok = eig[0] >= -options.psd_tol * (1.0 + max(float(eig[-1]), 0.0))
+    res_ok = res <= options.residual_tol * scale
+    ok = eig_ok and res_ok and (exact or not options.require_exact)
+    detail = []
+    if not res_ok:
+        detail.append(f"coefficient residual {res:.3g} > {options.residual_tol:g}·{scale:.3g}")
+    if not eig_ok:
+        detail.append(f"Gram matrix has eigenvalue {eig[0]:.3g} < 0")
+    if options.require_exact and not exact:
+        detail.append(f"not exact after projection (min eigenvalue {proj_eig:.3g})")
+    if con.slack is not None:
+        gamma = con.slack.at(x).scalar_value() if con.slack.nterms else 0.0
+        detail.append(f"slack {gamma:.3g}")
+    return CheckItem(con.name, "sos", bool(ok), res, float(eig[0]), proj_eig, bool(exact),
+                     "; ".join(detail))
+
+
+def _check_equality(eq: EqualityConstraint, x, options: CheckOptions) -> CheckItem:
+    val = eq.expr.at(x)
+    res = float(np.abs(val.const).max()) if val.nterms else 0.0
+    scale = 1.0 + (np.abs(eq.expr.const).max() if eq.expr.nterms else 0.0)
+    ok = res <= options.residual_tol * scale
+    return CheckItem(eq.name, "equality", ok, res,
+                     detail="" if ok else f"coefficient residual {res:.3g}")
+
+
+def _check_inequality(ineq: ScalarInequality, x, options: CheckOptions) -> CheckItem:
+    val = ineq.expr.at(x)
+    v = float(val.const.sum()) if val.nterms else 0.0
+    ok = v >= -options.residual_tol * (1.0 + abs(v))
+    return CheckItem(ineq.name, "inequality", ok, max(-v, 0.0),
+                     detail="" if ok else f"value {v:.3g} < 0")
+
+
+def _check_psd(name: str, gram: GramHandle, x, options: CheckOptions) -> CheckItem:
+    eig = np.linalg.eigvalsh(gram.matrix(x)) if gram.size else np.zeros(1)
+    ok = eig[0] >= -options.psd_tol * (1.0 + max(float(eig[-1]), 0.0))
+    return CheckItem(name, "psd", bool(ok), min_eig=float(eig[0]), exact=bool(eig[0] >= 0),
+                     detail="" if ok else f"smallest eigenvalue {eig[0]:.3g} < 0")
+
+
+def _check_claim(claim: NonnegativeOn, x, options: CheckOptions, rng) -> CheckItem:
+    """Sampling spot-check of "target ≥ 0 on {g ≥ 0, h = 0}"."""
+    sos = claim.sos
+    if sos is not None and sos.slack is not None:
+        gamma = sos.slack.at(x).scalar_value() if sos.slack.at(x).nterms else 0.0
+        if gamma > options.residual_tol:
+            return CheckItem(claim.name, "claim", False,
+                             detail=f"slack {gamma:.3g} > 0: the claim is not certified")
+    vars = sos.expr.vars if sos is not None else claim.target.vars
+    pts = rng.normal(scale=options.sample_scale, size=(options.samples, len(vars)))
+    if claim.eqs:
+        # points on {h = 0} are not sampled: check the certified SOS part instead
+        values = sos.identity().at(x).evaluate(pts)
+        where = "the SOS part of the identity"
+    else:
+        mask = np.ones(pts.shape[0], dtype=bool)
+        for g in claim.ineqs:
+            mask &= g.with_vars(vars).evaluate(pts) >= 0
+        pts = pts[mask]
+        values = claim.target.with_vars(vars).at(x).evaluate(pts) if pts.size else np.zeros(0)
+        where = f"{pts.shape[0]} sampled points of the set"
+    if values.size == 0:
+        return CheckItem(claim.name, "claim", True, detail="no sampled point in the set")
+    worst = float(values.min())
+    tol = options.residual_tol * (1.0 + float(np.abs(values).max()))
+    ok = worst >= -tol
+    return CheckItem(claim.name, "claim", ok, max(-worst, 0.0),
+                     detail=f"min over {where}: {worst:.3g}" + ("" if ok else " < 0"))
+

@@ -1,0 +1,260 @@
+"""Sums-of-squares programs (3.4.2), built step by step and compiled to conic form.
+
+An :class:`SosProgram` holds decision scalars, free polynomials, SOS polynomials (Gram
+matrices, (3.25)–(3.26)) and PSD matrices; constraints "p is SOS", "p = q", "p ≥ 0 on a
+basic semialgebraic set" (the S-procedure (3.22)–(3.24)) and affine scalar inequalities;
+and one linear objective. Nothing is solved at construction; :meth:`SosProgram.solve`
+transcribes the program (:mod:`.conic`), runs a backend (:mod:`.backends`) and returns an
+:class:`~contactopt.sos.certificate.SosResult` whose ``check()`` is independent of the
+solver.
+
+Gram bases default to the Newton-polytope reduction of :mod:`.monomials`.
+"""
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import DimensionError, ModelError
+from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, PsdConstraint,
+                      ScalarInequality, SosConstraint, SosKind)
+from .monomials import gram_pairs, monomial_basis, newton_basis
+from .polynomial import Poly, as_poly
+
+
+def _support(p: Poly) -> np.ndarray:
+    return p.exps
+
+
+class SosProgram:
+    """A sums-of-squares program (see module docstring)."""
+
+    def __init__(self, name: str = "sos"):
+        self.name = name
+        self.ndecision = 0
+        self.blocks: list[tuple[str, int, int]] = []   # (name, start, size) of variable blocks
+        self.grams: list[GramHandle] = []
+        self.sos_constraints: list[SosConstraint] = []
+        self.equalities: list[EqualityConstraint] = []
+        self.inequalities: list[ScalarInequality] = []
+        self.psd_constraints: list[PsdConstraint] = []
+        self.claims: list[NonnegativeOn] = []
+        self.objective: Poly = Poly.constant(0.0)
+        self.sense_max = False
+        self._names: set[str] = set()
+
+    # ---- naming and variables -------------------------------------------------------
+    def _name(self, name: str | None, prefix: str) -> str:
+        if name is None:
+            name = f"{prefix}{len(self._names)}"
+        if name in self._names:
+            raise ModelError(f"the name {name!r} is already used in program {self.name!r}")
+        self._names.add(name)
+        return name
+
+    def _new_block(self, name: str, size: int) -> int:
+        start = self.ndecision
+        self.ndecision += size
+        self.blocks.append((name, start, size))
+        return start
+
+    def _unit_lin(self, start: int, count: int) -> sp.csr_matrix:
+        return sp.csr_matrix((np.ones(count), (np.arange(count), start + np.arange(count))),
+                             shape=(count, start + count))
+
+    def new_scalar(self, name: str | None = None) -> Poly:
+        """A free decision scalar, as an affine expression."""
+        return self.new_scalars(1, name)[0]
+
+    def new_scalars(self, count: int, name: str | None = None) -> list[Poly]:
+        name = self._name(name, "z")
+        start = self._new_block(name, count)
+        lin = self._unit_lin(start, count)
+        return [Poly((), np.zeros((1, 0)), [0.0], lin[k]) for k in range(count)]
+
+    def new_free_poly(self, vars: Sequence[str], degree: int, *, min_degree: int = 0,
+                      basis: np.ndarray | None = None, name: str | None = None) -> Poly:
+        """A polynomial with free coefficients on ``basis`` (default all monomials of
+        degree ``min_degree``..``degree``)."""
+        vars = tuple(vars)
+        name = self._name(name, "p")
+        basis = monomial_basis(len(vars), degree, min_degree) if basis is None else \
+            np.asarray(basis, dtype=np.int64).reshape(-1, len(vars))
+        start = self._new_block(name, basis.shape[0])
+        return Poly(vars, basis, np.zeros(basis.shape[0]), self._unit_lin(start, basis.shape[0]))
+
+    def _new_gram(self, name: str, vars: tuple, basis: np.ndarray, kind: SosKind) -> GramHandle:
+        n = basis.shape[0]
+        start = self._new_block(name, n * (n + 1) // 2)
+        handle = GramHandle(name, vars, basis, start, n, kind)
+        self.grams.append(handle)
+        return handle
+
+    def _gram_poly(self, gram: GramHandle) -> Poly:
+        gm = gram_pairs(gram.basis)
+        k = gm.rows.size
+        lin = sp.csr_matrix((gm.weights, (gm.target, gram.start + np.arange(k))),
+                            shape=(gm.monomials.shape[0], gram.start + k))
+        return Poly(gram.vars, gm.monomials, np.zeros(gm.monomials.shape[0]), lin,
+                    canonical=True)
+
+    def new_sos_poly(self, vars: Sequence[str], degree: int, *, min_degree: int = 0,
+                     kind: SosKind = SosKind.SOS,
+                     name: str | None = None) -> tuple[Poly, GramHandle]:
+        """An SOS polynomial m(x)ᵀ Q m(x), Q ⪰ 0 (3.25)–(3.26), of even ``degree``."""
+        if degree % 2:
+            raise ModelError(f"an SOS polynomial has even degree; got degree {degree} for "
+                             f"{name or 'the new SOS polynomial'}: use {degree - 1} or {degree + 1}")
+        vars = tuple(vars)
+        name = self._name(name, "sigma")
+        half_lo = (min_degree + 1) // 2
+        gram = self._new_gram(name, vars, monomial_basis(len(vars), degree // 2, half_lo), kind)
+        return self._gram_poly(gram), gram
+
+    def new_psd_matrix(self, size: int, name: str | None = None) -> PsdConstraint:
+        """A symmetric size × size matrix of decision variables constrained PSD."""
+        name = self._name(name, "P")
+        gram = self._new_gram(name, (), np.zeros((size, 0), dtype=np.int64), SosKind.SOS)
+        handle = PsdConstraint(name, gram)
+        self.psd_constraints.append(handle)
+        return handle
+
+    def psd_entry(self, handle: PsdConstraint, i: int, j: int) -> Poly:
+        """Entry (i, j) of a PSD matrix, as an affine scalar."""
+        return handle.gram.entry(i, j, self.ndecision)
+
+    # ---- constraints ------------------------------------------------------------------
+    def add_sos(self, p, *, name: str | None = None, basis: np.ndarray | None = None,
+                kind: SosKind = SosKind.SOS, slack: Poly | None = None) -> SosConstraint:
+        """Require ``p`` (+ ``slack``·m(x)ᵀm(x)) to be a sum of squares (3.25)–(3.26).
+
+        The Gram basis is the Newton-polytope basis of ``p`` unless ``basis`` is given."""
+        p = as_poly(p)
+        name = self._name(name, "sos")
+        if p.nterms and p.degree % 2:
+            raise ModelError(
+                f"SOS constraint {name!r} has odd degree {p.degree} in {p.vars}: a polynomial "
+                "of odd degree is never a sum of squares; check the signs and degrees of its "
+                "terms (for an S-procedure, raise the multiplier degrees)")
+        if basis is None:
+            basis = newton_basis(_support(p))
+        basis = np.asarray(basis, dtype=np.int64).reshape(-1, p.nvars)
+        gram = self._new_gram(name + ".gram", p.vars, basis, kind)
+        handle = SosConstraint(name, p, gram, None if slack is None else as_poly(slack))
+        self.sos_constraints.append(handle)
+        return handle
+
+    def add_equality(self, p, q=0.0, *, name: str | None = None) -> EqualityConstraint:
+        """Require the polynomials ``p`` and ``q`` to be equal coefficient by coefficient."""
+        expr = as_poly(p) - q
+        handle = EqualityConstraint(self._name(name, "eq"), expr)
+        self.equalities.append(handle)
+        return handle
+
+    def add_inequality(self, expr, *, name: str | None = None) -> ScalarInequality:
+        """Require the affine scalar ``expr`` ≥ 0."""
+        expr = as_poly(expr)
+        if expr.degree > 0:
+            raise ModelError("add_inequality takes an affine scalar; for a polynomial "
+                             "inequality use add_sos or add_nonnegative_on")
+        handle = ScalarInequality(self._name(name, "ineq"), expr)
+        self.inequalities.append(handle)
+        return handle
+
+    def add_nonnegative_on(self, p, *, ineqs: Sequence = (), eqs: Sequence = (),
+                           multiplier_degree: int | Sequence[int] | None = None,
+                           eq_multiplier_degree: int | Sequence[int] | None = None,
+                           kind: SosKind = SosKind.SOS, slack: Poly | None = None,
+                           name: str | None = None) -> NonnegativeOn:
+        """Require ``p`` ≥ 0 on {g_i ≥ 0, h_j = 0} by the S-procedure (3.22)–(3.24).
+
+        Creates SOS multipliers σ_i (even degrees) and free multipliers q_j and requires
+        p − Σ σ_i g_i − Σ q_j h_j to be SOS. Default degrees balance the degree of p."""
+        p = as_poly(p)
+        ineqs = [as_poly(g) for g in ineqs]
+        eqs = [as_poly(h) for h in eqs]
+        name = self._name(name, "on")
+        vars = tuple(dict.fromkeys(p.vars + tuple(v for g in ineqs + eqs for v in g.vars)))
+        sig_deg = _degrees(multiplier_degree, ineqs, p, even=True, what="multiplier_degree")
+        q_deg = _degrees(eq_multiplier_degree, eqs, p, even=False, what="eq_multiplier_degree")
+        for d, g in zip(sig_deg, ineqs):
+            if d % 2:
+                raise ModelError(f"{name!r}: SOS multipliers have even degree, got "
+                                 f"multiplier_degree={d}; use {d - 1} or {d + 1}")
+        expr = p.with_vars(vars)
+        sigmas, grams, qs = [], [], []
+        for i, (g, d) in enumerate(zip(ineqs, sig_deg)):
+            sigma, gram = self.new_sos_poly(vars, d, kind=kind, name=f"{name}.sigma{i}")
+            sigmas.append(sigma)
+            grams.append(gram)
+            expr = expr - sigma * g
+        for j, (h, d) in enumerate(zip(eqs, q_deg)):
+            q = self.new_free_poly(vars, d, name=f"{name}.q{j}")
+            qs.append(q)
+            expr = expr - q * h
+        if expr.nterms and expr.degree % 2:
+            need = [max(0, expr.degree + 1 - g.degree) for g in ineqs]
+            raise ModelError(
+                f"{name!r}: p − Σσ_i g_i − Σq_j h_j has odd degree {expr.degree}, so it can "
+                f"never be SOS: the multiplier degrees {list(sig_deg)} are too low to balance "
+                f"p of degree {p.degree}; raise multiplier_degree to at least "
+                f"{[d + d % 2 for d in need] or 'an even value'}")
+        sos = self.add_sos(expr, kind=kind, slack=slack, name=f"{name}.sos")
+        handle = NonnegativeOn(name, p, tuple(ineqs), tuple(eqs), tuple(sigmas), tuple(grams),
+                               tuple(qs), sos)
+        self.claims.append(handle)
+        return handle
+
+    # ---- objective and solve ----------------------------------------------------------
+    def minimize(self, expr) -> None:
+        """Minimize the affine scalar ``expr`` (a linear objective)."""
+        self._set_objective(expr, maximize=False)
+
+    def maximize(self, expr) -> None:
+        self._set_objective(expr, maximize=True)
+
+    def _set_objective(self, expr, maximize: bool) -> None:
+        expr = as_poly(expr)
+        if expr.degree > 0:
+            raise ModelError("the objective must be an affine scalar of the decision "
+                             "variables (e.g. a coefficient or an integral), not a polynomial "
+                             f"in {expr.vars}")
+        self.objective = expr
+        self.sense_max = maximize
+
+    def solve(self, options=None):
+        """Transcribe to conic form, solve, and return an :class:`SosResult`."""
+        from .backends import run_backend
+        from .certificate import SosResult
+        from .conic import transcribe
+        from .options import SolveOptions
+
+        options = SolveOptions() if options is None else options
+        t0 = time.perf_counter()
+        conic = transcribe(self)
+        build_time = time.perf_counter() - t0
+        raw = run_backend(conic, options)
+        result = SosResult.from_solve(self, conic, raw, build_time)
+        if options.verbose:
+            print(f"[sos] {self.name}: {result.status.value} in {raw.solve_time_s:.3f} s "
+                  f"(build {build_time:.3f} s, {conic.n} variables, {conic.m} rows)")
+        result.raise_if_failed(options)
+        return result
+
+
+def _degrees(given, polys: list[Poly], p: Poly, *, even: bool, what: str) -> list[int]:
+    if given is None:
+        out = []
+        for g in polys:
+            d = max(0, p.degree - max(g.degree, 0))
+            out.append(d + (d % 2) if even else d)
+        return out
+    if isinstance(given, (int, np.integer)):
+        return [int(given)] * len(polys)
+    given = [int(d) for d in given]
+    if len(given) != len(polys):
+        raise DimensionError(f"{what} has {len(given)} entries for {len(polys)} polynomials")
+    return given
