@@ -1,0 +1,60 @@
+"""contactopt.robots: the model zoo. Each factory takes one frozen parameter dataclass
+(values from MODELS.md where known, "chosen here" otherwise) and returns a ContactSystem.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from .finger import FingerParams, finger_ellipse
+from .linkages import (FourBarParams, PendulumParams, four_bar, four_bar_configuration,
+                       pendulum_maximal, pendulum_state)
+from .simple import (AcrobotParams, BlockParams, CartPoleParams, PointMassParams, acrobot,
+                     ball, bean_bag, block, cart_pole, point_mass)
+from .walkers import FiveLinkParams, FlamingoParams, five_link_biped, spring_flamingo
+from .wheels import (BalancingRobotParams, RimlessWheelParams, balancing_robot,
+                     rimless_wheel, spoke_tip)
+
+
+@dataclass(frozen=True)
+class ModelEntry:
+    factory: Callable
+    description: str
+
+
+_MODELS = {
+    "point-mass": ModelEntry(point_mass, "planar point mass on flat ground, pushed along x"),
+    "ball": ModelEntry(ball, "ball of radius 5 cm released 1 m above the ground"),
+    "bean-bag": ModelEntry(bean_bag, "planar point mass with friction (6.4.1)"),
+    "block": ModelEntry(block, "planar box with four corner contacts"),
+    "cart-pole": ModelEntry(cart_pole, "cart-pole, force on the cart"),
+    "acrobot": ModelEntry(acrobot, "Spong's acrobot, elbow actuated"),
+    "pendulum-maximal": ModelEntry(pendulum_maximal,
+                                   "rod pendulum in maximal coordinates, pinned (loop closure)"),
+    "four-bar": ModelEntry(four_bar, "crank-rocker four-bar linkage (loop closure)"),
+    "five-link-biped": ModelEntry(five_link_biped, "RABBIT-like planar biped, point feet"),
+    "spring-flamingo": ModelEntry(spring_flamingo, "Spring Flamingo, toe and heel contacts"),
+    "rimless-wheel": ModelEntry(rimless_wheel, "8-spoke rimless wheel on a 0.08 rad slope"),
+    "balancing-robot": ModelEntry(balancing_robot, "two fixed legs and an actuated torso"),
+    "finger-ellipse": ModelEntry(finger_ellipse, "two-link finger and a free ellipse (4.2.1)"),
+}
+
+
+def all_models() -> dict[str, ModelEntry]:
+    return dict(_MODELS)
+
+
+def build_model(name: str, **options):
+    """The named model with default parameters; options go to ContactSystem (e.g. jit)."""
+    if name not in _MODELS:
+        raise KeyError(f"unknown model {name!r}; known models: {', '.join(_MODELS)}")
+    return _MODELS[name].factory(**options)
+
+
+__all__ = ["AcrobotParams", "BalancingRobotParams", "BlockParams", "CartPoleParams",
+           "FingerParams", "FiveLinkParams", "FlamingoParams", "FourBarParams", "ModelEntry",
+           "PendulumParams", "PointMassParams", "RimlessWheelParams", "acrobot", "all_models",
+           "balancing_robot", "ball", "bean_bag", "block", "build_model", "cart_pole",
+           "finger_ellipse", "five_link_biped", "four_bar", "four_bar_configuration",
+           "pendulum_maximal", "pendulum_state", "point_mass", "rimless_wheel", "spoke_tip",
+           "spring_flamingo"]
