@@ -156,8 +156,21 @@ def _gram_coefficients(gram: GramHandle, q: np.ndarray):
     return gm, vals
 
 
+def _slack_value(con: SosConstraint, x: np.ndarray) -> float:
+    if con.slack is None:
+        return 0.0
+    val = con.slack.at(x)
+    return float(val.const.sum()) if val.nterms else 0.0
+
+
 def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> CheckItem:
-    ident = con.identity().at(x)
+    """Check "expr is SOS". With a slack γ ≤ 0 the Gram matrix of expr itself is Q − γI
+    (strictly inside the cone when γ < 0); γ > 0 certifies nothing about expr."""
+    gamma = _slack_value(con, x)
+    if gamma > options.residual_tol:
+        return CheckItem(con.name, "sos", False,
+                         detail=f"slack {gamma:.3g} > 0: the constraint is not certified")
+    ident = con.expr.at(x)
     gram = con.gram
     scale = 1.0 + (np.abs(ident.const).max() if ident.nterms else 0.0)
     if gram.size == 0:
@@ -165,7 +178,7 @@ def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> Chec
         ok = res <= options.residual_tol * scale
         return CheckItem(con.name, "sos", ok, res, exact=res == 0.0,
                          detail="" if ok else f"empty Gram basis but residual {res:.3g}")
-    q = gram.matrix(x)
+    q = gram.matrix(x) - min(gamma, 0.0) * np.eye(gram.size)
     gm, gvals = _gram_coefficients(gram, q)
     # residual on the Gram's monomials and on the identity's other monomials
     pos = row_lookup(gm.monomials, ident.exps)
@@ -194,7 +207,6 @@ def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> Chec
     if options.require_exact and not exact:
         detail.append(f"not exact after projection (min eigenvalue {proj_eig:.3g})")
     if con.slack is not None:
-        gamma = con.slack.at(x).scalar_value() if con.slack.nterms else 0.0
         detail.append(f"slack {gamma:.3g}")
     return CheckItem(con.name, "sos", bool(ok), res, float(eig[0]), proj_eig, bool(exact),
                      "; ".join(detail))
@@ -227,8 +239,8 @@ def _check_psd(name: str, gram: GramHandle, x, options: CheckOptions) -> CheckIt
 def _check_claim(claim: NonnegativeOn, x, options: CheckOptions, rng) -> CheckItem:
     """Sampling spot-check of "target ≥ 0 on {g ≥ 0, h = 0}"."""
     sos = claim.sos
-    if sos is not None and sos.slack is not None:
-        gamma = sos.slack.at(x).scalar_value() if sos.slack.at(x).nterms else 0.0
+    if sos is not None:
+        gamma = _slack_value(sos, x)
         if gamma > options.residual_tol:
             return CheckItem(claim.name, "claim", False,
                              detail=f"slack {gamma:.3g} > 0: the claim is not certified")
@@ -236,7 +248,7 @@ def _check_claim(claim: NonnegativeOn, x, options: CheckOptions, rng) -> CheckIt
     pts = rng.normal(scale=options.sample_scale, size=(options.samples, len(vars)))
     if claim.eqs:
         # points on {h = 0} are not sampled: check the certified SOS part instead
-        values = sos.identity().at(x).evaluate(pts)
+        values = sos.expr.at(x).evaluate(pts)
         where = "the SOS part of the identity"
     else:
         mask = np.ones(pts.shape[0], dtype=bool)
