@@ -88,10 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _register_roa(sub) -> None:
-    try:
-        from .sos.roa_cli import register
-    except ImportError:  # the SOS engine's command is added with that layer
-        return
+    from .sos.roa_cli import register
+
     register(sub)
 
 
