@@ -140,6 +140,10 @@ def load_urdf(path_or_xml, floating_base=None, contacts=(), *, bilateral=(),
         kids = [c for c, p in parent_of.items() if p == cur]
         order += kids
         frontier += kids
+    unreached = sorted(set(links) - {root_link} - set(order))
+    if unreached:
+        raise ModelError(f"links {unreached} are not connected to the root link "
+                         f"{root_link!r}: their joints form a cycle")
     for child in order:
         _add_joint(tree, joints[child], links[child], parent_of[child], root_link, base,
                    actuated)
