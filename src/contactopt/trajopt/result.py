@@ -1,0 +1,167 @@
+"""Results of a trajectory solve: a status that never goes silent, residuals by constraint
+group, the last iterate, and save/load as JSON + NumPy ``.npz`` (STYLE.md principle 8).
+
+Loading never runs code: ``np.load(..., allow_pickle=False)``, JSON for metadata, every
+array's shape checked against the metadata before use.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DimensionError, ModelError
+
+
+class Status(Enum):
+    """The solver's verdict, with our own residual check folded in."""
+
+    SOLVED = "solved"
+    INACCURATE = "inaccurate"            # the solver stopped near a point, residuals too big
+    INFEASIBLE = "infeasible"
+    ITERATION_LIMIT = "iteration_limit"
+    SOLVER_ERROR = "solver_error"
+
+
+_IPOPT = {"Solve_Succeeded": Status.SOLVED,
+          "Solved_To_Acceptable_Level": Status.INACCURATE,
+          "Infeasible_Problem_Detected": Status.INFEASIBLE,
+          "Restoration_Failed": Status.INFEASIBLE,
+          "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+          "Maximum_CpuTime_Exceeded": Status.ITERATION_LIMIT,
+          "Maximum_WallTime_Exceeded": Status.ITERATION_LIMIT}
+
+
+def status_from_stats(stats: dict) -> Status:
+    """Map a CasADi nlpsol stats dict to a :class:`Status`."""
+    name = str(stats.get("return_status", ""))
+    if name in _IPOPT:
+        return _IPOPT[name]
+    if stats.get("success"):
+        return Status.SOLVED
+    low = name.lower()
+    if "infeasib" in low:
+        return Status.INFEASIBLE
+    if "iter" in low or "limit" in low:
+        return Status.ITERATION_LIMIT
+    return Status.SOLVER_ERROR
+
+
+@dataclass(frozen=True)
+class StageReport:
+    """One solve of a relaxation/penalty/smoothing schedule."""
+
+    parameter: float          # ε (relaxation, smoothing) or ρ (penalty)
+    status: str
+    solver_status: str
+    iterations: int
+    objective: float
+    complementarity: float    # natural residual max |min(G, H)| after the stage
+    time_s: float
+
+
+@dataclass(frozen=True)
+class ProgramResult:
+    """The answer of one :class:`~contactopt.trajopt.program.TrajectoryProgram` solve."""
+
+    status: Status
+    success: bool
+    objective: float
+    values: dict                       # block name -> (copies × size) array
+    residuals: dict                    # constraint group name -> max violation
+    stages: tuple = ()
+    iterations: int = 0
+    solve_time_s: float = 0.0
+    build_time_s: float = 0.0
+    solver: str = ""
+    strategy: str = ""
+    message: str = ""
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def max_residual(self) -> float:
+        return max(self.residuals.values(), default=0.0)
+
+    def summary(self) -> str:
+        worst = max(self.residuals, key=self.residuals.get) if self.residuals else "-"
+        return (f"{self.status.value}: J={self.objective:.6g}, {self.iterations} iterations, "
+                f"{self.solve_time_s:.3f} s, worst residual {self.max_residual:.2e} ({worst})")
+
+    # ------------------------------------------------------------------ persistence
+    def to_json(self) -> dict:
+        return {"status": self.status.value, "success": self.success,
+                "objective": self.objective, "residuals": dict(self.residuals),
+                "stages": [asdict(s) for s in self.stages], "iterations": self.iterations,
+                "solve_time_s": self.solve_time_s, "build_time_s": self.build_time_s,
+                "solver": self.solver, "strategy": self.strategy, "message": self.message,
+                "metadata": self.metadata,
+                "blocks": {k: list(v.shape) for k, v in self.values.items()}}
+
+    @classmethod
+    def from_json(cls, meta: dict, arrays: dict) -> "ProgramResult":
+        try:
+            shapes = meta["blocks"]
+            values = {}
+            for name, shape in shapes.items():
+                key = f"block__{name}"
+                if key not in arrays:
+                    raise ModelError(f"saved result: array for block {name!r} is missing")
+                arr = np.asarray(arrays[key], dtype=float)
+                if list(arr.shape) != list(shape):
+                    raise DimensionError(f"saved result: block {name!r} has shape "
+                                         f"{arr.shape}, metadata says {tuple(shape)}")
+                values[name] = arr
+            stages = tuple(StageReport(**s) for s in meta.get("stages", []))
+            return cls(Status(meta["status"]), bool(meta["success"]), float(meta["objective"]),
+                       values, {k: float(v) for k, v in meta["residuals"].items()}, stages,
+                       int(meta["iterations"]), float(meta["solve_time_s"]),
+                       float(meta.get("build_time_s", 0.0)), str(meta.get("solver", "")),
+                       str(meta.get("strategy", "")), str(meta.get("message", "")),
+                       dict(meta.get("metadata", {})))
+        except (KeyError, TypeError, ValueError) as err:
+            if isinstance(err, (ModelError, DimensionError)):
+                raise
+            raise ModelError(f"saved result is malformed: {err!r}") from None
+
+    def arrays(self) -> dict:
+        return {f"block__{k}": np.asarray(v, float) for k, v in self.values.items()}
+
+
+def write_bundle(path, meta: dict, arrays: dict) -> Path:
+    """Write ``path.json`` (metadata) and ``path.npz`` (arrays); returns the JSON path."""
+    base = Path(path)
+    if base.suffix in (".json", ".npz"):
+        base = base.with_suffix("")
+    base.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(base.with_suffix(".npz"), **arrays)
+    base.with_suffix(".json").write_text(json.dumps(meta, indent=1, default=_plain) + "\n")
+    return base.with_suffix(".json")
+
+
+def read_bundle(path) -> tuple[dict, dict]:
+    base = Path(path)
+    if base.suffix in (".json", ".npz"):
+        base = base.with_suffix("")
+    for ext in (".json", ".npz"):
+        if not base.with_suffix(ext).exists():
+            raise ModelError(f"saved result {base}: {base.with_suffix(ext).name} not found")
+    try:
+        meta = json.loads(base.with_suffix(".json").read_text())
+    except json.JSONDecodeError as err:
+        raise ModelError(f"saved result {base}.json is not valid JSON: {err}") from None
+    with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    return meta, arrays
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Enum):
+        return value.value
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")

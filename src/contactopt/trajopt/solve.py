@@ -1,0 +1,271 @@
+"""Assemble a :class:`TrajectoryProgram` into one CasADi NLP and solve it.
+
+The NLP is SX throughout (exact sparse Jacobians and Hessians). The complementarity
+strategy's schedule parameter (ε or ρ) is the NLP parameter ``p``, so one solver object
+serves every stage, each warm-started from the last. IPOPT is the default with the
+settings DESIGN.md measured (``mu_strategy='adaptive'``, ``bound_relax_factor=0``); any
+``nlpsol`` plugin can be named instead.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, fields
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ModelError, SolveError, SolverUnavailable
+from .complementarity import Relaxation, natural_residual, strategy_named
+from .program import ConstraintKind, TrajectoryProgram
+from .result import ProgramResult, StageReport, Status, status_from_stats
+
+IPOPT_DEFAULTS = {"mu_strategy": "adaptive", "bound_relax_factor": 0.0, "tol": 1e-9,
+                  "constr_viol_tol": 1e-9, "max_iter": 3000, "print_level": 0}
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How to solve. Unknown keys are refused (:meth:`from_dict`).
+
+    solver : any CasADi nlpsol plugin ("ipopt", "uno", "sqpmethod", …)
+    plugin_options : passed to the plugin (for IPOPT merged over IPOPT_DEFAULTS)
+    strategy : complementarity strategy (name or object), default ε-relaxation
+    feasibility_tol : a result is a success only when every group's residual is below it
+    progress : print one line per iteration (or a callable receiving a dict)
+    raise_on_failure : raise SolveError (carrying the result) instead of returning it
+    max_iter : iteration limit per stage
+    """
+
+    solver: str = "ipopt"
+    plugin_options: dict = field(default_factory=dict)
+    strategy: object = field(default_factory=Relaxation)
+    feasibility_tol: float = 1e-6
+    progress: bool | Callable = False
+    raise_on_failure: bool = True
+    max_iter: int = 3000
+
+    @classmethod
+    def from_dict(cls, options: dict | None) -> "SolverOptions":
+        if isinstance(options, SolverOptions):
+            return options
+        options = dict(options or {})
+        known = {f.name for f in fields(cls)}
+        bad = sorted(set(options) - known)
+        if bad:
+            raise ModelError(f"unknown solver option(s) {bad}; known: {sorted(known)}")
+        return cls(**options)
+
+
+class _Progress(ca.Callback):
+    """IPOPT iteration callback: objective, infeasibility, complementarity, ε."""
+
+    def __init__(self, nx, ng, report: Callable, stage: dict):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.report, self.stage = nx, ng, report, stage
+        self.iteration = 0
+        self.construct("contactopt_progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n == "f":
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.iteration += 1
+        self.report(self.iteration, np.asarray(arg[0]).ravel(), float(arg[1]), self.stage)
+        return [0]
+
+
+@dataclass
+class _Assembled:
+    x: ca.SX
+    n_program: int
+    lbx: np.ndarray
+    ubx: np.ndarray
+    x0: np.ndarray
+    g: ca.SX
+    lbg: np.ndarray
+    ubg: np.ndarray
+    f: ca.SX
+    p: ca.SX
+    groups: ca.Function     # program x -> every group's values (and G, H)
+    group_layout: list      # (name, kind, n)
+
+
+def assemble(program: TrajectoryProgram, strategy) -> _Assembled:
+    """The NLP of ``program`` with complementarity reformulated by ``strategy``."""
+    x, lbx, ubx, x0 = program.decision_vector()
+    p = ca.SX.sym("schedule_parameter")
+    gs, lbg, ubg, extra, elo, eup, ex0 = [], [], [], [], [], [], []
+    f = ca.SX(0)
+    for _, expr in program.costs.values():
+        f = f + expr
+    layout, outs = [], []
+    for g in program.groups.values():
+        h = g.handle
+        if h.kind is ConstraintKind.COMPLEMENTARITY:
+            G0 = ca.Function("G0", [x], [g.expr])(x0).full().ravel()
+            H0 = ca.Function("H0", [x], [g.other])(x0).full().ravel()
+            r = strategy.reformulate(h.name.replace(":", "_"), g.expr, g.other, G0, H0, p)
+            extra.append(r.slacks), elo.append(r.lower), eup.append(r.upper)
+            ex0.append(r.guess)
+            gs.append(r.g), lbg.append(r.g_lower), ubg.append(r.g_upper)
+            f = f + r.cost
+            outs += [g.expr, g.other]
+            layout.append((h.name, h.kind, g.expr.numel(), None, None))
+        else:
+            gs.append(g.expr), lbg.append(g.lower), ubg.append(g.upper)
+            outs.append(g.expr)
+            layout.append((h.name, h.kind, g.expr.numel(), g.lower, g.upper))
+    cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
+    group_fn = ca.Function("groups", [x], outs or [ca.SX(0, 1)])
+    return _Assembled(ca.vertcat(x, *extra), x.numel(), np.r_[lbx, cat(elo)],
+                      np.r_[ubx, cat(eup)], np.r_[x0, cat(ex0)],
+                      ca.vertcat(*gs) if gs else ca.SX(0, 1), cat(lbg), cat(ubg), f, p,
+                      group_fn, layout)
+
+
+def group_residuals(nlp: _Assembled, x_program: np.ndarray) -> dict[str, float]:
+    """Max violation of every constraint group (natural residual for complementarity)."""
+    vals = nlp.groups(x_program)
+    vals = [np.asarray(v).ravel() for v in (vals if isinstance(vals, (list, tuple)) else [vals])]
+    out, i = {}, 0
+    for name, kind, n, lo, up in nlp.group_layout:
+        if kind is ConstraintKind.COMPLEMENTARITY:
+            out[name] = natural_residual(vals[i], vals[i + 1])
+            i += 2
+        else:
+            v = vals[i]
+            viol = np.maximum(np.maximum(lo - v, v - up), 0.0) if n else np.zeros(0)
+            out[name] = float(np.max(viol)) if n else 0.0
+            i += 1
+    return out
+
+
+def _complementarity(res: dict, nlp: _Assembled) -> float:
+    comp = [res[n] for n, k, *_ in nlp.group_layout if k is ConstraintKind.COMPLEMENTARITY]
+    return max(comp, default=0.0)
+
+
+def _print_progress(iteration, x, f, stage):
+    print(f"  stage {stage['index']} p={stage['parameter']:.1e} it {iteration:4d} "
+          f"J={f:.6e} inf={stage['inf'](x):.2e} compl={stage['compl'](x):.2e}", flush=True)
+
+
+IPOPT_WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+              "warm_start_slack_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
+              "mu_init": 1e-6}
+
+
+def _make_solver(nlp: _Assembled, options: SolverOptions, stage: dict, warm: bool = False):
+    opts: dict = {}
+    plugin = dict(options.plugin_options)
+    if options.solver == "ipopt":
+        plugin = {**IPOPT_DEFAULTS, "max_iter": options.max_iter, **(IPOPT_WARM if warm else {}),
+                  **plugin}
+        opts["ipopt"] = plugin
+        opts["print_time"] = False
+    else:
+        opts.update(plugin)
+    if options.progress:
+        report = options.progress if callable(options.progress) else _print_progress
+        cb = _Progress(nlp.x.numel(), nlp.g.numel(), report, stage)
+        opts["iteration_callback"] = cb
+        stage.setdefault("callbacks", []).append(cb)  # keep alive while solving
+    try:
+        return ca.nlpsol(f"co_{options.solver}", options.solver,
+                         {"x": nlp.x, "f": nlp.f, "g": nlp.g, "p": nlp.p}, opts)
+    except RuntimeError as err:
+        raise SolverUnavailable(f"CasADi could not create the {options.solver!r} solver: "
+                                f"{str(err).splitlines()[-1]}") from None
+
+
+def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) -> ProgramResult:
+    """Solve ``program`` over the strategy's schedule; see :class:`SolverOptions`."""
+    options = SolverOptions.from_dict(options)
+    strategy = strategy_named(options.strategy)
+    t0 = time.perf_counter()
+    nlp = assemble(program, strategy)
+    stage: dict = {"index": 0, "parameter": 0.0}
+    if options.progress:
+        stage["inf"] = lambda x: max(
+            [v for k, v in group_residuals(nlp, x[:nlp.n_program]).items()
+             if k not in _comp_names(nlp)] + [0.0])
+        stage["compl"] = lambda x: _complementarity(group_residuals(nlp, x[:nlp.n_program]),
+                                                    nlp)
+    solver = _make_solver(nlp, options, stage)
+    warm = (_make_solver(nlp, options, stage, warm=True)
+            if options.solver == "ipopt" and len(strategy.schedule) > 1 else solver)
+    build = time.perf_counter() - t0
+    xk, lam_x, lam_g = nlp.x0, None, None
+    stages, iters, total = [], 0, 0.0
+    for i, value in enumerate(strategy.schedule):
+        stage.update(index=i, parameter=value)
+        args = dict(x0=xk, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=value)
+        if i and lam_x is not None:
+            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        ts = time.perf_counter()
+        use = warm if i else solver
+        sol = use(**args)
+        dt = time.perf_counter() - ts
+        stats = use.stats()
+        xk = sol["x"].full().ravel()
+        lam_x, lam_g = sol["lam_x"].full().ravel(), sol["lam_g"].full().ravel()
+        res = group_residuals(nlp, xk[:nlp.n_program])
+        st = status_from_stats(stats)
+        n_it = int(stats.get("iter_count", 0))
+        iters += n_it
+        total += dt
+        stages.append(StageReport(value, st.value, str(stats.get("return_status", "")), n_it,
+                                  float(sol["f"]), _complementarity(res, nlp), dt))
+        if st in (Status.SOLVER_ERROR,) or not np.all(np.isfinite(xk)):
+            break
+    return _finish(program, nlp, xk, res, stages, st, iters, total, build, options,
+                   strategy, metadata)
+
+
+def _comp_names(nlp):
+    return {n for n, k, *_ in nlp.group_layout if k is ConstraintKind.COMPLEMENTARITY}
+
+
+def _finish(program, nlp, xk, res, stages, st, iters, total, build, options, strategy,
+            metadata) -> ProgramResult:
+    xp = xk[:nlp.n_program]
+    res = dict(res)
+    res["bounds"] = float(np.max(np.maximum(np.maximum(nlp.lbx[:nlp.n_program] - xp,
+                                                       xp - nlp.ubx[:nlp.n_program]), 0.0),
+                                 initial=0.0))
+    worst = max(res.values(), default=0.0)
+    status = st
+    if st in (Status.SOLVED, Status.INACCURATE):
+        status = Status.SOLVED if worst <= options.feasibility_tol else Status.INACCURATE
+    f_prog = float(ca.Function("f", [nlp.x[:nlp.n_program]],
+                               [sum((e for _, e in program.costs.values()), ca.SX(0))])(xp))
+    message = "" if status is Status.SOLVED else (
+        f"{status.value}: solver said {stages[-1].solver_status!r}; worst residual "
+        f"{worst:.2e} in {max(res, key=res.get)!r} (tolerance {options.feasibility_tol:g})")
+    result = ProgramResult(status, status is Status.SOLVED, f_prog, program.unpack(xp), res,
+                           tuple(stages), iters, total, build, options.solver, strategy.name,
+                           message, dict(metadata or {}))
+    if not result.success and options.raise_on_failure:
+        raise SolveError(f"program {program.name!r} failed: {message}", status=status,
+                         last_iterate=result, problem=program)
+    return result
