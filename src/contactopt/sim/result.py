@@ -1,0 +1,134 @@
+"""Simulation results: frozen, savable (JSON metadata + ``.npz`` arrays), checkable.
+
+Loading never runs code: arrays come from ``np.load(allow_pickle=False)``, metadata from
+JSON, and every shape is validated against the metadata before use.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DimensionError, ModelError
+
+
+class SimStatus(Enum):
+    COMPLETED = "completed"
+    FAILED = "failed"          # a step could not be solved: the result holds the steps before
+    EVENT_LIMIT = "event_limit"  # hybrid simulation stopped at max_events (e.g. Zeno)
+
+
+_ARRAYS = ("t", "q", "v", "u", "lambda_n", "lambda_t", "active", "lcp_iterations",
+           "fallback")
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A trajectory: N + 1 knots of (t, q, v) and N steps of (u, impulses, active set).
+
+    ``lambda_n`` (N × m) and ``lambda_t`` (N × n_tangent, tangent coordinates of J_T)
+    are impulses over each step (force × h) for time stepping, impact impulses for
+    hybrid simulation. ``active[k, i]`` is true when unilateral constraint i carried a
+    normal impulse in step k. ``fallback[k]`` is true when Lemke failed and projected
+    Gauss–Seidel solved step k. ``events`` lists hybrid events as dicts.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    lambda_n: np.ndarray
+    lambda_t: np.ndarray
+    active: np.ndarray
+    lcp_iterations: np.ndarray
+    fallback: np.ndarray
+    status: SimStatus = SimStatus.COMPLETED
+    message: str = ""
+    system: str = ""
+    contact_names: tuple[str, ...] = ()
+    method: str = "time-stepping"
+    options: dict = field(default_factory=dict)
+    events: tuple = ()
+
+    @property
+    def success(self) -> bool:
+        return self.status is SimStatus.COMPLETED
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.t) - 1
+
+    def energy(self, system) -> np.ndarray:
+        """Total energy at every knot (kinetic + potential, springs included)."""
+        return np.array([system.energy(q, v) for q, v in zip(self.q, self.v)])
+
+    def active_names(self, k: int) -> list[str]:
+        """Names of the constraints active in step k."""
+        return [n for n, a in zip(self.contact_names, self.active[k]) if a]
+
+    def check(self, system, *, tol: float = 1e-6) -> dict:
+        """Independent checks: shapes match the system, gaps stay ≥ −tol, impulses ≥ 0."""
+        phi = np.array([system.phi(q) for q in self.q])
+        return {"shapes": self.q.shape[1] == system.nq and self.v.shape[1] == system.nv,
+                "min_gap": float(phi.min()) if phi.size else 0.0,
+                "nonpenetrating": bool(phi.size == 0 or phi.min() >= -tol),
+                "normal_impulses_nonnegative": bool(np.all(self.lambda_n >= -tol))}
+
+    # ------------------------------------------------------------------ files
+    def save(self, path) -> Path:
+        """Write ``path.json`` (metadata) and ``path.npz`` (arrays); returns the json path."""
+        base = Path(path).with_suffix("")
+        np.savez_compressed(base.with_suffix(".npz"),
+                            **{k: np.asarray(getattr(self, k)) for k in _ARRAYS})
+        meta = {"kind": "SimulationResult", "status": self.status.value,
+                "message": self.message, "system": self.system,
+                "contact_names": list(self.contact_names), "method": self.method,
+                "options": self.options, "events": list(self.events),
+                "shapes": {k: list(np.shape(getattr(self, k))) for k in _ARRAYS}}
+        out = base.with_suffix(".json")
+        out.write_text(json.dumps(meta, indent=2, default=_json_default) + "\n")
+        return out
+
+    @classmethod
+    def load(cls, path) -> "SimulationResult":
+        base = Path(path).with_suffix("")
+        try:
+            meta = json.loads(base.with_suffix(".json").read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise ModelError(f"cannot read simulation metadata {base}.json: {err}") from None
+        if not isinstance(meta, dict) or meta.get("kind") != "SimulationResult":
+            raise ModelError(f"{base}.json is not a saved SimulationResult")
+        with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
+            arrays = {k: np.array(data[k]) for k in _ARRAYS if k in data}
+        missing = [k for k in _ARRAYS if k not in arrays]
+        if missing:
+            raise ModelError(f"{base}.npz lacks arrays {missing}")
+        for k, shape in meta.get("shapes", {}).items():
+            if k in arrays and list(arrays[k].shape) != list(shape):
+                raise DimensionError(f"{base}.npz: array {k} has shape {arrays[k].shape}, "
+                                     f"metadata says {tuple(shape)}")
+        n = arrays["t"].shape[0]
+        if arrays["q"].shape[0] != n or arrays["v"].shape[0] != n:
+            raise DimensionError(f"{base}.npz: t, q and v must have the same number of knots")
+        try:
+            status = SimStatus(meta["status"])
+        except (KeyError, ValueError):
+            raise ModelError(f"{base}.json: unknown status {meta.get('status')!r}") from None
+        return cls(**arrays, status=status, message=str(meta.get("message", "")),
+                   system=str(meta.get("system", "")),
+                   contact_names=tuple(str(c) for c in meta.get("contact_names", ())),
+                   method=str(meta.get("method", "")), options=dict(meta.get("options", {})),
+                   events=tuple(meta.get("events", ())))
+
+
+def _json_default(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, Enum):
+        return value.value
+    return str(value)
