@@ -265,21 +265,27 @@ class Poly:
         return result
 
     def _subs_one(self, var: str, value: "Poly") -> "Poly":
+        """Replace ``var`` by ``value``; the result keeps this polynomial's variable tuple
+        (extended by any new indeterminate of ``value``)."""
         if var not in self.vars:
             return self
+        vars = self.vars + tuple(v for v in value.vars if v not in self.vars)
+        total = Poly(vars, np.zeros((0, len(vars))), [])
+        if self.nterms == 0:
+            return total
         j = self.vars.index(var)
-        keep = tuple(v for v in self.vars if v != var)
         powers = self.exps[:, j]
-        total = Poly(keep, np.zeros((0, len(keep))), [])
-        value_pow = Poly.constant(1.0)
+        exps = self.exps.copy()
+        exps[:, j] = 0
+        value_pow = Poly.constant(1.0, vars)
         for k in range(int(powers.max()) + 1):
             rows = np.flatnonzero(powers == k)
             if rows.size:
-                part = Poly(keep, np.delete(self.exps[rows], j, axis=1), self.const[rows],
+                part = Poly(self.vars, exps[rows], self.const[rows],
                             None if self.lin is None else self.lin[rows])
                 total = total + part * value_pow
             value_pow = value_pow * value
-        return total
+        return total.with_vars(vars)
 
     def evaluate(self, points, decision=None) -> np.ndarray:
         """Values at ``points`` (N × nvars array, or a mapping name → array of N).

@@ -196,12 +196,8 @@ class SosProgram:
             qs.append(q)
             expr = expr - q * h
         if expr.nterms and expr.degree % 2:
-            need = [max(0, expr.degree + 1 - g.degree) for g in ineqs]
-            raise ModelError(
-                f"{name!r}: p − Σσ_i g_i − Σq_j h_j has odd degree {expr.degree}, so it can "
-                f"never be SOS: the multiplier degrees {list(sig_deg)} are too low to balance "
-                f"p of degree {p.degree}; raise multiplier_degree to at least "
-                f"{[d + d % 2 for d in need] or 'an even value'}")
+            raise ModelError(f"{name!r}: p − Σσ_i g_i − Σq_j h_j has odd degree {expr.degree}, "
+                             f"so it can never be SOS: {_balance_hint(expr, ineqs, sig_deg)}")
         sos = self.add_sos(expr, kind=kind, slack=slack, name=f"{name}.sos")
         handle = NonnegativeOn(name, p, tuple(ineqs), tuple(eqs), tuple(sigmas), tuple(grams),
                                tuple(qs), sos)
@@ -243,6 +239,19 @@ class SosProgram:
                   f"(build {build_time:.3f} s, {conic.n} variables, {conic.m} rows)")
         result.raise_if_failed(options)
         return result
+
+
+def _balance_hint(expr: Poly, ineqs: list[Poly], sig_deg: list[int]) -> str:
+    """Which multiplier degree would make the top degree even (and able to dominate)."""
+    even_g = [g.degree for g in ineqs if g.degree % 2 == 0]
+    if not even_g:
+        return ("no SOS multiplier can balance it, because every g_i has odd degree "
+                f"{[g.degree for g in ineqs]}; multiply g_i by another constraint (e.g. use "
+                "g_i·g_j or g_i²) or change p")
+    need = expr.degree + 1 - max(even_g)
+    need += need % 2
+    return (f"the multiplier degrees {list(sig_deg)} are too low to balance degree "
+            f"{expr.degree}; raise multiplier_degree to at least {max(need, 0)}")
 
 
 def _degrees(given, polys: list[Poly], p: Poly, *, even: bool, what: str) -> list[int]:

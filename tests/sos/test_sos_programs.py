@@ -1,0 +1,183 @@
+"""SOS programs with known answers, infeasibility, certificates that must fail, and the
+errors users see."""
+import math
+
+import numpy as np
+import pytest
+
+from contactopt.errors import ModelError
+from contactopt.sos import (CheckOptions, SolveOptions, Solver, SolveStatus, SosKind,
+                            SosProgram, variables)
+from contactopt.sos.monomials import newton_basis
+
+x, y = variables("x y")
+MOTZKIN = x ** 4 * y ** 2 + x ** 2 * y ** 4 - 3 * x ** 2 * y ** 2 + 1
+GOLDSTEIN_PRICE = (1 + (x + y + 1) ** 2 * (19 - 14 * x + 3 * x ** 2 - 14 * y + 6 * x * y
+                                           + 3 * y ** 2)) * \
+    (30 + (2 * x - 3 * y) ** 2 * (18 - 32 * x + 12 * x ** 2 + 48 * y - 36 * x * y + 27 * y ** 2))
+
+
+def lower_bound(p, **solve):
+    prog = SosProgram("bound")
+    t = prog.new_scalar("t")
+    prog.add_sos(p - t, name="p - t")
+    prog.maximize(t)
+    return prog.solve(SolveOptions(**solve))
+
+
+def test_goldstein_price_global_minimum_is_three():
+    res = lower_bound(GOLDSTEIN_PRICE)
+    assert res.objective == pytest.approx(3.0, rel=1e-4)
+    assert res.check().valid
+    assert GOLDSTEIN_PRICE.evaluate(np.array([[0.0, -1.0]]))[0] == pytest.approx(3.0)
+
+
+def test_known_lower_bound_of_a_quartic():
+    # x⁴ − 3x² + y² + 2 has minimum 2 − 9/4 at x² = 3/2, y = 0
+    res = lower_bound(x ** 4 - 3 * x ** 2 + y ** 2 + 2)
+    assert res.objective == pytest.approx(-0.25, abs=1e-6)
+
+
+def test_motzkin_is_not_sos_but_is_after_multiplying():
+    assert sorted(newton_basis(MOTZKIN.exps).tolist()) == [[0, 0], [1, 1], [1, 2], [2, 1]]
+    prog = SosProgram("motzkin")
+    prog.add_sos(MOTZKIN)
+    res = prog.solve()
+    assert res.status is SolveStatus.INFEASIBLE
+    assert not res.check().valid
+    prog = SosProgram("motzkin*(x2+y2+1)")
+    prog.add_sos(MOTZKIN * (x ** 2 + y ** 2 + 1))
+    res = prog.solve()
+    assert res.status is SolveStatus.SOLVED
+    report = res.check()
+    assert report.valid, report.summary()
+
+
+def test_infeasible_program_is_reported_infeasible_never_verified():
+    prog = SosProgram("x^2 - 1 is SOS")
+    con = prog.add_sos(x ** 2 - 1)
+    res = prog.solve()
+    assert res.status is SolveStatus.INFEASIBLE
+    report = res.check()
+    assert not report.valid and not report.exact
+    assert con.gram.size == 2
+
+
+def test_equality_constrained_minimum_on_the_circle():
+    # min x + y on x² + y² = 1 is −√2
+    prog = SosProgram("circle")
+    t = prog.new_scalar("t")
+    claim = prog.add_nonnegative_on(x + y - t, eqs=[x ** 2 + y ** 2 - 1], eq_multiplier_degree=0)
+    prog.maximize(t)
+    res = prog.solve()
+    assert res.objective == pytest.approx(-math.sqrt(2), abs=1e-6)
+    assert res.check().valid
+    sig, q = claim.multipliers(res)
+    assert q[0].scalar_value() == pytest.approx(-1 / math.sqrt(2), abs=1e-5)
+
+
+def test_s_procedure_on_an_interval():
+    # min of u(1 − u) + u/2 on [0, 1] is 0 (at u = 0); the set is {u(1 − u) ≥ 0}
+    (u,) = variables("u")
+    prog = SosProgram("interval")
+    t = prog.new_scalar("t")
+    prog.add_nonnegative_on(u * (1 - u) + 0.5 * u - t, ineqs=[u * (1 - u)],
+                            multiplier_degree=0)
+    prog.maximize(t)
+    res = prog.solve()
+    assert res.objective == pytest.approx(0.0, abs=1e-6)
+    assert res.check().valid
+
+
+def test_free_polynomial_equality_and_psd_matrix():
+    prog = SosProgram("psd")
+    P = prog.new_psd_matrix(2, name="P")
+    # P − [[2, 1], [1, 2]] ⪰ 0 with minimal trace → P = [[2, 1], [1, 2]] (trace 4)
+    a, b, c = prog.psd_entry(P, 0, 0), prog.psd_entry(P, 0, 1), prog.psd_entry(P, 1, 1)
+    quad = prog.new_sos_poly(("x", "y"), 2, min_degree=2, name="s")[0]
+    prog.add_equality(quad, (a - 2) * x ** 2 + 2 * (b - 1) * x * y + (c - 2) * y ** 2)
+    prog.minimize(a + c)
+    res = prog.solve()
+    assert res.objective == pytest.approx(4.0, abs=1e-6)
+    np.testing.assert_allclose(res.gram(P), [[2, 1], [1, 2]], atol=1e-5)
+    assert res.check().valid
+
+
+@pytest.mark.parametrize("kind", [SosKind.DSOS, SosKind.SDSOS, SosKind.SOS])
+def test_inner_approximations_are_ordered(kind):
+    # (x − 2y)² + x² has minimum 0; DSOS ≤ SDSOS ≤ SOS lower bounds for p − t·(x²+y²)
+    p = (x - 2 * y) ** 2 + 0.1 * x ** 2
+    prog = SosProgram(kind.value)
+    t = prog.new_scalar("t")
+    prog.add_sos(p - t * (x ** 2 + y ** 2), kind=kind)
+    prog.maximize(t)
+    res = prog.solve()
+    lam = np.linalg.eigvalsh([[1.1, -2.0], [-2.0, 4.0]])[0]
+    assert res.check().valid
+    if kind is SosKind.SOS:
+        assert res.objective == pytest.approx(lam, abs=1e-6)
+    else:
+        assert res.objective <= lam + 1e-7
+    if kind is SosKind.DSOS:  # diagonal dominance: max t with 1.1 − t ≥ 2 and 4 − t ≥ 2
+        assert res.objective == pytest.approx(-0.9, abs=1e-6)
+
+
+def test_scs_backend_agrees_with_clarabel():
+    res = lower_bound(x ** 4 - 3 * x ** 2 + y ** 2 + 2, solver=Solver.SCS, tol=1e-7)
+    assert res.objective == pytest.approx(-0.25, abs=1e-3)
+
+
+def test_tampered_certificate_is_invalid(tmp_path):
+    prog = SosProgram("tamper")
+    con = prog.add_sos(MOTZKIN * (x ** 2 + y ** 2 + 1))
+    res = prog.solve()
+    assert res.check().valid
+    path = res.save(tmp_path / "cert")
+    loaded = type(res).load(path)
+    assert loaded.check().valid
+    np.testing.assert_allclose(loaded.gram(con.gram), res.gram(con.gram))
+    x_bad = res.x.copy()
+    x_bad[con.gram.start] -= 0.5            # breaks the coefficient identity
+    bad = type(res)(**{**res.__dict__, "x": x_bad})
+    report = bad.check()
+    assert not report.valid
+    assert "coefficient residual" in report.summary()
+    q = res.gram(con.gram)
+    w, v = np.linalg.eigh(q)
+    # keep the identity but make Q indefinite: add a matrix in the kernel of the Gram map?
+    # simplest: flip the sign of the whole certificate of a positive polynomial
+    neg = type(res)(**{**res.__dict__, "x": -res.x})
+    assert not neg.check().valid
+
+
+def test_exact_certificate_after_projection():
+    # x² + y² + 1 is strictly SOS: a perturbed Gram matrix is repaired exactly
+    prog = SosProgram("strict")
+    con = prog.add_sos(x ** 2 + y ** 2 + 1 + x * y)
+    res = prog.solve()
+    x_pert = res.x.copy()
+    x_pert[con.gram.start] += 1e-9
+    pert = type(res)(**{**res.__dict__, "x": x_pert})
+    item = pert.check(CheckOptions(require_exact=True)).items[0]
+    assert item.residual == pytest.approx(1e-9, rel=1e-3)
+    assert item.exact and item.passed
+
+
+def test_errors_in_the_users_terms():
+    prog = SosProgram("errors")
+    with pytest.raises(ModelError, match="odd degree 3"):
+        prog.add_sos(x ** 3 + y ** 2)
+    with pytest.raises(ModelError, match="even degree"):
+        prog.new_sos_poly(("x",), 3)
+    with pytest.raises(ModelError, match="raise multiplier_degree to at least"):
+        # x³ + 1 ≥ 0 on {1 − x² ≥ 0}: σ of degree 0 leaves the odd x³ unbalanced
+        prog.add_nonnegative_on(x ** 3 + 1, ineqs=[1 - x ** 2], multiplier_degree=0)
+    with pytest.raises(ModelError, match="odd degree"):
+        prog.add_nonnegative_on(x ** 3 + 1, ineqs=[x], multiplier_degree=2)
+    with pytest.raises(ModelError, match="already used"):
+        prog.add_sos(x ** 2, name="a")
+        prog.add_sos(y ** 2, name="a")
+    with pytest.raises(ModelError, match="affine scalar"):
+        prog.minimize(x ** 2)
+    with pytest.raises(ModelError, match="unknown SolveOptions keys"):
+        SolveOptions.from_dict({"solverr": "scs"})
