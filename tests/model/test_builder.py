@@ -21,7 +21,8 @@ def trees(draw):
     n = draw(st.integers(1, 6))
     for k in range(n):
         parent = draw(st.sampled_from(names))
-        kind = draw(st.sampled_from(["revolute", "prismatic", "fixed"]))
+        kinds = ["revolute", "prismatic"] + (["fixed"] if k or base != "fixed" else [])
+        kind = draw(st.sampled_from(kinds))
         axis = draw(st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
             lambda a: np.linalg.norm(a) > 0.2))
         xyz = draw(st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3))
@@ -49,6 +50,13 @@ def test_random_trees_have_spd_mass_matrix(tree, seed):
     # kinetic energy is ½ vᵀ H v, and the bias at rest is gravity alone: −∂U/∂q direction
     v = rng.normal(size=system.nv)
     assert system.kinetic_energy(q, v) == pytest.approx(0.5 * v @ H @ v, rel=1e-10)
+
+
+def test_tree_without_freedom_is_refused():
+    tree = KinematicTree("fixed", name="statue")
+    tree.add_body("a", parent="world", joint=fixed("weld"), mass=1.0)
+    with pytest.raises(ModelError, match="model 'statue' has no degrees of freedom"):
+        ContactSystem(tree)
 
 
 def _chain():

@@ -15,16 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DimensionError, ModelError, check_vector
-from .compiled import compile_function
+from .compiled import NativeFunction, VMFunction
 from .constraints import Bilateral, JointLimit, Unilateral, friction_basis_2d
 from .dynamics import Indexing
 from .symbolic import (SymbolicModel, actuation_matrix, build_symbolic, coordinate_names,
                        neutral_configuration)
 from .tree import Base, JointType, KinematicTree
-
-_NUMERIC = ("mass_matrix", "bias", "phi", "J_n", "J_t", "Jdot_v_n", "Jdot_v_t",
-            "bilateral_phi", "bilateral_J", "bilateral_Jdot_v", "qdot", "kinetic_energy",
-            "potential_energy", "body_poses", "contact_terms")
 
 
 @dataclass(frozen=True)
@@ -84,8 +80,7 @@ class ContactSystem:
         self.nominal_q = (neutral_configuration(tree, self.index) if nominal_q is None
                           else check_vector("nominal_q", nominal_q, self.nq))
         self.jit = jit
-        self._numeric = {k: (compile_function(getattr(self.sym, k)) if jit
-                             else getattr(self.sym, k)) for k in _NUMERIC}
+        self._numeric: dict = {}  # filled on first use: JIT compiles only what is called
 
     # ----------------------------------------------------------------- dimensions
     @property
@@ -137,32 +132,41 @@ class ContactSystem:
     def _v(self, v):
         return check_vector("v", v, self.nv)
 
-    def _eval(self, name, *args):
-        return self._numeric[name](*args)
+    def _eval(self, name, *args) -> list[np.ndarray]:
+        fn = self._numeric.get(name)
+        if fn is None:
+            wrap = NativeFunction if self.jit else VMFunction
+            fn = self._numeric[name] = wrap(getattr(self.sym, name))
+        return fn(*args)
+
+    def _vector(self, name, *args) -> np.ndarray:
+        return self._eval(name, *args)[0].ravel()
+
+    def _matrix(self, name, *args) -> np.ndarray:
+        return self._eval(name, *args)[0]
 
     def mass_matrix(self, q) -> np.ndarray:
         """H(q), nv × nv, symmetric positive definite."""
-        return self._eval("mass_matrix", self._q(q)).full()
+        return self._matrix("mass_matrix", self._q(q))
 
     def bias(self, q, v) -> np.ndarray:
         """C(q, v) of (3.1): Coriolis, centrifugal, gravity, springs and dampers."""
-        return self._eval("bias", self._q(q), self._v(v)).full().ravel()
+        return self._vector("bias", self._q(q), self._v(v))
 
     def phi(self, q) -> np.ndarray:
         """Gaps φ(q) of every unilateral constraint (m)."""
-        return self._eval("phi", self._q(q)).full().ravel()
+        return self._vector("phi", self._q(q))
 
     def J_n(self, q) -> np.ndarray:
-        return self._eval("J_n", self._q(q)).full()
+        return self._matrix("J_n", self._q(q))
 
     def J_t(self, q) -> np.ndarray:
-        return self._eval("J_t", self._q(q)).full()
+        return self._matrix("J_t", self._q(q))
 
     def Jdot_v(self, q, v) -> tuple[np.ndarray, np.ndarray]:
         """(J̇_N v, J̇_T v)."""
         q, v = self._q(q), self._v(v)
-        return (self._eval("Jdot_v_n", q, v).full().ravel(),
-                self._eval("Jdot_v_t", q, v).full().ravel())
+        return self._vector("Jdot_v_n", q, v), self._vector("Jdot_v_t", q, v)
 
     def friction_basis(self, q, d: int = 4) -> np.ndarray:
         """J_D (m·d × nv): the polyhedral cone's directions D (4.18) mapped to joint space.
@@ -180,22 +184,22 @@ class ContactSystem:
         return np.vstack(rows) if rows else np.zeros((0, self.nv))
 
     def bilateral_phi(self, q) -> np.ndarray:
-        return self._eval("bilateral_phi", self._q(q)).full().ravel()
+        return self._vector("bilateral_phi", self._q(q))
 
     def bilateral_J(self, q) -> np.ndarray:
-        return self._eval("bilateral_J", self._q(q)).full()
+        return self._matrix("bilateral_J", self._q(q))
 
     def bilateral_Jdot_v(self, q, v) -> np.ndarray:
-        return self._eval("bilateral_Jdot_v", self._q(q), self._v(v)).full().ravel()
+        return self._vector("bilateral_Jdot_v", self._q(q), self._v(v))
 
     def contact_terms(self, q, v):
         """H, C, φ, J_N, J_T in one fused call (the simulator's hot path)."""
         H, C, phi, Jn, Jt = self._eval("contact_terms", self._q(q), self._v(v))
-        return H.full(), C.full().ravel(), phi.full().ravel(), Jn.full(), Jt.full()
+        return H, C.ravel(), phi.ravel(), Jn, Jt
 
     def qdot(self, q, v) -> np.ndarray:
         """q̇ = N(q) v (identity unless the base is a quaternion)."""
-        return self._eval("qdot", self._q(q), self._v(v)).full().ravel()
+        return self._vector("qdot", self._q(q), self._v(v))
 
     def integrate(self, q, v, h: float) -> np.ndarray:
         """q advanced by velocity v over h: q + h v, on the unit sphere for a quaternion."""
@@ -211,10 +215,10 @@ class ContactSystem:
         return q
 
     def kinetic_energy(self, q, v) -> float:
-        return float(self._eval("kinetic_energy", self._q(q), self._v(v)))
+        return float(self._vector("kinetic_energy", self._q(q), self._v(v))[0])
 
     def potential_energy(self, q) -> float:
-        return float(self._eval("potential_energy", self._q(q)))
+        return float(self._vector("potential_energy", self._q(q))[0])
 
     def energy(self, q, v) -> float:
         return self.kinetic_energy(q, v) + self.potential_energy(q)
@@ -223,7 +227,7 @@ class ContactSystem:
         """World positions (nb × 3) and rotations (nb × 3 × 3) of every body frame."""
         p, R = self._eval("body_poses", self._q(q))
         nb = len(self.tree.bodies)
-        return p.full().T, R.full().reshape(3, nb, 3).transpose(1, 0, 2)
+        return p.T, R.reshape(3, nb, 3).transpose(1, 0, 2)
 
     def forward_dynamics(self, q, v, u=None, *, with_bilateral: bool = True) -> np.ndarray:
         """v̇ without contact forces; with loop closures held (index-1 form) if any.

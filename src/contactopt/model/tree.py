@@ -224,6 +224,9 @@ class KinematicTree:
                 self.bodies[0].joint.kind is JointType.FREE or
                 self.bodies[0].name.endswith("_x")):
             raise ModelError(f"model {self.name!r}: call add_floating_base first")
+        if not any(b.joint.nv for b in self.bodies):
+            raise ModelError(f"model {self.name!r} has no degrees of freedom (every joint "
+                             "is fixed)")
         # every moving joint must carry some inertia downstream of it
         children: dict[str, list[Body]] = {}
         for b in self.bodies:
