@@ -151,3 +151,12 @@ def test_urdf_loads_limits_and_actuation():
     assert (system.nq, system.nu, system.n_contacts) == (1, 1, 2)
     np.testing.assert_allclose(system.phi([0.25]), [1.25, 0.75])
     assert system.effort_limits.tolist() == [5.0]
+
+
+def test_urdf_contacts_from_plain_dicts():
+    system = load_urdf(URDF_OK, contacts=[{"name": "tip", "link": "l1", "point": [0, 0, -1],
+                                           "mu": 0.4}], planar=True, joint_limits=False)
+    assert system.contacts[0].name == "tip" and system.mu.tolist() == [0.4]
+    assert system.phi([0.0])[0] == pytest.approx(-1.0)
+    with pytest.raises(ModelError, match="contact 0: keys must be among"):
+        load_urdf(URDF_OK, contacts=[{"body": "l1"}], planar=True)

@@ -19,6 +19,7 @@ from defusedxml import ElementTree
 
 from ..errors import ModelError
 from .spatial import rpy_matrix
+from .constraints import PointContact
 from .system import ContactSystem
 from .tree import WORLD, KinematicTree, fixed, prismatic, revolute
 
@@ -147,8 +148,25 @@ def load_urdf(path_or_xml, floating_base=None, contacts=(), *, bilateral=(),
     for child in order:
         _add_joint(tree, joints[child], links[child], parent_of[child], root_link, base,
                    actuated)
+    contacts = [_contact(c, k) for k, c in enumerate(contacts)]
     return ContactSystem(tree, contacts, bilateral, joint_limits=joint_limits, planar=planar,
                          jit=jit, name=tree.name)
+
+
+_CONTACT_KEYS = {"name", "link", "point", "mu", "radius"}
+
+
+def _contact(spec, k: int):
+    """A contact object, or a dict ``{name, link, point, mu, radius}`` (e.g. from YAML)."""
+    if not isinstance(spec, dict):
+        return spec
+    unknown = set(spec) - _CONTACT_KEYS
+    if unknown or "link" not in spec:
+        raise ModelError(f"contact {k}: keys must be among {sorted(_CONTACT_KEYS)} with "
+                         f"'link' given; got {sorted(spec)}")
+    return PointContact(str(spec.get("name", f"contact{k}")), str(spec["link"]),
+                        spec.get("point", (0.0, 0.0, 0.0)), mu=float(spec.get("mu", 1.0)),
+                        radius=float(spec.get("radius", 0.0)))
 
 
 def _add_joint(tree, joint, link, parent, root_link, base, actuated):
