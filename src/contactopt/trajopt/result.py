@@ -20,6 +20,8 @@ class Status(Enum):
     """The solver's verdict, with our own residual check folded in."""
 
     SOLVED = "solved"
+    FEASIBLE = "feasible"                # every residual within tolerance, but the final
+                                         # (ε = 0) stage was not certified by the solver
     INACCURATE = "inaccurate"            # the solver stopped near a point, residuals too big
     INFEASIBLE = "infeasible"
     ITERATION_LIMIT = "iteration_limit"

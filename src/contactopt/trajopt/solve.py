@@ -9,6 +9,7 @@ settings DESIGN.md measured (``mu_strategy='adaptive'``, ``bound_relax_factor=0`
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field, fields
 from typing import Callable
 
@@ -107,7 +108,8 @@ class _Assembled:
     f: ca.SX
     p: ca.SX
     groups: ca.Function     # program x -> every group's values (and G, H)
-    group_layout: list      # (name, kind, n)
+    group_layout: list      # (name, kind, n, lower, upper)
+    pairs: tuple = ()       # (α indices, β indices) of each complementarity group's slacks
 
 
 def assemble(program: TrajectoryProgram, strategy) -> _Assembled:
@@ -118,7 +120,8 @@ def assemble(program: TrajectoryProgram, strategy) -> _Assembled:
     f = ca.SX(0)
     for _, expr in program.costs.values():
         f = f + expr
-    layout, outs = [], []
+    layout, outs, pairs = [], [], []
+    offset = x.numel()
     for g in program.groups.values():
         h = g.handle
         if h.kind is ConstraintKind.COMPLEMENTARITY:
@@ -126,6 +129,9 @@ def assemble(program: TrajectoryProgram, strategy) -> _Assembled:
             H0 = ca.Function("H0", [x], [g.other])(x0).full().ravel()
             r = strategy.reformulate(h.name.replace(":", "_"), g.expr, g.other, G0, H0, p)
             extra.append(r.slacks), elo.append(r.lower), eup.append(r.upper)
+            n = g.expr.numel()
+            pairs.append((offset + np.arange(n), offset + n + np.arange(n)))
+            offset += r.slacks.numel()
             ex0.append(r.guess)
             gs.append(r.g), lbg.append(r.g_lower), ubg.append(r.g_upper)
             f = f + r.cost
@@ -140,7 +146,7 @@ def assemble(program: TrajectoryProgram, strategy) -> _Assembled:
     return _Assembled(ca.vertcat(x, *extra), x.numel(), np.r_[lbx, cat(elo)],
                       np.r_[ubx, cat(eup)], np.r_[x0, cat(ex0)],
                       ca.vertcat(*gs) if gs else ca.SX(0, 1), cat(lbg), cat(ubg), f, p,
-                      group_fn, layout)
+                      group_fn, layout, tuple(pairs))
 
 
 def group_residuals(nlp: _Assembled, x_program: np.ndarray) -> dict[str, float]:
@@ -215,31 +221,43 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
     warm = (_make_solver(nlp, options, stage, warm=True)
             if options.solver == "ipopt" and len(strategy.schedule) > 1 else solver)
     build = time.perf_counter() - t0
-    xk, lam_x, lam_g = nlp.x0, None, None
+    xk, lam = nlp.x0, None
     stages, iters, total = [], 0, 0.0
     for i, value in enumerate(strategy.schedule):
         stage.update(index=i, parameter=value)
-        args = dict(x0=xk, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=value)
-        if i and lam_x is not None:
-            args.update(lam_x0=lam_x, lam_g0=lam_g)
-        ts = time.perf_counter()
-        use = warm if i else solver
-        sol = use(**args)
-        dt = time.perf_counter() - ts
-        stats = use.stats()
-        xk = sol["x"].full().ravel()
-        lam_x, lam_g = sol["lam_x"].full().ravel(), sol["lam_g"].full().ravel()
-        res = group_residuals(nlp, xk[:nlp.n_program])
-        st = status_from_stats(stats)
-        n_it = int(stats.get("iter_count", 0))
-        iters += n_it
-        total += dt
-        stages.append(StageReport(value, st.value, str(stats.get("return_status", "")), n_it,
-                                  float(sol["f"]), _complementarity(res, nlp), dt))
-        if st in (Status.SOLVER_ERROR,) or not np.all(np.isfinite(xk)):
+        prev = stages[-1].status if stages else Status.SOLVED.value
+        xk, lam, st, report = _run_stage(warm if i else solver, nlp, xk, lam, value, nlp.ubx)
+        iters += report.iterations
+        total += report.time_s
+        stages.append(report)
+        if not np.all(np.isfinite(xk)):
             break
+    res = group_residuals(nlp, xk[:nlp.n_program])
+    if (st in (Status.SOLVER_ERROR, Status.INFEASIBLE) and len(stages) > 1
+            and prev == Status.SOLVED.value
+            and max(res.values(), default=0.0) <= options.feasibility_tol):
+        st = Status.FEASIBLE  # the last (ε = 0) stage restored feasibility uncertified
     return _finish(program, nlp, xk, res, stages, st, iters, total, build, options,
                    strategy, metadata)
+
+
+def _run_stage(solver, nlp: _Assembled, x0, lam, value: float, ubx):
+    """One warm-started solve at schedule parameter ``value``."""
+    args = dict(x0=x0, lbx=nlp.lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=value)
+    if lam is not None:
+        args.update(lam_x0=lam[0], lam_g0=lam[1])
+    ts = time.perf_counter()
+    sol = solver(**args)
+    dt = time.perf_counter() - ts
+    stats = solver.stats()
+    xk = sol["x"].full().ravel()
+    lam = (sol["lam_x"].full().ravel(), sol["lam_g"].full().ravel())
+    st = status_from_stats(stats)
+    res = group_residuals(nlp, xk[:nlp.n_program])
+    report = StageReport(value, st.value, str(stats.get("return_status", "")),
+                         int(stats.get("iter_count", 0)), float(sol["f"]),
+                         _complementarity(res, nlp), dt)
+    return xk, lam, st, report
 
 
 def _comp_names(nlp):
@@ -255,14 +273,18 @@ def _finish(program, nlp, xk, res, stages, st, iters, total, build, options, str
                                  initial=0.0))
     worst = max(res.values(), default=0.0)
     status = st
-    if st in (Status.SOLVED, Status.INACCURATE):
-        status = Status.SOLVED if worst <= options.feasibility_tol else Status.INACCURATE
+    if st in (Status.SOLVED, Status.INACCURATE, Status.FEASIBLE):
+        ok = Status.FEASIBLE if st is Status.FEASIBLE else Status.SOLVED
+        status = ok if worst <= options.feasibility_tol else Status.INACCURATE
     f_prog = float(ca.Function("f", [nlp.x[:nlp.n_program]],
                                [sum((e for _, e in program.costs.values()), ca.SX(0))])(xp))
     message = "" if status is Status.SOLVED else (
         f"{status.value}: solver said {stages[-1].solver_status!r}; worst residual "
         f"{worst:.2e} in {max(res, key=res.get)!r} (tolerance {options.feasibility_tol:g})")
-    result = ProgramResult(status, status is Status.SOLVED, f_prog, program.unpack(xp), res,
+    if status is Status.FEASIBLE:
+        warnings.warn(f"program {program.name!r}: {message}", RuntimeWarning, stacklevel=3)
+    success = status in (Status.SOLVED, Status.FEASIBLE)
+    result = ProgramResult(status, success, f_prog, program.unpack(xp), res,
                            tuple(stages), iters, total, build, options.solver, strategy.name,
                            message, dict(metadata or {}))
     if not result.success and options.raise_on_failure:
