@@ -1,4 +1,4 @@
-"""The ``contactopt`` command: list, model show, run, roa.
+"""The ``contactopt`` command: list, model show, run, report, compare, roa.
 
 Exit status: 0 on success, 1 when a check failed (the folder is still written), 2 on bad
 usage (the study contract of DESIGN.md).
@@ -63,6 +63,32 @@ def _cmd_run(args) -> int:
     return 0 if run.success else 1
 
 
+def _cmd_report(args) -> int:
+    from .errors import ModelError
+    from .viz.report import write_report
+
+    try:
+        path = write_report(Path(args.folder))
+    except ModelError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"report written to {path}")
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from .errors import ModelError
+    from .viz.compare import write_comparison
+
+    try:
+        path = write_comparison(args.first, args.second, args.out)
+    except ModelError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"comparison written to {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="contactopt", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -81,6 +107,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quick", action="store_true", help="small version for CI")
     run.add_argument("--seed", type=int, default=0)
     run.set_defaults(func=_cmd_run)
+
+    report = sub.add_parser("report", help="rebuild report.html of a saved study folder")
+    report.add_argument("folder")
+    report.set_defaults(func=_cmd_report)
+
+    compare = sub.add_parser("compare", help="two study folders side by side")
+    compare.add_argument("first")
+    compare.add_argument("second")
+    compare.add_argument("--out", default="compare.html")
+    compare.set_defaults(func=_cmd_compare)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

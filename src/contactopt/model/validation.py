@@ -20,6 +20,8 @@ class EnergyDrift:
     max_kinetic_energy: float
     steps: int
     final_constraint_violation: float
+    t: np.ndarray      # recorded sample times (every ``record_every`` steps)
+    q: np.ndarray      # recorded configurations
 
 
 def mass_matrix_symmetric_pd(system: ContactSystem, q) -> bool:
@@ -37,7 +39,7 @@ def consistent_velocity(system: ContactSystem, q, v) -> np.ndarray:
 
 
 def passive_energy_drift(system: ContactSystem, q0, v0, *, duration: float = 2.0,
-                         h: float = 1e-3) -> EnergyDrift:
+                         h: float = 1e-3, record_every: int = 20) -> EnergyDrift:
     """RK4 of the passive dynamics (u = 0; dampers as the system has them)."""
     def f(q, v):
         return system.qdot(q, v), system.forward_dynamics(q, v)
@@ -46,7 +48,8 @@ def passive_energy_drift(system: ContactSystem, q0, v0, *, duration: float = 2.0
     E0 = system.energy(q, v)
     steps = int(round(duration / h))
     worst, T_max = 0.0, system.kinetic_energy(q, v)
-    for _ in range(steps):
+    times, path = [0.0], [q.copy()]
+    for k in range(steps):
         k1q, k1v = f(q, v)
         k2q, k2v = f(q + 0.5 * h * k1q, v + 0.5 * h * k1v)
         k3q, k3v = f(q + 0.5 * h * k2q, v + 0.5 * h * k2v)
@@ -55,8 +58,12 @@ def passive_energy_drift(system: ContactSystem, q0, v0, *, duration: float = 2.0
         v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
         worst = max(worst, abs(system.energy(q, v) - E0))
         T_max = max(T_max, system.kinetic_energy(q, v))
+        if (k + 1) % record_every == 0:
+            times.append((k + 1) * h)
+            path.append(q.copy())
     violation = float(np.abs(system.bilateral_phi(q)).max()) if system.n_bilateral else 0.0
-    return EnergyDrift(worst / max(T_max, 1e-12), T_max, steps, violation)
+    return EnergyDrift(worst / max(T_max, 1e-12), T_max, steps, violation, np.array(times),
+                       np.array(path))
 
 
 def without_dampers(system: ContactSystem) -> ContactSystem:

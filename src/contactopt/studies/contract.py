@@ -17,6 +17,9 @@ from typing import Callable
 import numpy as np
 
 
+MANIFEST = "report.json"
+
+
 @dataclass(frozen=True)
 class Study:
     """A runnable study: ``run(ctx)`` fills ``ctx`` with metrics, checks and figures."""
@@ -55,6 +58,8 @@ class StudyRun:
     checks: dict = field(default_factory=dict)
     check_details: dict = field(default_factory=dict)
     figures: list = field(default_factory=list)
+    animations: list = field(default_factory=list)
+    histories: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     started: float = field(default_factory=time.perf_counter)
@@ -88,6 +93,19 @@ class StudyRun:
         self.figures.append((path.name, caption))
         return path
 
+    def animation(self, system, t, q, name: str, caption: str = "") -> Path:
+        """Animate a planar motion to ``name.gif`` (and ``name.mp4`` with ffmpeg)."""
+        from ..viz.animate import animate
+
+        files = animate(system, t, q, self.out / f"{name}.gif")
+        self.animations.append((files[0].name, caption))
+        return files[0]
+
+    def convergence(self, name: str, history: list[dict]) -> None:
+        """Record a solver's per-iteration history (e.g. objective, infeasibility) for the
+        report; each row is a dict of numbers."""
+        self.histories[name] = [_jsonable(dict(row)) for row in history]
+
     @property
     def success(self) -> bool:
         return bool(self.checks) and all(self.checks.values())
@@ -101,8 +119,12 @@ class StudyRun:
         body.update(self.metrics)
         path = self.out / "metrics.json"
         path.write_text(json.dumps(_jsonable(body), indent=2, sort_keys=False) + "\n")
+        manifest = {"check_details": self.check_details, "figures": self.figures,
+                    "animations": self.animations, "histories": self.histories,
+                    "parameters": self.parameters, "notes": self.notes}
+        (self.out / MANIFEST).write_text(json.dumps(_jsonable(manifest), indent=1,
+                                                    default=str) + "\n")
         from ..viz.report import write_report
 
-        write_report(self.out, body, self.check_details, self.figures, self.parameters,
-                     self.notes)
+        write_report(self.out)
         return path

@@ -49,6 +49,9 @@ def run(ctx: StudyRun) -> None:
                   f"{drift.relative_drift:.2e} ≤ {DRIFT_TOLERANCE:g} (max kinetic energy "
                   f"{drift.max_kinetic_energy:.3g} J)")
         draw_model(system, ax=ax)
+        if name == "four-bar":
+            ctx.animation(system, drift.t, drift.q, "four_bar_passive",
+                          "the four-bar linkage swinging passively (loop closure held)")
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     ctx.figure(fig, "models", "every model of the zoo in its nominal pose")
