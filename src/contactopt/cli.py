@@ -47,8 +47,9 @@ def _cmd_run(args) -> int:
     except KeyError as err:
         print(f"error: {err.args[0]}", file=sys.stderr)
         return 2
-    run = StudyRun(study=study.name, out=Path(args.out or f"runs/{study.name}"),
-                   quick=args.quick, seed=args.seed)
+    out = Path(args.resume or args.out or f"runs/{study.name}")
+    run = StudyRun(study=study.name, out=out, quick=args.quick, seed=args.seed,
+                   resume=args.resume is not None)
     try:
         study.run(run)
     except KeyboardInterrupt:
@@ -106,6 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default runs/STUDY)")
     run.add_argument("--quick", action="store_true", help="small version for CI")
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--resume", metavar="DIR",
+                     help="continue in DIR from the checkpoints an earlier run left there")
     run.set_defaults(func=_cmd_run)
 
     report = sub.add_parser("report", help="rebuild report.html of a saved study folder")

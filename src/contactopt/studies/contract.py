@@ -54,6 +54,7 @@ class StudyRun:
     out: Path
     quick: bool = False
     seed: int = 0
+    resume: bool = False  # continue alternations from the checkpoints in ``out``
     metrics: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
     check_details: dict = field(default_factory=dict)
@@ -67,6 +68,13 @@ class StudyRun:
     def __post_init__(self):
         self.out = Path(self.out)
         self.out.mkdir(parents=True, exist_ok=True)
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        """Where long alternations checkpoint each iteration (read back when resuming)."""
+        path = self.out / "checkpoints"
+        path.mkdir(exist_ok=True)
+        return path
 
     @property
     def rng(self) -> np.random.Generator:
