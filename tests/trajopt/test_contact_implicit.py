@@ -38,7 +38,8 @@ def test_pushed_block_reaches_the_exact_optimum(strategy):
     report = res.check()
     assert report.passed and report.complementarity_residual < 1e-6
     assert report.dynamics_residual < 1e-6
-    assert report.resim_max_state_error < 1e-6       # linear in q: the LCP agrees exactly
+    assert report.resim_max_state_error < 1e-6
+    assert report.resim_rollout_error < 1e-6         # linear in q: the open loop agrees too
     modes = res.modes()
     assert all(m == ("slide",) for m in modes[:-1]) and modes[-1] == ("stick",)
 
@@ -81,7 +82,7 @@ def test_thrown_ball_lands_at_the_point():
     modes = res.modes()
     assert all(m == ("free",) for m in modes[:landing])
     assert modes[landing] == ("slide",)
-    assert res.check().resim_max_state_error < 1e-6
+    assert res.check().resim_rollout_error < 1e-6
 
 
 def test_joint_driven_into_its_limit():

@@ -11,6 +11,8 @@ dynamics, so a large value means the plan is not what the model does with its in
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
@@ -60,40 +62,80 @@ class ImplicitStepper:
         M[m + nr:, :m] = mu[keep]
         M[m + nr:, m:m + nr] = -Es.T
         sol = _solve_lcp(M, np.r_[ks, np.zeros(nk)])
-        out = np.zeros(m + nd)
+        out, gamma = np.zeros(m + nd), np.zeros(mu.shape[0])
         out[idx] = sol[:m + nr]
-        return out
+        gamma[keep] = sol[m + nr:]
+        return out, gamma
 
-    def step(self, q, v, u, h, **kw):
-        """(q⁺, v⁺, normal forces) from (q, v) under u over h. Newton starts from the
-        explicit prediction (q + h v, v), or from (q, v) if that linearization has no
-        LCP solution (a far-off linearization of a curved contact can have none)."""
+    def step(self, q, v, u, h, hint=None, hint_forces=None, hint_gamma=None, *,
+             near: float = 1e-6, **kw):
+        """(q⁺, v⁺, normal forces, took_hint) from (q, v) under u over h.
+
+        Newton starts from the explicit prediction (q + h v, v), else from (q, v). The
+        implicit step can have several solutions (large h·v, curved contacts); if the one
+        found is farther than ``near`` from ``hint`` (the plan's next state), Newton is
+        run again from the hint (and its forces) and, if that converges too, its solution is taken and
+        ``took_hint`` is true: the plan follows another, equally valid, branch.
+        """
+        found, error = None, None
+        for x0 in (np.r_[self.system.integrate(q, v, h), v], np.r_[q, v]):
+            try:
+                found = self._newton(q, v, u, h, x0, **kw)
+                break
+            except (SolveError, np.linalg.LinAlgError) as err:
+                error = err
+        if hint is None:
+            if found is None:
+                raise error
+            return (*found, False)
+        hint = np.asarray(hint, float)
+        if found is not None and np.max(np.abs(np.r_[found[0], found[1]] - hint)) <= near:
+            return (*found, False)
         try:
-            return self._newton(q, v, u, h, np.r_[self.system.integrate(q, v, h), v], **kw)
-        except SolveError:
-            return self._newton(q, v, u, h, np.r_[q, v], **kw)
+            return (*self._newton(q, v, u, h, hint, hint_forces, hint_gamma, **kw), True)
+        except (SolveError, np.linalg.LinAlgError):
+            if found is None:
+                raise error from None
+            return (*found, False)
 
-    def _newton(self, q, v, u, h, x, *, max_iter: int = 50, tol: float = 1e-12):
+    @staticmethod
+    def _residual(F, c, z, gamma, E, mu) -> float:
+        """Max violation of the step (4.2)–(4.6) at (x, z, γ): dynamics and natural
+        complementarity residuals."""
+        m = mu.shape[1]
+        lam_n, lam_d = z[:m], z[m:]
+        parts = [np.abs(F), np.abs(np.minimum(c[:m], lam_n)),
+                 np.abs(np.minimum(mu @ lam_n - E.T @ lam_d, gamma)),
+                 np.abs(np.minimum(E @ gamma + c[m:], lam_d))]
+        return max(float(np.max(p, initial=0.0)) for p in parts)
+
+    def _newton(self, q, v, u, h, x, z=None, gamma=None, *, max_iter: int = 100,
+                tol: float = 1e-12, accept: float = 1e-9):
         s, L = self.system, self.layout
         m, nd, nf = s.n_contacts, L.n_directions, len(L.friction)
-        z = np.zeros(m + nd)
+        z = np.zeros(m + nd) if z is None else np.asarray(z, float)
         E = np.zeros((nd, nf))
         mu = np.zeros((nf, m))
         for j, f in enumerate(L.friction):
             E[f.rows[0]:f.rows[1], j] = 1.0
             mu[j, f.index] = f.mu
-        for _ in range(max_iter):
+        started = gamma is not None
+        gamma = np.zeros(nf) if gamma is None else np.asarray(gamma, float)
+        for i in range(max_iter):
             F, A, G, c, Cx = (np.asarray(a) for a in self.f(x, z, q, v, u, h))
             F, c = F.ravel(), c.ravel()
+            if (i or started) and self._residual(F, c, z, gamma, E, mu) <= accept:
+                return x[:s.nq], x[s.nq:], z[:m]
             x0 = x - np.linalg.solve(A, F - G @ z)      # x(z) = x0 + P z
             P = -np.linalg.solve(A, G)
             if m == 0:
                 x_new, z_new = x0, z
             else:
-                z_new = self._contact_lcp(Cx @ P, c + Cx @ (x0 - x), z, E, mu, h)
+                z_new, gamma = self._contact_lcp(Cx @ P, c + Cx @ (x0 - x), z, E, mu, h)
                 x_new = x0 + P @ z_new
             change = float(np.max(np.abs(x_new - x), initial=0.0))
-            x, z = x_new, z_new
+            t = 1.0 if i < 10 else 0.5          # damped passes if the active set cycles
+            x, z = x + t * (x_new - x), z + t * (z_new - z)
             if change < tol * (1.0 + float(np.max(np.abs(x)))):
                 return x[:s.nq], x[s.nq:], z[:m]
         raise SolveError(f"the implicit step did not converge in {max_iter} Newton passes "
@@ -128,23 +170,59 @@ def _solve_lcp(M, q) -> np.ndarray:
     raise error
 
 
-def resimulate(system, layout, traj) -> tuple[float | None, str]:
-    """Max state error ‖(q, v)_sim − (q, v)_traj‖∞ over the knots, and a note."""
+@dataclass(frozen=True)
+class Resimulation:
+    """What re-simulating the inputs found.
+
+    step_error : max over k of the state error of one re-simulated step from the plan's
+        knot k to k + 1 (the plan's inputs, its step h_k; Newton from the prediction,
+        then from the plan's next state if the implicit step has several solutions)
+    rollout_error : max state error of the open-loop rollout from the first knot
+        (None if a step of it had no solution or did not converge)
+    """
+
+    step_error: float | None
+    rollout_error: float | None
+    note: str
+
+
+def resimulate(system, layout, traj) -> Resimulation:
+    """Re-simulate ``traj``'s inputs step by step and open loop (see :class:`Resimulation`)."""
     if system.n_bilateral:
-        return None, ("re-simulation skipped: the LCP stepper here has no loop closures; "
-                      "residuals were recomputed only")
-    try:
-        import contactopt.sim.lcp  # noqa: F401
-    except ImportError:
-        return None, "re-simulation skipped: contactopt.sim.lcp is unavailable"
+        return Resimulation(None, None, "re-simulation skipped: the implicit stepper has "
+                            "no loop closures; residuals were recomputed only")
     stepper = ImplicitStepper(system, layout)
+    step_err, branches, failed = 0.0, [], []
+    for k in range(traj.N):
+        args = (traj.q[k], traj.v[k], traj.u[k], float(traj.h[k]))
+        hint = np.r_[traj.q[k + 1], traj.v[k + 1]]
+        try:
+            q, v, _, other = stepper.step(*args, hint=hint,
+                                          hint_forces=np.r_[traj.lambda_n[k], traj.lambda_d[k]],
+                                          hint_gamma=traj.gamma[k])
+        except (SolveError, np.linalg.LinAlgError):
+            failed.append(k + 1)
+            continue
+        branches += [k + 1] if other else []
+        step_err = max(step_err, float(np.max(np.abs(np.r_[q, v] - hint))))
+    rollout, why = _rollout(stepper, traj)
+    note = f"inputs re-simulated by implicit LCP steps (4.2)–(4.6) over {traj.N} steps"
+    if branches:
+        note += (f"; at steps {branches} the implicit step also has a solution nearer the "
+                 f"explicit prediction (the plan's branch was followed)")
+    if failed:
+        note += f"; the step from knots {[k - 1 for k in failed]} did not converge"
+    note += f"; open-loop rollout: {why}"
+    return Resimulation(None if failed else step_err, rollout, note)
+
+
+def _rollout(stepper, traj) -> tuple[float | None, str]:
     q, v = traj.q[0].copy(), traj.v[0].copy()
     err = 0.0
     for k in range(traj.N):
         try:
-            q, v, _ = stepper.step(q, v, traj.u[k], float(traj.h[k]))
+            q, v, _, _ = stepper.step(q, v, traj.u[k], float(traj.h[k]))
         except (SolveError, np.linalg.LinAlgError) as exc:
-            return None, f"re-simulation failed at step {k + 1}: {exc}"
+            return None, f"stopped at step {k + 1} ({str(exc).split(':')[0]})"
         err = max(err, float(np.max(np.abs(np.r_[q - traj.q[k + 1], v - traj.v[k + 1]]))))
-    return err, (f"inputs re-simulated by implicit LCP steps (4.2)–(4.6) over "
-                 f"{traj.N} steps")
+    return err, f"max state error {err:.2e}"

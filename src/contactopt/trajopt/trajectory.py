@@ -64,7 +64,8 @@ class CheckReport:
     residuals: dict
     dynamics_residual: float
     complementarity_residual: float
-    resim_max_state_error: float | None
+    resim_max_state_error: float | None    # one re-simulated step from every knot
+    resim_rollout_error: float | None      # the open-loop rollout from the first knot
     resim_note: str
     tol: float
 
@@ -189,10 +190,10 @@ class ContactImplicitResult:
         res = trajectory_residuals(system, layout, self)
         dyn = max(v for k, v in res.items() if k.startswith("dynamics"))
         comp = max((v for k, v in res.items() if k.startswith("complementarity")), default=0.0)
-        err, note = (None, "re-simulation not requested")
-        if resimulate:
-            err, note = resim(system, layout, self)
-        return CheckReport(res, dyn, comp, err, note, tol)
+        sim = resim(system, layout, self) if resimulate else None
+        if sim is None:
+            return CheckReport(res, dyn, comp, None, None, "re-simulation not requested", tol)
+        return CheckReport(res, dyn, comp, sim.step_error, sim.rollout_error, sim.note, tol)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path) -> None:
