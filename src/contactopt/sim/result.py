@@ -101,8 +101,11 @@ class SimulationResult:
             raise ModelError(f"cannot read simulation metadata {base}.json: {err}") from None
         if not isinstance(meta, dict) or meta.get("kind") != "SimulationResult":
             raise ModelError(f"{base}.json is not a saved SimulationResult")
-        with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
-            arrays = {k: np.array(data[k]) for k in _ARRAYS if k in data}
+        try:
+            with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
+                arrays = {k: np.array(data[k]) for k in _ARRAYS if k in data}
+        except (OSError, ValueError) as err:   # missing, corrupt, or holds Python objects
+            raise ModelError(f"cannot read simulation arrays {base}.npz: {err}") from None
         missing = [k for k in _ARRAYS if k not in arrays]
         if missing:
             raise ModelError(f"{base}.npz lacks arrays {missing}")

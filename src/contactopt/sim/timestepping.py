@@ -49,6 +49,7 @@ class TimeSteppingOptions:
     native : compile the step to C when a compiler exists
     fallback : take a step by projected Gauss–Seidel when Lemke fails
     lcp_accept : largest complementarity residual accepted from Lemke
+    lcp_max_pivots : Lemke's pivot limit (default 10 × the LCP size, at least 50)
     saturate : clip controller outputs to the actuators' effort limits
     active_tolerance : normal impulse above which a constraint counts as active
     """
@@ -59,6 +60,7 @@ class TimeSteppingOptions:
     native: bool = True
     fallback: bool = True
     lcp_accept: float = 1e-8
+    lcp_max_pivots: int | None = None
     saturate: bool = True
     active_tolerance: float = 1e-12
 
@@ -100,8 +102,8 @@ class TimeStepper:
         L = self.layout = self.step_function.layout
         self._native = (build_native_step(self.step_function.function, L.n, L.nc, system.nv)
                         if self.options.native else None)
-        self._lemke = Lemke(accept=self.options.lcp_accept)
-        self._max_iter = max(50, 10 * L.n)
+        self._max_iter = self.options.lcp_max_pivots or max(50, 10 * L.n)
+        self._lemke = Lemke(accept=self.options.lcp_accept, max_iter=self._max_iter)
         self._mu = system.mu
         self._effort = np.asarray(system.effort_limits, float)
 
