@@ -1,0 +1,414 @@
+"""DIRCON and hybrid DIRCON (thesis 5.1, (5.3)–(5.4), 5.1.1, 5.1.2) on the shared core.
+
+A :class:`DirconProblem` is a sequence of :class:`Mode` s laid out on the knots of one
+:class:`~contactopt.trajopt.program.TrajectoryProgram`: mode j owns ``knots`` consecutive
+knots with one uniform step ``h:j``. Per knot: ``q, v, u`` and the acceleration ``vdot``;
+per mode: the constraint forces ``lambda:j`` at its knots, the collocation forces
+``lambda_c:j`` (λ̄) and velocity corrections ``gamma_c:j`` (γ̄) per interval, the offsets
+``offset:j`` of its relative rows; per transition: the impulse ``impulse:j`` (Λ).
+
+Constraint groups (named ``<kind>:<mode>``, built when :meth:`DirconProblem.solve` is
+called so that knots the user fixed are not over-constrained):
+
+- ``dynamics`` — H(q_k) v̇_k = B u_k − C(q_k, v_k) + J(q_k)ᵀ λ_k at every knot;
+- ``collocation:q`` / ``collocation:v`` — the projected defect (5.3):
+  q̇_c = N(q_c)(v_c + J(q_c)ᵀ γ̄) and H(q_c) v̇_c = B u_c − C(q_c, v_c) + J(q_c)ᵀ λ̄,
+  with the Hermite–Simpson midpoint and first-order-hold input of 3.3.1;
+- ``manifold:position`` / ``:velocity`` / ``:acceleration`` — φ = ψ = α = 0 at knots (5.4);
+- ``friction`` — μ²λ_N² ≥ ‖λ_T‖² (5.1.1) or the polyhedral cone, λ_N ≥ 0 by bounds, on
+  the knot forces and on the impulses;
+- ``guard`` — every inactive unilateral constraint (lifted foot, joint limit) φ ≥ 0;
+- ``jump:q`` / ``jump:v`` — (5.10)–(5.11) as H(q⁻)(v⁺ − v⁻) = J⁺(q⁻)ᵀ Λ, the next
+  mode's manifold rows at its first knot are the post-impact conditions and touchdown.
+
+``projection`` selects the transcription studied in the dircon-accuracy study:
+"dircon" (the above), "acceleration" (only α = 0, at knots and collocation points: drifts)
+and "all" (standard collocation plus φ = ψ = 0 at knots: over-constrained, Remark 5.1).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import DimensionError, ModelError, SolveError
+from .collocation import collocation_point
+from .complementarity import ExactPenalty
+from .manifold import ActiveSet
+from .program import TrajectoryProgram
+from .solve import SolverOptions, solve_program
+
+PROJECTIONS = ("dircon", "acceleration", "all")
+FRICTION = ("cone", "polyhedral", "none")
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One hybrid mode: the unilateral constraints it holds (``active``; loop closures are
+    always held), its number of knots, its duration (fixed, or (lo, hi)) and the rows
+    made relative (``None``: every tangent row, so a stance foot's x is free)."""
+
+    name: str
+    active: tuple[str, ...] = ()
+    knots: int = 10
+    duration: float | tuple[float, float] = 1.0
+    relative: tuple[str, ...] | None = None
+
+    def bounds(self) -> tuple[float, float]:
+        lo, hi = ((self.duration, self.duration) if np.isscalar(self.duration)
+                  else tuple(map(float, self.duration)))
+        if not 0 < lo <= hi:
+            raise ModelError(f"mode {self.name!r}: duration bounds {self.duration} must "
+                             f"satisfy 0 < lo ≤ hi")
+        return float(lo), float(hi)
+
+
+class DirconProblem:
+    """Hybrid DIRCON of ``system`` over ``modes``; see the module docstring."""
+
+    def __init__(self, system, modes, *, projection: str = "dircon", friction: str = "cone",
+                 guards: bool = True, friction_directions: int = 4,
+                 step_bounds: tuple[float, float] | None = None, name: str | None = None):
+        if projection not in PROJECTIONS:
+            raise ModelError(f"projection must be one of {PROJECTIONS}, got {projection!r}")
+        if friction not in FRICTION:
+            raise ModelError(f"friction must be one of {FRICTION}, got {friction!r}")
+        modes = tuple(modes)
+        if not modes:
+            raise ModelError("a DIRCON problem needs at least one mode")
+        names = [m.name for m in modes]
+        if len(set(names)) != len(names):
+            raise ModelError(f"mode names must be distinct, got {names}")
+        self.system, self.modes, self.projection = system, modes, projection
+        self.friction, self.guards, self.friction_directions = friction, guards, \
+            friction_directions
+        self.sets = [ActiveSet(system, m.active, where=f"mode {m.name!r}") for m in modes]
+        self.relative = [self._relative_rows(m, a) for m, a in zip(modes, self.sets)]
+        self.starts = list(np.cumsum([0] + [m.knots for m in modes])[:-1])
+        for m in modes:
+            if int(m.knots) < 2:
+                raise DimensionError(f"mode {m.name!r} needs at least 2 knots, got {m.knots}")
+        self.n_knots = int(sum(m.knots for m in modes))
+        self.program = TrajectoryProgram(self.n_knots, name=name or f"dircon {system.name}")
+        self._step_bounds = step_bounds
+        self._declare()
+        self._built = False
+        self._cache: dict = {}
+
+    # ------------------------------------------------------------------ layout
+    @staticmethod
+    def _relative_rows(mode: Mode, active: ActiveSet) -> list[int]:
+        if mode.relative is None:
+            return [i for i, r in enumerate(active.rows) if r.kind == "tangent"]
+        return [active.index(r) for r in mode.relative]
+
+    def mode_index(self, mode) -> int:
+        if isinstance(mode, (int, np.integer)):
+            if not -len(self.modes) <= mode < len(self.modes):
+                raise DimensionError(f"mode {mode} is outside 0…{len(self.modes) - 1}")
+            return int(mode) % len(self.modes)
+        for j, m in enumerate(self.modes):
+            if m.name == mode:
+                return j
+        raise ModelError(f"no mode {mode!r}; modes are {', '.join(m.name for m in self.modes)}")
+
+    def knots(self, mode) -> range:
+        """The knots of ``mode`` (name or index) in the program's numbering."""
+        j = self.mode_index(mode)
+        return range(self.starts[j], self.starts[j] + self.modes[j].knots)
+
+    def mode_of(self, knot: int) -> int:
+        return int(np.searchsorted(self.starts, knot, side="right") - 1)
+
+    def _declare(self) -> None:
+        s, p = self.system, self.program
+        p.add_variables("q", s.nq, guess=s.nominal_q)
+        p.add_variables("v", s.nv)
+        p.add_variables("u", s.nu)
+        if s.nu and np.any(np.isfinite(s.effort_limits) & (s.effort_limits > 0)):
+            lim = np.where(s.effort_limits > 0, s.effort_limits, np.inf)
+            p.set_bounds("u", -lim, lim)
+        p.add_variables("vdot", s.nv)
+        for j, (m, a) in enumerate(zip(self.modes, self.sets)):
+            lo, hi = m.bounds()
+            hlo, hhi = lo / (m.knots - 1), hi / (m.knots - 1)
+            if self._step_bounds is not None:
+                hlo, hhi = max(hlo, self._step_bounds[0]), min(hhi, self._step_bounds[1])
+            if hlo > hhi:
+                raise ModelError(f"mode {m.name!r}: its duration bounds and the step bounds "
+                                 f"{self._step_bounds} leave no admissible step")
+            p.add_variables(f"h:{j}", 1, "global", lower=hlo, upper=hhi,
+                            guess=0.5 * (hlo + hhi))
+            ks = self.knots(j)
+            p.add_variables(f"lambda:{j}", a.size, ks)
+            p.add_variables(f"lambda_c:{j}", a.size, ks[:-1])
+            if self.projection == "dircon":
+                p.add_variables(f"gamma_c:{j}", a.size, ks[:-1])
+            p.add_variables(f"offset:{j}", len(self.relative[j]), "global")
+            normals = [i for i, r in enumerate(a.rows) if r.kind == "normal"]
+            if normals:
+                low = np.full(a.size, -np.inf)
+                low[normals] = 0.0
+                p.set_bounds(f"lambda:{j}", low, None)
+            if j + 1 < len(self.modes):
+                nxt = self.sets[j + 1]
+                p.add_variables(f"impulse:{j}", nxt.size, "global")
+                low = np.array([0.0 if r.kind == "normal" else -np.inf for r in nxt.rows])
+                p.set_bounds(f"impulse:{j}", low if nxt.size else None, None)
+
+    # ------------------------------------------------------------------ symbolic terms
+    def _dyn_terms(self, q, v, j):
+        s, a = self.system, self.sets[j]
+        return s.sym.mass_matrix(q), s.sym.bias(q, v), a.jacobian(q)
+
+    def _forcing(self, q, v, u, lam, j):
+        """B u − C(q, v) + J(q)ᵀ λ, and H(q): the manipulator equations (3.1)."""
+        H, C, J = self._dyn_terms(q, v, j)
+        rhs = -C
+        if self.system.nu:
+            rhs = rhs + ca.mtimes(ca.DM(self.system.B), u)
+        if self.sets[j].size:
+            rhs = rhs + ca.mtimes(J.T, lam)
+        return H, rhs, J
+
+    def _interval(self, k: int) -> dict:
+        """Collocation-point quantities of the interval from knot k to k+1 (3.3.1)."""
+        if k in self._cache:
+            return self._cache[k]
+        p, s, j = self.program, self.system, self.mode_of(k)
+        h = p.var(f"h:{j}")
+        q0, v0, a0, u0 = (p.var(n, k) for n in ("q", "v", "vdot", "u"))
+        q1, v1, a1, u1 = (p.var(n, k + 1) for n in ("q", "v", "vdot", "u"))
+        qc, qdc = collocation_point(q0, q1, s.sym.qdot(q0, v0), s.sym.qdot(q1, v1), h)
+        vc, vdc = collocation_point(v0, v1, a0, a1, h)
+        uc = 0.5 * (u0 + u1)
+        lam_c = p.var(f"lambda_c:{j}", k)
+        H, rhs, J = self._forcing(qc, vc, uc, lam_c, j)
+        vq = vc
+        if self.projection == "dircon" and self.sets[j].size:
+            vq = vc + ca.mtimes(J.T, p.var(f"gamma_c:{j}", k))
+        out = {"q": qdc - s.sym.qdot(qc, vq), "v": ca.mtimes(H, vdc) - rhs,
+               "alpha": (ca.mtimes(J, vdc) + self.sets[j].jdot_v(qc, vc))
+               if self.sets[j].size else ca.SX(0, 1)}
+        self._cache[k] = out
+        return out
+
+    # ------------------------------------------------------------------ transcription
+    def _fixed(self, block: str, k: int) -> bool:
+        b = self.program.block(block)
+        r = b.row(k)
+        return bool(np.all(b.lower[r] == b.upper[r]))
+
+    def _position_rows(self, j: int, k: int) -> list[int]:
+        """Position rows of mode j at knot k, less those already implied: a fixed q, or
+        at a mode's first knot a non-relative row also held by the previous mode."""
+        a = self.sets[j]
+        if self._fixed("q", k):
+            return []
+        rows = list(range(a.size))
+        if j and k == self.starts[j]:
+            prev = {r.name for i, r in enumerate(self.sets[j - 1].rows)
+                    if i not in self.relative[j - 1]}
+            rows = [i for i in rows if i in self.relative[j] or a.rows[i].name not in prev]
+        return rows
+
+    def _add_mode(self, j: int) -> None:
+        p, a, m = self.program, self.sets[j], self.modes[j]
+        ks = self.knots(j)
+        tag = m.name
+
+        def dynamics(view):
+            H, rhs, _ = self._forcing(view.q, view.v, view.u, view[f"lambda:{j}"], j)
+            return ca.mtimes(H, view.vdot) - rhs
+
+        p.add_constraint(f"dynamics:{tag}", dynamics, knots=ks)
+        p.add_constraint(f"collocation:q:{tag}", lambda view: self._interval(view.knot)["q"],
+                         knots=ks[:-1])
+        p.add_constraint(f"collocation:v:{tag}", lambda view: self._interval(view.knot)["v"],
+                         knots=ks[:-1])
+        if self.projection != "dircon" and a.size:
+            p.add_constraint(f"collocation:alpha:{tag}",
+                             lambda view: self._interval(view.knot)["alpha"], knots=ks[:-1])
+        if a.size:
+            self._add_manifold(j, ks)
+        self._add_friction(j, ks)
+        inactive = a.inactive_unilateral()
+        if self.guards and inactive:
+            free = [k for k in ks if not self._fixed("q", k)]
+            if free:
+                p.add_constraint(f"guard:{tag}",
+                                 lambda view: self.system.sym.phi(view.q)[inactive],
+                                 lower=0.0, upper=np.inf, knots=free)
+
+    def _add_manifold(self, j: int, ks) -> None:
+        p, a, tag = self.program, self.sets[j], self.modes[j].name
+        rel = self.relative[j]
+        if self.projection != "acceleration":
+            pos = []
+            for k in ks:
+                rows = self._position_rows(j, k)
+                if not rows:
+                    continue
+                val = a.position(p.var("q", k))
+                if rel:
+                    val = val - _scatter(p.var(f"offset:{j}"), rel, a.size)
+                pos.append(val[rows])
+            if pos:
+                p.add_constraint(f"manifold:position:{tag}", ca.vertcat(*pos), knots=0)
+            vel = [ca.mtimes(a.jacobian(p.var("q", k)), p.var("v", k)) for k in ks
+                   if not (self._fixed("q", k) and self._fixed("v", k))]
+            if vel:
+                p.add_constraint(f"manifold:velocity:{tag}", ca.vertcat(*vel), knots=0)
+        p.add_constraint(f"manifold:acceleration:{tag}",
+                         lambda view: ca.mtimes(a.jacobian(view.q), view.vdot)
+                         + a.jdot_v(view.q, view.v), knots=ks)
+
+    def _cone(self, lam, a: ActiveSet) -> list:
+        rows = []
+        for _, i, t, mu in a.unilateral_contacts():
+            if not t or self.friction == "none":
+                continue
+            if self.friction == "cone":
+                rows.append(mu ** 2 * lam[i] ** 2 - ca.sumsqr(lam[t]))
+            elif len(t) == 1:
+                rows += [mu * lam[i] - lam[t[0]], mu * lam[i] + lam[t[0]]]
+            else:
+                d = self.friction_directions
+                scale = mu * np.cos(np.pi / d)  # the inscribed pyramid
+                for th in 2 * np.pi * np.arange(d) / d:
+                    rows.append(scale * lam[i] - np.cos(th) * lam[t[0]] - np.sin(th) * lam[t[1]])
+        return rows
+
+    def _add_friction(self, j: int, ks) -> None:
+        p, a, tag = self.program, self.sets[j], self.modes[j].name
+        if self._cone(ca.SX.sym("l", a.size), a):
+            p.add_constraint(f"friction:{tag}",
+                             lambda view: ca.vertcat(*self._cone(view[f"lambda:{j}"], a)),
+                             lower=0.0, upper=np.inf, knots=ks)
+
+    def _add_jump(self, j: int) -> None:
+        """(5.10)–(5.11) between mode j's last knot and mode j+1's first."""
+        p, s = self.program, self.system
+        k = self.starts[j + 1] - 1
+        q0, v0, v1 = p.var("q", k), p.var("v", k), p.var("v", k + 1)
+        tag = f"{self.modes[j].name}->{self.modes[j + 1].name}"
+        p.add_constraint(f"jump:q:{tag}", p.var("q", k + 1) - q0, knots=0)
+        nxt = self.sets[j + 1]
+        imp = ca.mtimes(nxt.jacobian(q0).T, p.var(f"impulse:{j}")) if nxt.size else 0
+        p.add_constraint(f"jump:v:{tag}", ca.mtimes(s.sym.mass_matrix(q0), v1 - v0) - imp,
+                         knots=0)
+        cone = self._cone(p.var(f"impulse:{j}"), nxt)
+        if cone:
+            p.add_constraint(f"friction:impulse:{tag}", ca.vertcat(*cone), lower=0.0,
+                             upper=np.inf, knots=0)
+
+    def build(self) -> TrajectoryProgram:
+        """Add the transcription's constraint groups (once); returns the program."""
+        if not self._built:
+            for j in range(len(self.modes)):
+                self._add_mode(j)
+                if j + 1 < len(self.modes):
+                    self._add_jump(j)
+            self._built = True
+        return self.program
+
+    # ------------------------------------------------------------------ user API
+    def set_state(self, knot: int, q=None, v=None) -> None:
+        """Fix q and/or v at a knot (0: initial, −1: final, or a keyframe)."""
+        self._not_built("set_state")
+        for label, val, n in (("q", q, self.system.nq), ("v", v, self.system.nv)):
+            if val is not None:
+                arr = np.asarray(val, float).ravel()
+                if arr.size != n:
+                    raise DimensionError(f"{label} at knot {knot} must have {n} entries, "
+                                         f"got {arr.size}")
+                self.program.fix(label, arr, knot)
+
+    def set_initial_state(self, q=None, v=None) -> None:
+        self.set_state(0, q, v)
+
+    def set_final_state(self, q=None, v=None) -> None:
+        self.set_state(self.n_knots - 1, q, v)
+
+    def bound(self, block: str, lower=None, upper=None, knots=None) -> None:
+        self.program.set_bounds(block, lower, upper, knots)
+
+    def set_total_duration(self, lower: float, upper: float) -> None:
+        """lower ≤ Σ_j (N_j − 1) h_j ≤ upper."""
+        p = self.program
+        total = sum((m.knots - 1) * p.var(f"h:{j}") for j, m in enumerate(self.modes))
+        p.add_constraint("duration", total, lower=lower, upper=upper, knots=0)
+
+    def add_running_cost(self, name: str, term) -> None:
+        """∫ ℓ dt by the trapezoid rule over each mode: Σ_k w_k h_j ℓ(view_k) (5.4);
+        ``term(view)`` reads ``view.q``, ``view.v``, ``view.u``, ``view.vdot``."""
+        for j, m in enumerate(self.modes):
+            ks = self.knots(j)
+            ends = (ks[0], ks[-1])
+            self.program.add_cost(
+                f"{name}:{m.name}",
+                lambda view, j=j, ends=ends: (0.5 if view.knot in ends else 1.0)
+                * self.program.var(f"h:{j}") * term(view), knots=ks)
+
+    def add_final_cost(self, name: str, term) -> None:
+        self.program.add_cost(name, term, knots=self.n_knots - 1)
+
+    def add_periodicity(self, name: str = "periodic", *, q_map=None, v_map=None,
+                        q_rows=None, v_rows=None, first: int = 0, last: int = -1) -> None:
+        """q_last = S_q q_first, v_last = S_v v_first on the selected rows (a left/right
+        map for a half-gait; drop the forward coordinate from ``q_rows`` to let it move)."""
+        self.program.add_periodicity(f"{name}:q", "q", symmetry=q_map, rows=q_rows,
+                                     first=first, last=last)
+        self.program.add_periodicity(f"{name}:v", "v", symmetry=v_map, rows=v_rows,
+                                     first=first, last=last)
+
+    def offset(self, mode) -> ca.SX:
+        """The offsets c of ``mode``'s relative rows (e.g. the stance foot's x)."""
+        return self.program.var(f"offset:{self.mode_index(mode)}")
+
+    def seed(self, rng: np.random.Generator | None = None, *, q=None, noise: float = 0.0,
+             durations=None) -> None:
+        """The thesis's initial guess (5.5): a constant pose, white-noise inputs."""
+        p = self.program
+        p.set_guess("q", self.system.nominal_q if q is None else q)
+        if self.system.nu and noise:
+            rng = rng or np.random.default_rng(0)
+            p.set_guess("u", noise * rng.standard_normal((self.n_knots, self.system.nu)))
+        for j, m in enumerate(self.modes):
+            T = (durations[j] if durations is not None else np.mean(m.bounds()))
+            b = p.block(f"h:{j}")
+            b.guess[:] = np.clip(T / (m.knots - 1), b.lower, b.upper)
+
+    def _not_built(self, what: str) -> None:
+        if self._built:
+            raise ModelError(f"{what}: the transcription is built already (after solve); "
+                             f"build a new problem to change fixed states")
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, options=None):
+        """Build and solve; returns a :class:`~contactopt.trajopt.dircon_result.
+        DirconResult`. A failure raises SolveError carrying the result (the last iterate,
+        residuals by constraint group) unless ``raise_on_failure=False``."""
+        from .dircon_result import DirconResult
+
+        opts = dict(options.__dict__) if isinstance(options, SolverOptions) else \
+            dict(options or {})
+        raise_on_failure = opts.pop("raise_on_failure", True)
+        opts.setdefault("strategy", ExactPenalty(schedule=(0.0,)))
+        raw = solve_program(self.build(), SolverOptions.from_dict(
+            {**opts, "raise_on_failure": False}))
+        result = DirconResult.from_program(raw, self)
+        if not result.success and raise_on_failure:
+            raise SolveError(f"DIRCON solve of {self.system.name!r} over modes "
+                             f"{[m.name for m in self.modes]} failed: {raw.message}",
+                             status=raw.status, last_iterate=result, problem=self)
+        return result
+
+
+def _scatter(values: ca.SX, rows: list[int], size: int) -> ca.SX:
+    """A size-vector with ``values`` at ``rows`` and zeros elsewhere."""
+    out = ca.SX.zeros(size)
+    for i, r in enumerate(rows):
+        out[r] = values[i]
+    return out
