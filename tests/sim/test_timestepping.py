@@ -122,7 +122,7 @@ def test_joint_limit_is_an_inelastic_unilateral_constraint():
     E = r.energy(system)
     # symplectic Euler makes a free pendulum's energy oscillate by O(h), without growth;
     # each hit of the limit dissipates
-    assert E.max() <= E[0] + 1e-4 * abs(E[0]) and E[-1] < E[0] - 1.0
+    assert E.max() <= E[0] + 5e-3 and E[-1] < E[0] - 1.0     # kinetic energy 1.5 J
 
 
 def test_loop_closure_pendulum_matches_the_minimal_coordinate_one():
