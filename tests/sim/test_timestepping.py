@@ -121,8 +121,10 @@ def test_joint_limit_is_an_inelastic_unilateral_constraint():
     assert abs(r.v[k - 1, 0]) > 2.0 and abs(r.v[k + 2, 0]) < 0.05
     E = r.energy(system)
     # symplectic Euler makes a free pendulum's energy oscillate by O(h), without growth;
-    # each hit of the limit dissipates
-    assert E.max() <= E[0] + 5e-3 and E[-1] < E[0] - 1.0     # kinetic energy 1.5 J
+    # each hit of the limit dissipates all kinetic energy: left is the potential energy
+    # at the limit, −m g (l/2) cos 0.5 (it then swings between the limits' heights)
+    assert E.max() <= E[0] + 5e-3                       # kinetic energy at start: 1.5 J
+    assert abs(E[-1] + G * 0.5 * np.cos(0.5)) < 5e-3
 
 
 def test_loop_closure_pendulum_matches_the_minimal_coordinate_one():
