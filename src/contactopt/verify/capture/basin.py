@@ -1,0 +1,158 @@
+"""A certified N-step basin: the polynomial that describes it, its certificate, and the
+independent re-check (DESIGN.md: results are frozen, savable, checkable).
+
+An inner basin is {x : V_N(0, x / scale) < level} (7.3.1): every state in it is captured
+within N steps by the bang-bang policy of its switching surfaces S. An outer basin is
+{x : V_N(0, x / scale) ≥ 0, ‖x / scale‖ ≤ R} (7.3.2): no state outside it is N-step
+capturable (failed states are those leaving the ball X = B_R). The polynomials are over
+the normalized state (and ``t`` for N ≥ 1); ``scale`` maps physical states to it.
+
+A basin is *verified* only when its saved certificate passes
+:meth:`~contactopt.sos.certificate.SosResult.check` (Gram matrices PSD, identities hold)
+— the certificate is re-checked after loading, never trusted from the file.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import ModelError
+from ...sos import CheckOptions, Poly
+from ...sos.certificate import CertificateReport, SosResult
+from .model import TIME_VAR
+
+FORMAT = "contactopt.capture.basin/1"
+
+
+@dataclass(frozen=True)
+class Basin:
+    """One inner or outer approximation of the N-step viable-capture basin."""
+
+    kind: str                    # "inner" or "outer"
+    steps: int                   # N
+    model: str
+    states: tuple
+    scale: tuple
+    value: Poly                  # V_N over states (+ t when time-varying), normalized
+    level: float                 # inner: V < level; outer: V ≥ level (= 0)
+    radius: float                # the ball X = B_R of the normalized state
+    certificate: SosResult | None
+    report: CertificateReport | None
+    switching: tuple = ()        # inner: S_i over the same variables (u_i = sgn S_i)
+    degrees: dict = field(default_factory=dict)
+    solve_time_s: float = 0.0
+    message: str = ""
+    history: tuple = ()
+    slack: float = float("nan")  # inner: γ of the certifying program (must be < 0)
+
+    @property
+    def time_varying(self) -> bool:
+        return TIME_VAR in self.value.vars and self.value.degree_in(TIME_VAR) > 0
+
+    @property
+    def verified(self) -> bool:
+        strict = not np.isfinite(self.slack) or self.slack < 0.0
+        return self.report is not None and self.report.valid and strict
+
+    def at_start(self) -> Poly:
+        """V_N(0, z) over the states only."""
+        return _at_time(self.value, 0.0, self.states)
+
+    def at_time(self, t: float) -> Poly:
+        return _at_time(self.value, t, self.states)
+
+    def normalize(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        x = x.reshape(1, -1) if x.ndim == 1 else x
+        return x / np.asarray(self.scale)[None, :]
+
+    def contains(self, x) -> np.ndarray:
+        """Membership of physical states (rows of ``x``) at t = 0."""
+        z = self.normalize(x)
+        v = self.at_start().evaluate(z)
+        if self.kind == "inner":
+            return v < self.level
+        return (v >= self.level) & (np.sum(z * z, axis=1) <= self.radius ** 2)
+
+    def recheck(self, options: CheckOptions | None = None) -> CertificateReport:
+        """Re-run the certificate's independent check (3.25)–(3.26)."""
+        if self.certificate is None:
+            raise ModelError(f"{self.kind} {self.steps}-step basin of {self.model} has no "
+                             "certificate to check")
+        return self.certificate.check(options)
+
+    # ---- persistence -----------------------------------------------------------------
+    def save(self, path) -> Path:
+        """``path``.json (metadata), ``path``.npz (polynomials) and the certificate as
+        ``path``.cert.json/.npz. Returns the JSON path."""
+        path = Path(path).with_suffix(".json")
+        arrays = {}
+        polys = {"value": self.value, **{f"switching{i}": s for i, s in
+                                         enumerate(self.switching)}}
+        for key, p in polys.items():
+            arrays[key + ".exps"] = p.exps
+            arrays[key + ".const"] = p.const
+        meta = {"format": FORMAT, "kind": self.kind, "steps": self.steps, "model": self.model,
+                "states": list(self.states), "scale": list(self.scale), "level": self.level,
+                "radius": self.radius, "degrees": self.degrees,
+                "solve_time_s": self.solve_time_s, "message": self.message,
+                "slack": self.slack if np.isfinite(self.slack) else None,
+                "vars": {k: list(p.vars) for k, p in polys.items()},
+                "n_switching": len(self.switching), "verified": self.verified,
+                "history": [list(map(_plain, h)) for h in self.history]}
+        cert = None
+        if self.certificate is not None:
+            cert = self.certificate.save(path.with_name(path.stem + ".cert.json"))
+            meta["certificate"] = cert.name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(meta, indent=1) + "\n")
+        np.savez_compressed(path.with_suffix(".npz"), **arrays)
+        return path
+
+    @staticmethod
+    def load(path, options: CheckOptions | None = None) -> "Basin":
+        """Load a saved basin and re-check its certificate (never trusted from the file)."""
+        path = Path(path).with_suffix(".json")
+        try:
+            meta = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise ModelError(f"cannot read basin {path}: {err}") from err
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise ModelError(f"{path} is not a saved capture basin ({FORMAT!r} expected)")
+        with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        try:
+            def poly(key):
+                vars = tuple(str(v) for v in meta["vars"][key])
+                exps, const = arrays[key + ".exps"], arrays[key + ".const"]
+                if exps.ndim != 2 or exps.shape != (const.size, len(vars)):
+                    raise ModelError(f"{path}: polynomial {key!r} has inconsistent shapes")
+                return Poly(vars, exps, const)
+
+            value = poly("value")
+            switching = tuple(poly(f"switching{i}") for i in range(int(meta["n_switching"])))
+            cert = report = None
+            if meta.get("certificate"):
+                cert = SosResult.load(path.with_name(str(meta["certificate"])))
+                report = cert.check(options)
+            return Basin(str(meta["kind"]), int(meta["steps"]), str(meta["model"]),
+                         tuple(meta["states"]), tuple(float(s) for s in meta["scale"]), value,
+                         float(meta["level"]), float(meta["radius"]), cert, report, switching,
+                         dict(meta["degrees"]), float(meta["solve_time_s"]),
+                         str(meta["message"]), tuple(tuple(h) for h in meta["history"]),
+                         float("nan") if meta.get("slack") is None else float(meta["slack"]))
+        except (KeyError, TypeError, ValueError) as err:
+            raise ModelError(f"{path}: malformed basin ({err})") from err
+
+
+def _plain(v):
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def _at_time(p: Poly, t: float, states: tuple) -> Poly:
+    if TIME_VAR in p.vars:
+        p = p.subs({TIME_VAR: float(t)})
+    return p.with_vars(tuple(states))

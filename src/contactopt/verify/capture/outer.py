@@ -1,0 +1,153 @@
+"""Outer approximations of the N-step viable-capture basins (7.3.2), after Henrion and Korda.
+
+Failed states are those leaving X = B_R ∩ {ζ_i ≤ 0} (normalized state). Both programs are
+linear in (V, W, p, multipliers): no alternation.
+
+(O1), balancing. As printed, (O1) asks V̇ ≤ −Σ|∂V/∂x g_i| on X with V(0) > 0. For any
+system whose origin can be left and re-entered (every controllable one), a V that never
+increases along *any* trajectory is constant on the open set reachable from 0 and then
+constant everywhere (a polynomial), so the printed program only admits V ≡ const and
+its solutions are numerical artefacts. We therefore use the discounted form of Korda,
+Henrion and Jones (maximum controlled invariant set; the infinite-horizon member of the
+family (7.2)–(7.6)):
+
+    β V − ∂V/∂x f − 1ᵀp ≥ 0 on X,   p_i ± ∂V/∂x g_i ≥ 0 on X,
+    W ≥ 0 on X,   W − V − 1 ≥ 0 on X,   minimize ∫_{B_R} W.
+
+A state that can stay in X forever has V(x(t)) ≤ e^{βt} V(x₀) along its trajectory, so
+V(x₀) < 0 would drive the bounded V to −∞: {V ≥ 0} ⊇ the 0-step basin. β defaults to the
+largest unstable eigenvalue of the linearization (for the LIPM, β = ω makes
+V = r_foot² − (x + ẋ/ω)² feasible, i.e. the exact region representable).
+
+(O2), N steps. With V_{N−1}(0, ·) from the previous stage, on [0, T] × X:
+
+    −∂V/∂t − ∂V/∂x f − 1ᵀp ≥ 0,  p_i ± ∂V/∂x g_i ≥ 0,
+    V(T, x) ≥ 0 on H = {s ∈ [−1, 1], h(x, s, Λ) = 0, V_{N−1}(0, r(x, s, Λ)) ≥ 0}   (7.8)
+    W ≥ 0, W − V(0, x) − 1 ≥ 0 on X,  minimize ∫_{B_R} W.
+
+The N-step basin is the union of this set with the (N−1)-step basin (states that need no
+step); :mod:`.pipeline` reports unions.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import ModelError
+from ...sos import CheckOptions, SolveOptions, SosProgram
+from ...sos.options import _FromDict
+from .basin import Basin
+from .model import IMPULSE_VAR, STEP_VAR, TIME_VAR, CaptureModel
+from .terms import ball, lie, reset_composition, safe_set, time_interval
+
+
+@dataclass(frozen=True)
+class OuterOptions(_FromDict):
+    degree: int = 6                 # total degree of V and W (and p)
+    radius: float = 1.5             # R of X = B_R (normalized state)
+    discount: float | None = None   # β of (O1); None: largest unstable eigenvalue
+    time_degree: int | None = None  # degree of V in t for (O2); None: the total degree
+    solve: SolveOptions = SolveOptions(raise_on_failure=False)
+    check: CheckOptions = CheckOptions()
+
+
+def default_discount(model: CaptureModel) -> float:
+    """β = the largest real part among the linearization's eigenvalues (≥ 0.1)."""
+    A, _ = model.linearization()
+    return max(float(np.max(np.linalg.eigvals(A).real)), 0.1)
+
+
+def _domain(model: CaptureModel, over: tuple, radius: float) -> list:
+    return [ball(model.states, radius, over)] + safe_set(model, over)
+
+
+def balancing_outer(model: CaptureModel, options: OuterOptions = OuterOptions()) -> Basin:
+    """(O1) in the discounted form (module docstring) on the normalized ``model``."""
+    m = model.normalized()
+    xs, d = m.states, options.degree
+    beta = default_discount(m) if options.discount is None else float(options.discount)
+    t0 = time.perf_counter()
+    prog = SosProgram(f"{m.name}.outer0")
+    V = prog.new_free_poly(xs, d, name="V")
+    W = prog.new_free_poly(xs, d, name="W")
+    X = _domain(m, xs, options.radius)
+    terms = []
+    for i, col in enumerate(m.g):
+        Vg = lie(V, col, xs)
+        p = prog.new_free_poly(xs, max(Vg.degree, 0), name=f"p{i}")
+        prog.add_nonnegative_on(p - Vg, ineqs=X, name=f"p{i}_pos")
+        prog.add_nonnegative_on(p + Vg, ineqs=X, name=f"p{i}_neg")
+        terms.append(p)
+    decrease = beta * V - lie(V, m.f, xs)
+    for p in terms:
+        decrease = decrease - p
+    prog.add_nonnegative_on(decrease, ineqs=X, name="discounted_decrease")
+    prog.add_nonnegative_on(W, ineqs=X, name="W_nonneg")
+    prog.add_nonnegative_on(W - V - 1.0, ineqs=X, name="W_above_V")
+    prog.minimize(W.integrate_ball(options.radius))
+    result = prog.solve(options.solve)
+    return _finish(m, model, 0, result, V, options, time.perf_counter() - t0,
+                   {"V": d, "W": d, "discount": beta})
+
+
+def stepping_outer(model: CaptureModel, previous: Basin,
+                   options: OuterOptions = OuterOptions()) -> Basin:
+    """(O2): the outer approximation of the states that step at T into ``previous``."""
+    if previous.kind != "outer":
+        raise ModelError(f"(O2) chains outer approximations; got a {previous.kind} basin")
+    m = model.normalized()
+    xs, d = m.states, options.degree
+    tx = xs + (TIME_VAR,)
+    t0 = time.perf_counter()
+    prog = SosProgram(f"{m.name}.outer{previous.steps + 1}")
+    td = d if options.time_degree is None else options.time_degree
+    from .terms import tv_basis
+
+    V = prog.new_free_poly(tx, d, basis=_total_capped(tv_basis(len(xs), d, td), d), name="V")
+    W = prog.new_free_poly(xs, d, name="W")
+    X = _domain(m, tx, options.radius) + [time_interval(m.period, tx)]
+    terms = []
+    for i, col in enumerate(m.g):
+        Vg = lie(V, col, xs)
+        p = prog.new_free_poly(tx, max(Vg.degree, 0), name=f"p{i}")
+        prog.add_nonnegative_on(p - Vg, ineqs=X, name=f"p{i}_pos")
+        prog.add_nonnegative_on(p + Vg, ineqs=X, name=f"p{i}_neg")
+        terms.append(p)
+    decrease = -V.diff(TIME_VAR) - lie(V, m.f, xs)
+    for p in terms:
+        decrease = decrease - p
+    prog.add_nonnegative_on(decrease, ineqs=X, name="decrease")
+    # goal linkage (7.8): V(T, x) ≥ 0 wherever a step lands in the (N−1)-step outer set
+    goal = reset_composition(previous.at_start(), m)
+    hv = goal.vars
+    VT = V.subs({TIME_VAR: m.period}).with_vars(xs).with_vars(hv)
+    s = [v for v in hv if v == STEP_VAR]
+    ineqs = [goal, ball(xs, options.radius, hv)] + safe_set(m, hv)
+    if s:
+        ineqs.append(ball((STEP_VAR,), 1.0, hv))
+    eqs = [m.impulse.with_vars(hv)] if m.impulse is not None and IMPULSE_VAR in hv else []
+    prog.add_nonnegative_on(VT, ineqs=ineqs, eqs=eqs, name="step_linkage")
+    V0 = V.subs({TIME_VAR: 0.0}).with_vars(xs)
+    Xs = _domain(m, xs, options.radius)
+    prog.add_nonnegative_on(W, ineqs=Xs, name="W_nonneg")
+    prog.add_nonnegative_on(W - V0 - 1.0, ineqs=Xs, name="W_above_V")
+    prog.minimize(W.integrate_ball(options.radius))
+    result = prog.solve(options.solve)
+    return _finish(m, model, previous.steps + 1, result, V, options,
+                   time.perf_counter() - t0, {"V": d, "W": d, "V_time": td})
+
+
+def _total_capped(basis: np.ndarray, d: int) -> np.ndarray:
+    return basis[basis.sum(axis=1) <= d]
+
+
+def _finish(m, model, steps, result, V, options, elapsed, degrees) -> Basin:
+    report = result.check(options.check)
+    value = result.value(V)
+    msg = f"{result.status.value}; certificate {'valid' if report.valid else 'INVALID'}"
+    if not report.valid:
+        msg += ": " + report.summary()
+    return Basin("outer", steps, m.name, m.states, model.scale, value, 0.0, options.radius,
+                 result, report, (), degrees, elapsed, msg)
