@@ -1,0 +1,58 @@
+"""Event-driven simulation: exact event times, modes, impact laws, energy."""
+import numpy as np
+import pytest
+
+from contactopt.errors import ModelError
+from contactopt.robots import ball
+from contactopt.sim.hybrid import HybridSimulator, Mode, simulate_hybrid
+from contactopt.sim.impact import InelasticLaw, LCPLaw, RouthLaw
+
+from sim_systems import cube_3d, planar_block
+
+G = 9.81
+
+
+def test_sliding_block_sticks_at_the_exact_time(block):
+    mu, v0 = 0.5, 2.0
+    sim = HybridSimulator(block)
+    assert sim.find_mode(np.array([0, 0.1, 0]), np.array([v0, 0, 0]), np.zeros(0)) == \
+        Mode(closed=(0, 1), slide=(1, 1))
+    r = sim.simulate([0, 0.1, 0], [v0, 0, 0], 0.6)
+    stick = [e for e in r.events if e["kind"] == "stick"]
+    assert len(stick) == 1
+    assert abs(stick[0]["t"] - v0 / (mu * G)) < 1e-9
+    k = int(np.argmin(np.abs(r.t - stick[0]["t"])))
+    assert abs(r.q[k, 0] - v0 ** 2 / (2 * mu * G)) < 1e-9
+    assert np.abs(r.v[-1]).max() < 1e-9 and np.abs(r.q[:, 2]).max() < 1e-12
+
+
+@pytest.mark.parametrize("law", [InelasticLaw(), RouthLaw(), LCPLaw()])
+def test_dropped_ball_impacts_at_the_exact_time_and_rests(law):
+    system = ball()
+    r = simulate_hybrid(system, system.nominal_q, [0.3, 0.0], 1.0, law=law)
+    impact = r.events[0]
+    assert impact["kind"] == "impact"
+    assert abs(impact["t"] - np.sqrt(2 / G)) < 1e-9
+    assert min(system.phi(q)[0] for q in r.q) > -1e-9
+    assert abs(r.v[-1, 1]) < 1e-9
+    assert abs(r.v[-1, 0]) < 1e-9
+    if isinstance(law, InelasticLaw):   # a frictionless impact keeps v_x; it then slides
+        stick = [e["t"] for e in r.events if e["kind"] == "stick"]
+        assert stick == [pytest.approx(impact["t"] + 0.3 / (0.5 * G), abs=1e-9)]
+    else:                               # the frictional impulse μ Λ_N stops it at once
+        assert len(r.events) == 1
+
+
+def test_energy_is_conserved_between_events_and_lost_at_impacts():
+    system = planar_block(mu=0.8)
+    q0, v0 = np.array([0, 0.4, 0.3]), np.array([0.5, 0.0, 4.0])
+    r = simulate_hybrid(system, q0, v0, 0.8, output_dt=1e-3)
+    E = r.energy(system)
+    assert np.diff(E).max() <= 1e-7
+    assert any(e["kind"] == "impact" for e in r.events)
+    assert min(system.phi(q).min() for q in r.q) > -1e-7
+
+
+def test_3d_models_are_refused_with_advice():
+    with pytest.raises(ModelError, match="time stepping"):
+        HybridSimulator(cube_3d())
