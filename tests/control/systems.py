@@ -59,3 +59,20 @@ def pendulum_swing(t, theta0=1.0, torque=lambda t: 0.5 * np.sin(3 * t)):
 
     sol = solve_ivp(f, (t[0], t[-1]), [theta0, 0.0], t_eval=t, rtol=1e-11, atol=1e-12)
     return sol.y[0], sol.y[1], np.array([torque(x) for x in t])
+
+
+def biped_double_support(system, hip=0.25, knee=0.3):
+    """The five-link biped standing on both feet: hips ±hip, knees bent, torso upright;
+    torso height and right hip solved so that both feet touch the ground."""
+    n = system.q_names
+    q = system.nominal_q.copy()
+    q[n.index("torso_pitch")] = 0.0
+    q[n.index("left_hip")], q[n.index("right_hip")] = -hip, hip
+    q[n.index("left_knee")], q[n.index("right_knee")] = knee, knee
+    free = [n.index("torso_z"), n.index("right_hip")]
+    for _ in range(30):
+        r = system.phi(q)[:2]
+        if np.abs(r).max() < 1e-13:
+            break
+        q[free] -= np.linalg.solve(system.J_n(q)[:2][:, free], r)
+    return q

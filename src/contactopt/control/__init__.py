@@ -8,14 +8,26 @@
   constrained Riccati sweep (5.17).
 - :mod:`~contactopt.control.design` — :func:`design_lqr`: per-mode constrained LQR and the
   jump Riccati equation through impacts.
+- :mod:`~contactopt.control.qp` — :class:`QPController`, the QP feedback controller (5.19)
+  on DAQP (default) or OSQP (:mod:`~contactopt.control.qp_solvers`).
+- :mod:`~contactopt.control.closed_loop` — :func:`run_closed_loop` in the time-stepping
+  simulator; :class:`ClosedLoopResult`; cost of transport.
+- :mod:`~contactopt.control.equilibrium` — static nominals (standing still in contact).
 """
+from .closed_loop import (ClosedLoopResult, SampledController, absolute_work,
+                          cost_of_transport, run_closed_loop)
 from .design import TrackingLQR, design_lqr, state_weight, weight_matrix
 from .linearize import ActiveSet, ConstrainedDynamics, Linearization, independent_rows
+from .equilibrium import static_equilibrium, static_nominal
 from .nominal import Nominal, Segment
+from .qp import Fallback, QPController, QPOptions, QPStats
 from .riccati import (constrained_riccati, gains, manifold_residual, nullspace_basis,
                       nullspace_flow, riccati_sweep)
 
-__all__ = ["ActiveSet", "ConstrainedDynamics", "Linearization", "Nominal", "Segment",
-           "TrackingLQR", "constrained_riccati", "design_lqr", "gains", "independent_rows",
-           "manifold_residual", "nullspace_basis", "nullspace_flow", "riccati_sweep",
-           "state_weight", "weight_matrix"]
+__all__ = ["ActiveSet", "ClosedLoopResult", "ConstrainedDynamics", "Fallback",
+           "Linearization", "Nominal", "QPController", "QPOptions", "QPStats",
+           "SampledController", "Segment", "TrackingLQR", "absolute_work",
+           "constrained_riccati", "cost_of_transport", "design_lqr", "gains",
+           "independent_rows", "manifold_residual", "nullspace_basis", "nullspace_flow",
+           "riccati_sweep", "run_closed_loop", "state_weight", "static_equilibrium",
+           "static_nominal", "weight_matrix"]

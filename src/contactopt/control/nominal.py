@@ -47,8 +47,8 @@ class Nominal:
     @classmethod
     def build(cls, t, q, v, u, active=None, *, lam=None, impact_times=(),
               system: str = "") -> "Nominal":
-        """Validate and normalize (see the module docstring). ``active`` is one set for
-        every sample or a sequence of N sets (names, see ActiveSet). ``impact_times``, if
+        """Validate and normalize (see the module docstring). ``active`` is one set of
+        names for every sample (a sequence of strings) or N sets (see ActiveSet). ``impact_times``, if
         given, must each be a duplicated knot of the result."""
         t = np.asarray(t, float).reshape(-1)
         N = len(t)
@@ -64,9 +64,8 @@ class Nominal:
             raise DimensionError("nominal sample times must be nondecreasing")
         if active is None:
             active = [()] * N
-        elif isinstance(active, (str, ActiveSet)) or (
-                len(active) and isinstance(next(iter(active)), str) and len(active) != N):
-            active = [active] * N
+        elif isinstance(active, (str, ActiveSet)) or all(isinstance(a, str) for a in active):
+            active = [active] * N               # one set of names for every sample
         if len(active) != N:
             raise DimensionError(f"active must be one set or {N} sets, got {len(active)}")
         sets = [ActiveSet.of(a) for a in active]

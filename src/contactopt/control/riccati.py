@@ -5,7 +5,8 @@ produces the samples from a ContactSystem and a nominal trajectory.
 
 - :func:`riccati_sweep` integrates the Riccati differential equation of (5.12),
   ``−Ṡ = Q + AᵀS + SA − S B R⁻¹ Bᵀ S``, backward with classical RK4 on the sample grid
-  (A, B, Q linearly interpolated between samples, optional sub-steps).
+  (A, B, Q linearly interpolated between samples; sub-steps chosen from the
+  stiffness ‖A − B R⁻¹BᵀS‖ of each interval).
 - :func:`nullspace_flow` integrates the ODE (5.16) for the orthonormal null-space basis
   P(t) of F(t): the solution with ṖPᵀ = 0 (no rotation inside the null space) is
   ``Ṗ = −P Ḟᵀ (F Fᵀ)⁻¹ F``; the regularization
@@ -19,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from ..errors import DimensionError
+from ..errors import DimensionError, SolveError
 
 
 def _stack(value, n_samples: int, shape, name: str) -> np.ndarray:
@@ -59,11 +60,16 @@ def riccati_sweep(t, A, B, Q, R, S_final, *, substeps: int = 1) -> np.ndarray:
         if h_total < 0:
             raise DimensionError(f"sample times must be nondecreasing (t[{k}] > t[{k + 1}])")
         Sk = S[k + 1]
-        h = h_total / substeps
-        for j in range(substeps):
-            s1 = 1.0 - j / substeps              # interpolation weight on sample k + 1
-            s2 = 1.0 - (j + 0.5) / substeps
-            s3 = 1.0 - (j + 1.0) / substeps
+        # sub-steps: at least ``substeps``, and enough that h·‖A − B R⁻¹BᵀS‖ ≤ 1 (RK4 is
+        # stable to about 2.8): the Riccati equation of stiff weights is stiff
+        a_cl = A[k + 1] - B[k + 1] @ Rinv @ (B[k + 1].T @ Sk) if B.shape[-1] else A[k + 1]
+        stiff = max(np.abs(a_cl).sum(axis=1).max(), np.abs(A[k]).sum(axis=1).max())
+        n_sub = max(substeps, int(np.ceil(h_total * stiff)))
+        h = h_total / n_sub
+        for j in range(n_sub):
+            s1 = 1.0 - j / n_sub              # interpolation weight on sample k + 1
+            s2 = 1.0 - (j + 0.5) / n_sub
+            s3 = 1.0 - (j + 1.0) / n_sub
             mats = [(w * A[k + 1] + (1 - w) * A[k], w * B[k + 1] + (1 - w) * B[k],
                      w * Q[k + 1] + (1 - w) * Q[k]) for w in (s1, s2, s3)]
             k1 = rhs(Sk, *mats[0])
@@ -72,6 +78,10 @@ def riccati_sweep(t, A, B, Q, R, S_final, *, substeps: int = 1) -> np.ndarray:
             k4 = rhs(Sk + h * k3, *mats[2])
             Sk = Sk + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
             Sk = 0.5 * (Sk + Sk.T)
+        if not np.all(np.isfinite(Sk)):
+            raise SolveError(f"the Riccati sweep diverged between t = {t[k]:.6g} and "
+                             f"{t[k + 1]:.6g} s; raise substeps or refine the samples",
+                             status="diverged", last_iterate=S[k + 1:].copy())
         S[k] = Sk
     return S
 

@@ -1,0 +1,252 @@
+"""The QP feedback controller (5.19): LQR cost-to-go, whole-body dynamics, contact.
+
+At each control step, with x̃ = x − x₀(t), ũ = u − u₀(t) and S(t) from the LQR, the
+controller solves over z = (u, β, λ_eq)
+
+    minimize    ũᵀ R ũ + 2 x̃ᵀ S ẋ̃ + ε‖β‖² + ε‖λ_eq‖²
+    subject to  H v̇ + C = B u + Σ_c W_cᵀ β_c + J_eqᵀ λ_eq     (manipulator equations)
+                J_c v̇ + J̇_c v = 0        for every contact c in the QP, loop closures
+                u_min ≤ u ≤ u_max,   β ≥ 0,
+
+with ẋ̃ = (ṽ, v̇ − v̇₀). The v̇ of the manipulator equations is eliminated (v̇ is affine in
+z), so the derivative of the cost-to-go x̃ᵀSx̃ is taken along the true constrained
+dynamics; without active inequalities, the solution is the LQR input u₀ − K x̃ whenever
+the QP's contact set is the planned one (5.3's claim; exactly when q = q₀, to second
+order in x̃ otherwise). Friction: λ_c = Σ_i β_ci w_ci over the generators
+w = n ± μ t (planar) or n + μ d_i (3D, d directions) of a polyhedral cone; joint limits
+and ``"name/normal"`` constraints have one frictionless generator.
+
+The contact set is chosen at every step: every planned contact whose gap is below
+``planned_gap``, and every other unilateral constraint in contact (gap ≤
+``contact_gap``) where the nominal is clear of it (nominal gap > ``plan_margin``) — an
+unplanned contact the controller may push on. A failed QP never stops the loop: the
+controller logs it and returns the fallback action (the saturated LQR input by default).
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from ..errors import DimensionError, check_vector
+from ..model import ContactSystem, friction_basis_2d
+from .design import TrackingLQR
+from .linearize import independent_rows
+from .qp_solvers import QPSolution, make_backend
+
+log = logging.getLogger("contactopt.control")
+
+
+class Fallback(Enum):
+    LQR = "lqr"        # u₀ − K x̃, saturated
+    NOMINAL = "nominal"  # u₀
+    LAST = "last"      # the last successful QP input
+
+
+@dataclass(frozen=True)
+class QPOptions:
+    """Options of :class:`QPController`; unknown keys are refused.
+
+    solver : "daqp" (default) or "osqp"
+    friction_directions : d of the polyhedral cone in 3D (planar: 2 generators)
+    force_regularization : ε on β and λ_eq (makes the Hessian positive definite)
+    planned_gap : a planned contact enters the QP only when its gap is below this (m)
+    contact_gap : a contact counts as made at gaps below this (m)
+    plan_margin : an unplanned contact enters when the nominal's gap exceeds this (m)
+    slack_weight : weight of the contact-acceleration slacks of the relaxed QP that is
+        tried when the exact one fails (infeasible: no sticking forces exist); None skips
+    fallback : the action when both fail (Fallback)
+    """
+
+    solver: str = "daqp"
+    friction_directions: int = 4
+    force_regularization: float = 1e-8
+    planned_gap: float = 0.02
+    contact_gap: float = 1e-3
+    plan_margin: float = 5e-3
+    slack_weight: float | None = 1e4
+    fallback: Fallback = Fallback.LQR
+    solver_settings: dict = field(default_factory=dict)
+
+
+@dataclass
+class QPStats:
+    """Per-call records of a controller (a workspace, not a result)."""
+
+    t: list = field(default_factory=list)
+    solve_time: list = field(default_factory=list)
+    total_time: list = field(default_factory=list)
+    iterations: list = field(default_factory=list)
+    n_contacts: list = field(default_factory=list)
+    unplanned: list = field(default_factory=list)
+    failed: list = field(default_factory=list)
+    relaxed: list = field(default_factory=list)
+    messages: list = field(default_factory=list)
+
+    def arrays(self) -> dict:
+        return {f"qp_{k}": np.asarray(getattr(self, k), float)
+                for k in ("t", "solve_time", "total_time", "iterations", "n_contacts",
+                          "unplanned", "failed", "relaxed")}
+
+
+class QPController:
+    """u = π(t, q, v) by the QP (5.19) around ``lqr``'s nominal; call it like a function."""
+
+    def __init__(self, system: ContactSystem, lqr: TrackingLQR,
+                 options: QPOptions | None = None, **changes):
+        self.system = system
+        self.lqr = lqr
+        self.options = options or QPOptions(**changes)
+        self.backend = make_backend(self.options.solver, **self.options.solver_settings)
+        self._relaxed_backend = make_backend(self.options.solver,
+                                             **self.options.solver_settings)
+        self.stats = QPStats()
+        self._B = np.asarray(system.B, float).reshape(system.nv, system.nu)
+        lim = np.asarray(system.effort_limits, float).reshape(-1)
+        self._umax = np.where(np.isfinite(lim), lim, np.inf) if lim.size else np.zeros(0)
+        self._last_u = None
+        n = system.nv
+        if lqr.S.shape[-1] != 2 * n:
+            raise DimensionError(f"the LQR has a state of size {lqr.S.shape[-1]}, model "
+                                 f"{system.name!r} needs 2·nv = {2 * n}")
+        self._D = (np.array([[1.0], [-1.0]]) if system.planar
+                   else friction_basis_2d(self.options.friction_directions).T)
+
+    # ------------------------------------------------------------------ contact set
+    def contact_set(self, t: float, q, phi) -> tuple[list, int]:
+        """(contacts in the QP as (info, sticking), number of unplanned ones)."""
+        o, nom = self.options, self.lqr.nominal
+        active = nom.active_at(t)
+        planned_names = active.contact_names()
+        q0 = nom.sample(t)[0]
+        phi0 = None
+        chosen, unplanned = [], 0
+        for c in self.system.contacts:
+            if c.name in planned_names:
+                if phi[c.index] <= o.planned_gap:
+                    sticking = (c.name in active.names) and c.mu > 0 and bool(c.tangent_rows)
+                    chosen.append((c, sticking))
+                continue
+            if phi[c.index] > o.contact_gap:
+                continue
+            if phi0 is None:
+                phi0 = self.system.phi(q0)
+            if phi0[c.index] > o.plan_margin:
+                chosen.append((c, c.mu > 0 and bool(c.tangent_rows)))
+                unplanned += 1
+        return chosen, unplanned
+
+    # ------------------------------------------------------------------ the QP
+    def build(self, t: float, q, v):
+        """The QP data (H, f, A, b, lb, ub) at (t, q, v), and what it needs afterwards."""
+        s, o, n, nu = self.system, self.options, self.system.nv, self.system.nu
+        _, _, x0, u0, S, K = self.lqr.at(t)
+        xt = np.concatenate([q, v]) - x0
+        H, C, phi, Jn, Jt = s.contact_terms(q, v)
+        contacts, unplanned = self.contact_set(t, q, phi)
+        jn_v, jt_v = s.Jdot_v(q, v) if contacts else (None, None)
+        gens, rows, rhs = [], [], []
+        for c, sticking in contacts:
+            n_row = Jn[c.index]
+            if sticking:
+                Jc = Jt[list(c.tangent_rows)]
+                gens.extend(n_row + c.mu * (d @ Jc) for d in self._D)
+                rows.extend([n_row, *Jc])
+                rhs.extend([-jn_v[c.index], *(-jt_v[list(c.tangent_rows)])])
+            else:
+                gens.append(n_row)
+                rows.append(n_row)
+                rhs.append(-jn_v[c.index])
+        n_eq = s.n_bilateral
+        Jeq = s.bilateral_J(q) if n_eq else np.zeros((0, n))
+        if n_eq:
+            rows.extend(Jeq)
+            rhs.extend(-s.bilateral_Jdot_v(q, v))
+        G = np.array(gens).reshape(-1, n).T
+        nb = G.shape[1]
+        cols = np.hstack([self._B, G, Jeq.T])
+        HiM = np.linalg.solve(H, np.hstack([cols, C[:, None]]))
+        M, m0 = HiM[:, :-1], -HiM[:, -1]
+        Ja = np.array(rows).reshape(-1, n)
+        keep = independent_rows(Ja) if len(Ja) else np.zeros(0, int)
+        A = Ja[keep] @ M
+        b = np.asarray(rhs, float).reshape(-1)[keep] - Ja[keep] @ m0
+        nz = nu + nb + n_eq
+        eps = o.force_regularization
+        R = self.lqr.R
+        Hq = np.zeros((nz, nz))
+        Hq[:nu, :nu] = 2 * R
+        Hq[nu:, nu:] = 2 * eps * np.eye(nb + n_eq)
+        Sx = (S @ xt)[n:]
+        f = 2 * M.T @ Sx
+        f[:nu] -= 2 * R @ u0
+        lb = np.concatenate([-self._umax, np.zeros(nb), np.full(n_eq, -np.inf)])
+        ub = np.concatenate([self._umax, np.full(nb, np.inf), np.full(n_eq, np.inf)])
+        ctx = dict(u0=u0, K=K, xt=xt, n_contacts=len(contacts),
+                   unplanned=unplanned, M=M, m0=m0, nb=nb)
+        return (Hq, f, A, b, lb, ub), ctx
+
+    def __call__(self, t: float, q, v) -> np.ndarray:
+        s = self.system
+        q, v = check_vector("q", q, s.nq), check_vector("v", v, s.nv)
+        start = time.perf_counter()
+        data, ctx = self.build(t, q, v)
+        sol = self.backend.solve(*data)
+        nu, msg, relaxed = s.nu, "", False
+        if not sol.success and self.options.slack_weight is not None:
+            relaxed = True
+            first = sol
+            sol = self._relaxed_backend.solve(*self.relax(*data))
+            sol = QPSolution(sol.z, sol.success, sol.status, sol.iterations,
+                             sol.solve_time + first.solve_time)
+            msg = f"t = {t:.4f} s: exact QP failed ({first.status}); relaxed QP used"
+        if sol.success:
+            u = sol.z[:nu].copy()
+            self._last_u = u
+        else:
+            u = self._fallback(ctx)
+            msg = (f"t = {t:.4f} s: QP failed ({sol.status}); fallback "
+                   f"{self.options.fallback.value}")
+        if msg:
+            log.warning(msg)
+        st = self.stats
+        st.t.append(t)
+        st.solve_time.append(sol.solve_time)
+        st.total_time.append(time.perf_counter() - start)
+        st.iterations.append(sol.iterations)
+        st.n_contacts.append(ctx["n_contacts"])
+        st.unplanned.append(ctx["unplanned"])
+        st.failed.append(not sol.success)
+        st.relaxed.append(relaxed)
+        if msg:
+            st.messages.append(msg)
+        return u
+
+    def relax(self, H, f, A, b, lb, ub):
+        """The QP with slacks s on the contact rows: A z + s = b, cost + w‖s‖²."""
+        me, nz = A.shape[0], len(f)
+        w = self.options.slack_weight
+        H2 = np.zeros((nz + me, nz + me))
+        H2[:nz, :nz] = H
+        H2[nz:, nz:] = 2 * w * np.eye(me)
+        return (H2, np.concatenate([f, np.zeros(me)]), np.hstack([A, np.eye(me)]), b,
+                np.concatenate([lb, np.full(me, -np.inf)]),
+                np.concatenate([ub, np.full(me, np.inf)]))
+
+    def _fallback(self, ctx) -> np.ndarray:
+        mode = self.options.fallback
+        if mode is Fallback.LAST and self._last_u is not None:
+            return self._last_u.copy()
+        u = ctx["u0"] if mode is Fallback.NOMINAL else ctx["u0"] - ctx["K"] @ ctx["xt"]
+        return np.clip(u, -self._umax, self._umax)
+
+    def reset(self) -> None:
+        """Forget the statistics and the warm start."""
+        self.stats = QPStats()
+        self.backend = make_backend(self.options.solver, **self.options.solver_settings)
+        self._relaxed_backend = make_backend(self.options.solver,
+                                             **self.options.solver_settings)
+        self._last_u = None
