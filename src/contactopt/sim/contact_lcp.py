@@ -145,6 +145,7 @@ class StepFunction:
         n, nc = L.n, L.nc
         self._cuts = np.cumsum([n * n, n, nv, nv * nc])
         self._slices = self._input_slices()
+        self._nu = system.nu
 
     def _input_slices(self):
         s = self.system
@@ -156,7 +157,7 @@ class StepFunction:
         """The input vector x (a reused buffer)."""
         x, sl = self._x, self._slices
         x[sl[0]], x[sl[1]], x[sl[2]] = q_bar, q, v
-        if self.system.nu:
+        if self._nu:
             x[sl[3]] = u
         x[sl[4]], x[sl[5]] = h, phi_weight
         x[sl[6]] = 0.0 if p is None else p

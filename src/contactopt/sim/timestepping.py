@@ -106,6 +106,9 @@ class TimeStepper:
         self._lemke = Lemke(accept=self.options.lcp_accept, max_iter=self._max_iter)
         self._mu = system.mu
         self._effort = np.asarray(system.effort_limits, float)
+        self._quaternion = system.has_quaternion
+        self._u_shape = (system.nu,)
+        self._clip = self.options.saturate and bool(np.isfinite(self._effort).any())
 
     @property
     def backend(self) -> str:
@@ -148,15 +151,16 @@ class TimeStepper:
         return StepOutcome(self._advance(q, v_next), v_next, z, iters, fell_back)
 
     def _advance(self, q, v_next):
-        s = self.system
-        if s.has_quaternion:
-            return s.integrate(q, v_next, self.options.h)
+        if self._quaternion:
+            return self.system.integrate(q, v_next, self.options.h)
         return q + self.options.h * v_next
 
     def _control(self, controller, t, q, v):
-        u = check_vector("controller output u", controller(t, q, v), self.system.nu)
-        if self.options.saturate and u.size:
-            u = np.clip(u, -self._effort, self._effort)
+        u = np.asarray(controller(t, q, v), dtype=float)
+        if u.shape != self._u_shape:
+            u = check_vector("controller output u", u, self.system.nu)
+        if self._clip:
+            u = np.minimum(np.maximum(u, -self._effort), self._effort)
         return u
 
     def simulate(self, q0, v0, duration: float, *, controller: Controller | None = None,
@@ -192,7 +196,7 @@ class TimeStepper:
                                  problem=err.problem) from err
             U[k], Z[k], iters[k], fb[k] = u, out.z, out.iterations, out.fallback
             Q[k + 1], V[k + 1] = out.q, out.v
-            if not np.all(np.isfinite(out.v)):
+            if not np.isfinite(out.v.sum()):
                 partial = self._result(t[:k + 2], Q[:k + 2], V[:k + 2], U[:k + 1],
                                        Z[:k + 1], iters[:k + 1], fb[:k + 1],
                                        SimStatus.FAILED, "non-finite velocity")
