@@ -56,3 +56,21 @@ def test_energy_is_conserved_between_events_and_lost_at_impacts():
 def test_3d_models_are_refused_with_advice():
     with pytest.raises(ModelError, match="time stepping"):
         HybridSimulator(cube_3d())
+
+
+def test_loop_closures_and_joint_limits_in_hybrid_simulation():
+    from contactopt.robots import PendulumParams, pendulum_maximal, pendulum_state
+
+    from sim_systems import limited_pendulum
+
+    p = PendulumParams()
+    closed = pendulum_maximal(p)
+    r = simulate_hybrid(closed, pendulum_state(p, p.initial_angle), np.zeros(3), 1.5)
+    assert np.ptp(r.energy(closed)) < 1e-7
+    assert np.abs([closed.bilateral_phi(q) for q in r.q]).max() < 1e-8
+    limited = limited_pendulum(-0.5, 0.5)
+    r = simulate_hybrid(limited, [0.0], [3.0], 0.5)
+    assert [(e["kind"], e["contact"]) for e in r.events] == [("impact", "limit:pivot:upper")]
+    assert r.q.max() <= 0.5 + 1e-9
+    # the limit is frictionless and inelastic: all kinetic energy is lost at the stop
+    assert r.energy(limited)[-1] == pytest.approx(-G * 0.5 * np.cos(0.5), abs=1e-7)

@@ -1,4 +1,6 @@
-"""Event-driven (hybrid) simulation of a planar ContactSystem with a given impact law.
+"""Event-driven (hybrid) simulation of a ContactSystem with a given impact law.
+
+Friction is planar (one tangent row per contact); 3D frictional contacts are refused.
 
 Between events the system flows in a fixed contact mode: each closed contact either
 sticks (J_N v̇ + J̇_N v = 0 and J_T v̇ + J̇_T v = 0) or slides (J_N v̇ + J̇_N v = 0 with
@@ -61,9 +63,11 @@ class HybridSimulator:
 
     def __init__(self, system: ContactSystem, law: ImpactLaw | None = None,
                  options: HybridOptions | None = None, **changes):
-        if not system.planar:
-            raise ModelError("hybrid simulation supports planar models (sliding in 3D "
-                             "needs a nonlinear friction law); use time stepping for 3D")
+        spatial = [c.name for c in system.contacts if len(c.tangent_rows) > 1 and c.mu > 0]
+        if spatial:
+            raise ModelError("hybrid simulation supports planar friction (sliding in 3D "
+                             "needs a nonlinear friction law); contacts "
+                             f"{', '.join(spatial)} have 3D friction: use time stepping")
         self.system = system
         self.law = law or RouthLaw()
         base = options or HybridOptions()

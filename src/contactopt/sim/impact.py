@@ -81,9 +81,12 @@ def _inverse_inertia(system: ContactSystem, q) -> np.ndarray:
 
 def _contact_space(system, q, idx):
     """J (2k × nv) = [J_N rows; J_T rows (zero for joint limits)] and μ (k)."""
-    if not system.planar:
-        raise ModelError("Routh's method is defined here for planar contacts; for a 3D "
-                         "model use lcp_impact (polyhedral friction)")
+    spatial = [system.contacts[i].name for i in idx
+               if len(system.contacts[i].tangent_rows) > 1 and system.contacts[i].mu > 0]
+    if spatial:
+        raise ModelError(f"Routh's method is defined here for planar contacts; contacts "
+                         f"{', '.join(spatial)} have 3D friction: use lcp_impact "
+                         "(polyhedral friction)")
     Jn, Jt = system.J_n(q), system.J_t(q)
     T = np.zeros((len(idx), system.nv))
     for r, i in enumerate(idx):
