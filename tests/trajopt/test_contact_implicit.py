@@ -8,8 +8,8 @@ import pytest
 from contactopt.errors import DimensionError, ModelError, SolveError
 from contactopt.trajopt import (ContactImplicitProblem, ContactImplicitResult, ExactPenalty,
                                 FischerBurmeister, Relaxation)
-from trajopt_oracles import dropped_ball, pushed_block_optimum
-from trajopt_systems import point_mass, rotor, rotor_into_limit
+from .trajopt_oracles import dropped_ball, pushed_block_optimum
+from .trajopt_systems import point_mass, rotor, rotor_into_limit
 
 
 def pushed_block(N=40, mu=0.5, planar=True):
