@@ -62,17 +62,11 @@ def pendulum_swing(t, theta0=1.0, torque=lambda t: 0.5 * np.sin(3 * t)):
 
 
 def biped_double_support(system, hip=0.25, knee=0.3):
-    """The five-link biped standing on both feet: hips ±hip, knees bent, torso upright;
-    torso height and right hip solved so that both feet touch the ground."""
+    """The five-link biped standing on both feet: hips ±hip, knees bent, torso upright."""
+    from contactopt.control import touch_down
     n = system.q_names
     q = system.nominal_q.copy()
     q[n.index("torso_pitch")] = 0.0
     q[n.index("left_hip")], q[n.index("right_hip")] = -hip, hip
     q[n.index("left_knee")], q[n.index("right_knee")] = knee, knee
-    free = [n.index("torso_z"), n.index("right_hip")]
-    for _ in range(30):
-        r = system.phi(q)[:2]
-        if np.abs(r).max() < 1e-13:
-            break
-        q[free] -= np.linalg.solve(system.J_n(q)[:2][:, free], r)
-    return q
+    return touch_down(system, q, ["left_foot", "right_foot"], ["torso_z", "right_hip"])

@@ -18,7 +18,7 @@ from .closed_loop import (ClosedLoopResult, SampledController, absolute_work,
                           cost_of_transport, run_closed_loop)
 from .design import TrackingLQR, design_lqr, state_weight, weight_matrix
 from .linearize import ActiveSet, ConstrainedDynamics, Linearization, independent_rows
-from .equilibrium import static_equilibrium, static_nominal
+from .equilibrium import static_equilibrium, static_nominal, touch_down
 from .nominal import Nominal, Segment
 from .qp import Fallback, QPController, QPOptions, QPStats
 from .riccati import (constrained_riccati, gains, manifold_residual, nullspace_basis,
@@ -30,4 +30,4 @@ __all__ = ["ActiveSet", "ClosedLoopResult", "ConstrainedDynamics", "Fallback",
            "constrained_riccati", "cost_of_transport", "design_lqr", "gains",
            "independent_rows", "manifold_residual", "nullspace_basis", "nullspace_flow",
            "riccati_sweep", "run_closed_loop", "state_weight", "static_equilibrium",
-           "static_nominal", "weight_matrix"]
+           "static_nominal", "touch_down", "weight_matrix"]

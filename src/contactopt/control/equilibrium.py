@@ -55,3 +55,28 @@ def static_nominal(system: ContactSystem, q, active=(), *, duration: float = 2.0
     return Nominal.build(t, np.tile(q, (samples, 1)), np.zeros((samples, system.nv)),
                          np.tile(u, (samples, 1)), active, lam=np.tile(lam, (samples, 1)),
                          system=system.name)
+
+
+def touch_down(system: ContactSystem, q, contacts, free, *, iterations: int = 30,
+               tol: float = 1e-12) -> np.ndarray:
+    """q with the gaps of ``contacts`` (names) closed by Newton steps on the coordinates
+    ``free`` (names, as many as contacts): e.g. a biped's torso height and one hip to
+    stand on both feet."""
+    names = list(system.q_names)
+    try:
+        cols = [names.index(f) for f in free]
+        index = {c.name: c.index for c in system.contacts}
+        rows = [index[c] for c in contacts]
+    except (ValueError, KeyError) as err:
+        raise ModelError(f"touch_down: unknown coordinate or contact {err}") from None
+    if len(cols) != len(rows):
+        raise ModelError(f"touch_down needs as many free coordinates as contacts, got "
+                         f"{len(cols)} and {len(rows)}")
+    q = np.array(q, dtype=float)
+    for _ in range(iterations):
+        r = system.phi(q)[rows]
+        if np.abs(r).max() < tol:
+            return q
+        q[cols] -= np.linalg.solve(system.J_n(q)[rows][:, cols], r)
+    raise ModelError(f"touch_down did not close the gaps of {list(contacts)} "
+                     f"(residual {np.abs(system.phi(q)[rows]).max():.2e})")
