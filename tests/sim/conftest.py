@@ -1,7 +1,7 @@
 """Fixtures of the simulator's tests."""
 import pytest
 
-from sim_systems import planar_block
+from .sim_systems import planar_block
 
 
 @pytest.fixture(scope="session")

@@ -7,7 +7,7 @@ from contactopt.robots import ball
 from contactopt.sim.hybrid import HybridSimulator, Mode, simulate_hybrid
 from contactopt.sim.impact import InelasticLaw, LCPLaw, RouthLaw
 
-from sim_systems import cube_3d, planar_block
+from .sim_systems import cube_3d, planar_block
 
 G = 9.81
 
@@ -61,7 +61,7 @@ def test_3d_models_are_refused_with_advice():
 def test_loop_closures_and_joint_limits_in_hybrid_simulation():
     from contactopt.robots import PendulumParams, pendulum_maximal, pendulum_state
 
-    from sim_systems import limited_pendulum
+    from .sim_systems import limited_pendulum
 
     p = PendulumParams()
     closed = pendulum_maximal(p)

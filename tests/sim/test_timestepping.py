@@ -11,7 +11,7 @@ from contactopt.robots import ball, pendulum_maximal, pendulum_state, PendulumPa
 from contactopt.sim import (Disturbance, SimStatus, SimulationResult, TimeStepper,
                             TimeSteppingOptions, simulate)
 
-from sim_systems import ball_3d, cube_3d, limited_pendulum, planar_block, slider
+from .sim_systems import ball_3d, cube_3d, limited_pendulum, planar_block, slider
 
 G = 9.81
 
