@@ -1,0 +1,425 @@
+"""Inner approximations of the N-step viable-capture basins (7.3.1): barrier functions with
+a bang-bang policy u_i = sgn S_i(t, x), by the strict-feasibility alternation of
+Algorithm 7.1.
+
+For every I ∈ {−1, 1}^m, on D_I = {I_i S_i ≥ 0} and the level set V = 1 (ρ ≡ 1: V and ρ
+only matter through V/ρ),
+
+    γ·m(x)ᵀm(x) + [−∂V/∂t − ∂V/∂x (f + g I) − σ_{I,R}(R² − xᵀx) − q_I (1 − V)
+                   − σ_{I,T}(T t − t²) − Σ_i σ_{I,i} I_i S_i]  is SOS          (A)/(B)
+
+with the ball constraint of 7.3.1.1; failed states are those outside the ball (and the
+model's unsafe sets ζ_j ≥ 0), so the safety conditions V − 1 − σ_ζ ζ_j (− σ(Tt − t²)) SOS
+keep {V < 1} away from them. The shared slack γ (the engine's ``slack=``) certifies
+strict feasibility when γ < 0. Step (A) fixes V, S and finds q_I, σ_{I,i}; step (B) fixes
+those and finds V, S, σ_{I,R}, σ_{I,T}, bisecting the smallest c* with ∫_E V(0, x) ≤ c*
+still strictly feasible (E: the ball B_R or a given ellipsoid ``frame``). Until γ < 0
+step (B) just minimizes γ. Balancing (N = 0) uses V = xᵀQx, Q ≻ 0, and is initialized
+from LQR (Algorithm 7.1, INITIALIZE) with the level chosen by bisection on step (A).
+
+For N ≥ 1, V_N(t, x) and S_N(t, x) are polynomials in (t, x) ("quadratic in both state
+and time with quartic cross terms", 7.3.1.3) and the step condition (7.7) enters by the
+three S-procedure constraints of Appendix 7.A (see :mod:`.linkage`).
+
+The certificate of a basin is one final program with V and S fixed (all multipliers free):
+its result is saved, re-checked, and the basin is *verified* only when the check passes
+and its γ < 0. Alternations that stall or fail keep the last strictly feasible state.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from ...errors import ModelError
+from ...sos import CheckOptions, Poly, SolveOptions, SosProgram
+from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisect
+from ...sos.monomials import monomial_basis
+from ...sos.options import SolveStatus, _FromDict
+from .basin import Basin
+from .linkage import StepLinkage
+from .model import TIME_VAR, CaptureModel
+from .terms import (ball, coefficients_on, ellipsoid_integral, lie, on_basis, time_interval,
+                    tv_basis)
+
+
+@dataclass(frozen=True)
+class InnerOptions(_FromDict):
+    radius: float = 1.5              # the ball of 7.3.1.1 (failed states outside it)
+    x_degree: int = 2                # degree of V in the state
+    time_degree: int = 2             # degree of V_N, S_N in t (N ≥ 1)
+    switching_degree: int = 2        # degree of S in the state
+    multiplier_degree: int = 2       # q_I, σ_{I,·}
+    max_iters: int = 6
+    rel_tol: float = 1e-2            # ε of Algorithm 7.1
+    bisection_rel_tol: float = 1e-2
+    bisection_floor: float = 0.2     # c* is searched in [floor·c, c]
+    margin: float = 1e-6             # γ < −margin counts as strictly feasible
+    psd_margin: float = 1e-4         # V − ε xᵀx SOS for balancing
+    init_shrink: float = 0.05        # N ≥ 1 starts from (1 + δ)·V_0 held over [0, T]
+    lqr_q: tuple | None = None
+    lqr_r: tuple | None = None
+    frame: tuple | None = None       # rows of M: E = {M ζ : ‖ζ‖ ≤ 1}
+    checkpoint_dir: str | None = None
+    verbose: bool = False
+    solve: SolveOptions = SolveOptions(raise_on_failure=False)
+    check: CheckOptions = CheckOptions()
+
+
+@dataclass
+class _Setup:
+    """What one inner problem needs: the normalized model, variables, bases, linkage."""
+
+    model: CaptureModel
+    vars: tuple
+    vbasis: np.ndarray
+    sbasis: np.ndarray
+    linkage: StepLinkage | None
+    options: InnerOptions
+
+    @property
+    def timed(self) -> bool:
+        return self.linkage is not None
+
+    @property
+    def signs(self) -> list:
+        return list(itertools.product((-1.0, 1.0), repeat=self.model.m))
+
+
+def _mult_basis(n: int, degree: int) -> np.ndarray:
+    return monomial_basis(n, degree)
+
+
+# ---- the program (A), (B) and the certificate share one builder -------------------------
+def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | None = None,
+             name: str) -> tuple[SosProgram, dict]:
+    """Build the program with the given fixed pieces (None: a decision polynomial)."""
+    m, o, vars = st.model, st.options, st.vars
+    xs = m.states
+    prog = SosProgram(name)
+    gamma = prog.new_scalar("gamma")
+    free = {}
+    if V is None:
+        V = prog.new_free_poly(vars, 0, basis=st.vbasis, name="V")
+        free["V"] = V
+    if S is None:
+        S = [prog.new_free_poly(vars, 0, basis=st.sbasis, name=f"S{i}") for i in range(m.m)]
+        free["S"] = S
+    dg = _Degrees.of(st)
+    R = ball(xs, o.radius, vars)
+    Tint = time_interval(m.period, vars) if st.timed else None
+    qs, sigs = [], []
+    for k, I in enumerate(st.signs):
+        rate = lie(V, [fi + sum(Ii * col[j] for Ii, col in zip(I, m.g))
+                       for j, fi in enumerate(m.f)], xs)
+        expr = -rate
+        if st.timed:
+            expr = expr - V.diff(TIME_VAR)
+        expr = expr - sos_multiplier(prog, st, dg.ball, f"sigR{k}") * R
+        if st.timed:
+            expr = expr - sos_multiplier(prog, st, dg.interval, f"sigT{k}") * Tint
+        qk = q[k] if q is not None else prog.new_free_poly(
+            vars, 0, basis=_half(st, dg.q, full=True), name=f"q{k}")
+        expr = expr - qk * (1.0 - V)
+        sk = []
+        for i, Ii in enumerate(I):
+            si = sig[k][i] if sig is not None else sos_multiplier(prog, st, dg.switch,
+                                                                   f"sig{k}_{i}")
+            expr = expr - si * (Ii * S[i])
+            sk.append(si)
+        prog.add_sos(expr, slack=gamma, name=f"decrease{k}")
+        qs.append(qk)
+        sigs.append(sk)
+    _safety(prog, st, V, gamma)
+    if st.timed:
+        st.linkage.add(prog, V, gamma)
+    if "V" in free:
+        if not st.timed:
+            eps = o.psd_margin
+            prog.add_sos(V - eps * sum(Poly.monomial(vars, e) for e in 2 * np.eye(len(xs), dtype=int)),
+                         name="V_positive")
+        if bound is not None:
+            prog.add_inequality(bound - _objective(st, V), name="volume_bound")
+    prog.minimize(gamma)
+    return prog, {"gamma": gamma, "V": V, "S": S, "q": qs, "sig": sigs}
+
+
+def _safety(prog, st: _Setup, V, gamma) -> None:
+    m, o, vars = st.model, st.options, st.vars
+    xs = m.states
+    unsafe = [-(ball(xs, o.radius, vars))] + [z.with_vars(vars) for z in m.unsafe]
+    dg = _Degrees.of(st)
+    for j, zeta in enumerate(unsafe):
+        expr = V - 1.0
+        expr = expr - sos_multiplier(prog, st, (_even(dg.vz - zeta.degree), dg.vt),
+                                     f"sigZ{j}") * zeta
+        if st.timed:
+            expr = expr - sos_multiplier(prog, st, (dg.vz, _even(dg.vt - 2)),
+                                         f"sigZT{j}") * time_interval(m.period, vars)
+        prog.add_sos(expr, slack=gamma, name=f"safety{j}")
+
+
+@dataclass(frozen=True)
+class _Degrees:
+    """Degrees (in the state, in t) of V and of each multiplier, balanced so that every
+    monomial of the Gram bases can carry a positive square (strict feasibility needs it)."""
+
+    vz: int
+    vt: int
+    q: tuple
+    ball: tuple
+    interval: tuple
+    switch: tuple
+
+    @staticmethod
+    def of(st: "_Setup") -> "_Degrees":
+        n = st.model.n
+        vz = int(st.vbasis[:, :n].sum(axis=1).max())
+        vt = int(st.vbasis[:, n:].sum(axis=1).max()) if st.timed else 0
+        fz = max([p.degree for p in st.model.f] + [p.degree for col in st.model.g for p in col])
+        sz = int(st.sbasis[:, :n].sum(axis=1).max())
+        top = max(vz - 1 + fz, vz + st.options.multiplier_degree)
+        top += top % 2
+        return _Degrees(vz, vt, (top - vz, 0), (_even(top - 2), vt), (top, _even(vt - 2)),
+                        (_even(top - sz), 0))
+
+
+def _half(st: "_Setup", degrees: tuple, full: bool = False) -> np.ndarray:
+    """Monomials of state degree ≤ dz and time degree ≤ dt (halved for a Gram basis)."""
+    dz, dt = degrees
+    if not full:
+        dz, dt = dz // 2, dt // 2
+    if not st.timed:
+        return monomial_basis(st.model.n, dz)
+    return tv_basis(st.model.n, dz, dt)
+
+
+def sos_multiplier(prog: SosProgram, st: "_Setup", degrees: tuple, name: str) -> Poly:
+    """An SOS polynomial m(x, t)ᵀ Q m(x, t) whose basis has state degree ≤ dz/2 and time
+    degree ≤ dt/2 (the engine's new_sos_poly takes one total degree)."""
+    half = _half(st, degrees)
+    if half.shape[0] == 1:
+        sigma, _ = prog.new_sos_poly(st.vars, 0, name=name)
+        return sigma
+    pair = np.unique((half[:, None, :] + half[None, :, :]).reshape(-1, half.shape[1]), axis=0)
+    sigma = prog.new_free_poly(st.vars, 0, basis=pair, name=name)
+    prog.add_sos(sigma, basis=half, name=name + ".gram")
+    return sigma
+
+
+def _even(d) -> int:
+    d = max(int(d), 0)
+    return d - d % 2
+
+
+def _objective(st: _Setup, V: Poly) -> Poly:
+    V0 = V.subs({TIME_VAR: 0.0}).with_vars(st.model.states) if st.timed else V
+    frame = None if st.options.frame is None else np.asarray(st.options.frame, dtype=float)
+    return ellipsoid_integral(V0, st.model.states, frame, st.options.radius)
+
+
+# ---- state <-> polynomials ----------------------------------------------------------------
+def _pack(st: _Setup, V: Poly, S: list) -> dict:
+    return {"V": coefficients_on(V.with_vars(st.vars), st.vbasis),
+            "S": np.stack([coefficients_on(s.with_vars(st.vars), st.sbasis) for s in S])}
+
+
+def _unpack(st: _Setup, state: dict) -> tuple[Poly, list]:
+    V = on_basis(st.vars, st.vbasis, state["V"])
+    S = [on_basis(st.vars, st.sbasis, c) for c in np.atleast_2d(state["S"])]
+    return V, S
+
+
+def _solve(prog: SosProgram, st: _Setup):
+    res = prog.solve(st.options.solve)
+    ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE)
+    return res, ok
+
+
+def _step_a(st: _Setup, state: dict):
+    V, S = _unpack(st, state)
+    prog, h = _program(st, V=V, S=S, name="inner.A")
+    res, ok = _solve(prog, st)
+    if not ok:
+        return None, math.inf
+    q = [res.value(qk) for qk in h["q"]]
+    sig = [[res.value(s) for s in sk] for sk in h["sig"]]
+    return (q, sig), float(res.value(h["gamma"]))
+
+
+def _step_b(st: _Setup, fixed, bound: float | None):
+    q, sig = fixed
+    prog, h = _program(st, q=q, sig=sig, bound=bound, name="inner.B")
+    res, ok = _solve(prog, st)
+    if not ok:
+        return None, math.inf, math.inf
+    V, S = res.value(h["V"]), [res.value(s) for s in h["S"]]
+    return _pack(st, V, S), float(res.value(h["gamma"])), float(res.value(_objective(st, h["V"])))
+
+
+def _alternation(st: _Setup, initial: dict) -> tuple[dict, str, tuple]:
+    """Algorithm 7.1's do-while loop on the engine's checkpointed alternation."""
+    o = st.options
+    memo: dict = {"best": None}
+
+    def step_a(state):
+        fixed, gamma = _step_a(st, state)
+        if fixed is None:
+            return StepOutcome(state, math.nan, False, "step (A) solver failure")
+        memo["fixed"], memo["gamma_a"] = fixed, gamma
+        V, _ = _unpack(st, state)
+        cost = _cost(st, V)
+        if gamma < -o.margin:
+            memo["best"] = dict(state)
+        return StepOutcome(state, _merit(gamma, cost, o), True, f"gamma {gamma:.3g}")
+
+    def step_b(state):
+        fixed = memo["fixed"]
+        V, _ = _unpack(st, state)
+        cost = _cost(st, V)
+        if memo["gamma_a"] >= -o.margin:          # feasibility phase: minimize γ
+            new, gamma, c = _step_b(st, fixed, None)
+            if new is None:
+                return StepOutcome(state, math.nan, False, "step (B) solver failure")
+            return StepOutcome(new, _merit(gamma, c, o), True, f"gamma {gamma:.3g}")
+
+        def feasible(t):
+            new, gamma, c = _step_b(st, fixed, -t)
+            return (new is not None and gamma < -o.margin), (new, gamma, c)
+
+        found = bisect(feasible, -cost, -o.bisection_floor * cost,
+                       rel_tol=o.bisection_rel_tol, check_lo=False, max_evals=12)
+        if found.payload is None:
+            return StepOutcome(state, _merit(memo["gamma_a"], cost, o), True,
+                               "no smaller c* is strictly feasible (stalled)")
+        new, gamma, c = found.payload
+        memo["best"] = dict(new)
+        return StepOutcome(new, _merit(gamma, c, o), True, f"c* {c:.4g}, gamma {gamma:.3g}")
+
+    result = alternate([("A", step_a), ("B", step_b)], initial,
+                       AlternationOptions(max_iters=o.max_iters, rel_tol=o.rel_tol,
+                                          checkpoint_dir=o.checkpoint_dir,
+                                          verbose=o.verbose))
+    history = tuple((r.iteration, r.step, r.objective, r.ok, r.message) for r in result.history)
+    best = memo["best"]
+    reason = result.reason
+    if best is None:
+        return result.state, "never strictly feasible: " + reason, history
+    if not result.converged:
+        reason = f"stopped ({reason}); the last strictly feasible iterate is kept"
+    return best, reason, history
+
+
+def _merit(gamma: float, cost: float, o: InnerOptions) -> float:
+    """The alternation's objective: c* once strictly feasible, else 1e6 + γ."""
+    return cost if gamma < -o.margin else 1e6 + gamma
+
+
+def _cost(st: _Setup, V: Poly) -> float:
+    return float(_objective(st, V).scalar_value())
+
+
+# ---- certificate ---------------------------------------------------------------------------
+def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0: float,
+             message: str, history: tuple) -> Basin:
+    V, S = _unpack(st, state)
+    prog, h = _program(st, V=V, S=S, name=f"{st.model.name}.inner{kind_steps}.certificate")
+    res = prog.solve(st.options.solve)
+    gamma = float(res.value(h["gamma"]))
+    report = res.check(st.options.check)
+    ok = report.valid and gamma < 0
+    msg = (f"{message}; certificate {'valid' if ok else 'INVALID'} (gamma {gamma:.3g})")
+    if not report.valid:
+        msg += ": " + report.summary()
+    degrees = {"V_x": st.options.x_degree, "V_t": st.options.time_degree if st.timed else 0,
+               "S": st.options.switching_degree, "multipliers": st.options.multiplier_degree,
+               "sos_max": max(c.expr.degree for c in res.sos_constraints)}
+    return Basin("inner", kind_steps, st.model.name, st.model.states, source.scale, V, 1.0,
+                 st.options.radius, res, report, tuple(S), degrees,
+                 time.perf_counter() - t0, msg, history, gamma)
+
+
+# ---- balancing -----------------------------------------------------------------------------
+def lqr_barrier(model: CaptureModel, options: InnerOptions) -> tuple[np.ndarray, np.ndarray]:
+    """P of the LQR cost-to-go xᵀPx and the gain direction (INITIALIZE of Algorithm 7.1)."""
+    A, B = model.linearization()
+    n, m = B.shape
+    Q = np.diag(options.lqr_q) if options.lqr_q is not None else np.eye(n)
+    Rm = np.diag(options.lqr_r) if options.lqr_r is not None else np.eye(m)
+    P = sla.solve_continuous_are(A, B, Q, Rm)
+    return 0.5 * (P + P.T), B
+
+
+def _quadratic(vars, P) -> Poly:
+    n = P.shape[0]
+    basis = monomial_basis(n, 2, 2)
+    coeffs = [P[np.flatnonzero(e)[0], np.flatnonzero(e)[0]] if e.max() == 2 else
+              2 * P[np.flatnonzero(e)[0], np.flatnonzero(e)[1]] for e in basis]
+    return on_basis(vars, basis, coeffs)
+
+
+def _linear_switching(vars, P, B) -> list:
+    """S_i = −∂V/∂x g_i(0) = −2 (P B)_i · x."""
+    n = P.shape[0]
+    basis = monomial_basis(n, 1, 1)
+    K = -2.0 * (P @ B)
+    return [on_basis(vars, basis, [K[np.flatnonzero(e)[0], i] for e in basis])
+            for i in range(B.shape[1])]
+
+
+def balancing_inner(model: CaptureModel, options: InnerOptions = InnerOptions()) -> Basin:
+    """The 0-step inner approximation and its bang-bang balancing policy (Algorithm 7.1)."""
+    t0 = time.perf_counter()
+    m = model.normalized()
+    xs = m.states
+    st = _Setup(m, xs, monomial_basis(m.n, options.x_degree, 2),
+                monomial_basis(m.n, options.switching_degree, 1), None, options)
+    P, B = lqr_barrier(m, options)
+    S0 = _linear_switching(xs, P, B)
+
+    def feasible(log_level):
+        V = _quadratic(xs, P / math.exp(log_level))
+        _, gamma = _step_a(st, _pack(st, V, S0))
+        return gamma < -options.margin, V
+
+    top = math.log(float(np.min(np.linalg.eigvalsh(P))) * options.radius ** 2)
+    found = None
+    for k in range(13):                      # the largest feasible level on a log grid
+        ok, V = feasible(top - k)
+        if ok:
+            found = bisect(feasible, top - k, top - k + 1, rel_tol=0.05, max_evals=4,
+                           check_lo=False) if k else None
+            if found is None or found.payload is None:
+                found = type("Found", (), {"payload": V})
+            break
+    if found is None or found.payload is None:
+        raise ModelError(f"{model.name}: no level of the LQR barrier is strictly feasible for "
+                         "(A); try other lqr_q / lqr_r or a larger multiplier_degree")
+    state, reason, history = _alternation(st, _pack(st, found.payload, S0))
+    return _certify(st, state, 0, model, t0, reason, history)
+
+
+# ---- N steps -------------------------------------------------------------------------------
+def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
+                   options: InnerOptions = InnerOptions()) -> Basin:
+    """The N-step inner approximation (7.3.1.3) from the (N−1)-step ``previous``,
+    initialized with the balancing barrier (scaled by 1 + δ, so that (7.7) holds strictly)
+    held constant over [0, T]."""
+    if previous.kind != "inner" or balancing.kind != "inner":
+        raise ModelError("stepping_inner chains inner approximations")
+    t0 = time.perf_counter()
+    m = model.normalized()
+    xs = m.states
+    vars = xs + (TIME_VAR,)
+    linkage = StepLinkage.build(m, previous, options.multiplier_degree)
+    st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree),
+                tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
+    # shrunk slightly so that the step condition (7.7) holds strictly at the start
+    V0 = balancing.at_start().with_vars(vars) * (1.0 + options.init_shrink)
+    S0 = [s.with_vars(xs).with_vars(vars) for s in balancing.switching]
+    state, reason, history = _alternation(st, _pack(st, V0, S0))
+    return _certify(st, state, previous.steps + 1, model, t0, reason, history)

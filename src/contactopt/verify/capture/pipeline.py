@@ -1,0 +1,114 @@
+"""The whole chain of chapter 7 for one model: outer basins (O1), (O2) for N = 0 … N_max,
+inner basins by Algorithm 7.1 (volume proxy from the outer basin of the same N), every
+certificate saved and re-checked from disk, and the validation by simulation of issue 9:
+
+- states sampled inside the inner N-step basin (the union over k ≤ N) must be captured by
+  the synthesized bang-bang policy (rate 1.0 expected);
+- no state sampled outside the outer N-step basin (the union over k ≤ N) may be captured
+  by any policy tried (:func:`~.policy.policy_family`, N steps allowed).
+
+Samples are drawn in a 2-D slice (the figures' planes); the other states are fixed.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .basin import Basin
+from .frames import inertia_frame
+from .inner import InnerOptions, balancing_inner, stepping_inner
+from .model import CaptureModel
+from .outer import OuterOptions, balancing_outer, stepping_outer
+from .policy import BangBangPolicy, policy_family, simulate
+from .slices import Slice, area, basin_rows
+
+
+@dataclass
+class StageReport:
+    """Numbers of one N: areas on the slice, times, degrees, checks."""
+
+    steps: int
+    inner: Basin
+    outer: Basin
+    inner_area: float = float("nan")
+    outer_area: float = float("nan")
+    inner_verified: bool = False
+    outer_verified: bool = False
+    capture_rate_inside_inner: float = float("nan")
+    inside_inner_samples: int = 0
+    captured_outside_outer: int = 0
+    outside_outer_samples: int = 0
+    notes: list = field(default_factory=list)
+
+
+def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: OuterOptions,
+              out: Path | None = None, log=print) -> tuple[list, list]:
+    """Outer and inner basins for N = 0 … ``steps``; saved (and re-loaded) under ``out``."""
+    outs, ins = [], []
+    for N in range(steps + 1):
+        t0 = time.perf_counter()
+        ob = balancing_outer(model, outer) if N == 0 else stepping_outer(model, outs[-1], outer)
+        ob = _persist(ob, out, f"outer{N}")
+        outs.append(ob)
+        log(f"[{model.name}] outer N={N}: {ob.message} ({time.perf_counter() - t0:.1f} s)")
+        t0 = time.perf_counter()
+        opts = replace(inner, frame=inertia_frame(ob))
+        if inner.checkpoint_dir:
+            opts = replace(opts, checkpoint_dir=str(Path(inner.checkpoint_dir) / f"inner{N}"))
+        ib = balancing_inner(model, opts) if N == 0 else stepping_inner(model, ins[-1], ins[0],
+                                                                        opts)
+        ib = _persist(ib, out, f"inner{N}")
+        ins.append(ib)
+        log(f"[{model.name}] inner N={N}: {ib.message} ({time.perf_counter() - t0:.1f} s)")
+    return ins, outs
+
+
+def _persist(basin: Basin, out: Path | None, name: str) -> Basin:
+    """Save the basin and its certificate, then load it back: the loaded copy carries the
+    check recomputed from the file (this is the copy that is reported)."""
+    if out is None:
+        return basin
+    path = basin.save(Path(out) / name)
+    loaded = Basin.load(path)
+    return replace(loaded, history=basin.history, solve_time_s=basin.solve_time_s)
+
+
+def validate(model: CaptureModel, ins: list, outs: list, sl: Slice, rng, samples: int,
+             horizon: float = 2.0, outer_horizon: float = 4.0, dt: float = 2e-3) -> list:
+    """Areas on ``sl`` and the two simulation checks for every N. States just outside
+    a basin diverge slowly (as e^{ωt}), hence the longer ``outer_horizon``."""
+    reports = []
+    for N, (ib, ob) in enumerate(zip(ins, outs)):
+        rep = StageReport(N, ib, ob, inner_verified=all(b.verified for b in ins[:N + 1]),
+                          outer_verified=all(b.verified for b in outs[:N + 1]))
+        rep.inner_area = area(basin_rows(ins[:N + 1], sl), sl)
+        rep.outer_area = area(basin_rows(outs[:N + 1], sl), sl)
+        a = rng.uniform(sl.lower[0], sl.upper[0], samples)
+        b = rng.uniform(sl.lower[1], sl.upper[1], samples)
+        x = sl.points(a, b, model.n)
+        z = x / np.asarray(model.scale)[None, :]
+        inside = np.zeros(samples, dtype=bool)
+        for k in range(N + 1):
+            inside |= ins[k].contains(x)
+        if inside.any():
+            pol = BangBangPolicy(model, ins[:N + 1])
+            phase = pol.first_phase(z[inside])
+            ok = simulate(model, z[inside], pol.as_sim(), phase, ib.radius, horizon, dt)
+            rep.capture_rate_inside_inner = float(ok.mean())
+            rep.inside_inner_samples = int(inside.sum())
+        outside = np.ones(samples, dtype=bool)
+        for k in range(N + 1):
+            outside &= ~outs[k].contains(x)
+        rep.outside_outer_samples = int(outside.sum())
+        captured = np.zeros(samples, dtype=bool)
+        if outside.any():
+            for pol in policy_family(model):
+                phase = np.full(int(outside.sum()), N)
+                ok = simulate(model, z[outside], pol, phase, ob.radius, outer_horizon, dt)
+                captured[np.flatnonzero(outside)[ok]] = True
+        rep.captured_outside_outer = int(captured.sum())
+        reports.append(rep)
+    return reports
