@@ -223,3 +223,31 @@ def test_options_and_inputs_are_validated(block):
         simulate(block, [0, 0], [0, 0, 0], 0.1)
     with pytest.raises(DimensionError, match="shorter than one step"):
         simulate(block, [0, 0.1, 0], [0, 0, 0], 1e-5)
+
+
+@pytest.mark.parametrize("case", ["block", "cube", "pendulum", "push"])
+def test_result_check_recomputes_the_step_residuals(case):
+    if case == "block":
+        system = planar_block(mu=0.6)
+        r = simulate(system, [0, 0.15, 0.3], [1.5, -1.0, 4.0], 0.5, h=1e-3)
+    elif case == "cube":
+        system = cube_3d()
+        r = simulate(system, [0, 0, 0.1, 0, 0, 0, 1.0], [1.0, 0.5, 0, 0, 0, 2.0], 0.3, h=1e-3)
+    elif case == "pendulum":
+        p = PendulumParams()
+        system = pendulum_maximal(p)
+        r = simulate(system, pendulum_state(p, 1.0), np.zeros(3), 0.3, h=1e-3,
+                     linearization="predicted")
+    else:
+        system = planar_block()
+        r = simulate(system, [0, 0.1, 0], np.zeros(3), 0.2, h=1e-3,
+                     disturbances=[Disturbance(0.05, [2.0, 0.0, 0.0])])
+    report = r.check(system)
+    assert report["passed"], report
+    # and it can fail: tamper with the impulses, or with one velocity
+    if system.n_contacts:
+        bad = SimulationResult(**{**r.__dict__, "lambda_n": r.lambda_n * 1.5 + 1e-3})
+        assert not bad.check(system)["passed"]
+    v = r.v.copy()
+    v[len(v) // 2] += 1e-3
+    assert not SimulationResult(**{**r.__dict__, "v": v}).check(system)["passed"]

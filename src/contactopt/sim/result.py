@@ -70,12 +70,28 @@ class SimulationResult:
         return [n for n, a in zip(self.contact_names, self.active[k]) if a]
 
     def check(self, system, *, tol: float = 1e-6) -> dict:
-        """Independent checks: shapes match the system, gaps stay ≥ −tol, impulses ≥ 0."""
+        """Independent checks, recomputed from ``system`` (not from the solver's data).
+
+        Always: shapes, the smallest gap, nonnegative normal impulses. For time
+        stepping also the residuals of (3.8)–(3.13) at every step
+        (:func:`contactopt.sim.residuals.step_residuals`). ``passed`` is true when
+        every residual is within ``tol`` (gaps within ``penetration`` below).
+        """
+        if self.q.shape[1] != system.nq or self.v.shape[1] != system.nv:
+            raise DimensionError(f"this result has nq={self.q.shape[1]}, nv={self.v.shape[1]}"
+                                 f"; the system {system.name!r} has nq={system.nq}, "
+                                 f"nv={system.nv}")
         phi = np.array([system.phi(q) for q in self.q])
-        return {"shapes": self.q.shape[1] == system.nq and self.v.shape[1] == system.nv,
-                "min_gap": float(phi.min()) if phi.size else 0.0,
-                "nonpenetrating": bool(phi.size == 0 or phi.min() >= -tol),
-                "normal_impulses_nonnegative": bool(np.all(self.lambda_n >= -tol))}
+        out = {"min_gap": float(phi.min()) if phi.size else 0.0,
+               "normal_impulses_nonnegative": bool(np.all(self.lambda_n >= -tol))}
+        passed = out["normal_impulses_nonnegative"]
+        if self.method == "time-stepping" and self.n_steps:
+            from .residuals import step_residuals
+            res = step_residuals(system, self)
+            out.update(res)
+            passed = passed and all(v <= tol for v in res.values())
+        out["passed"] = bool(passed)
+        return out
 
     # ------------------------------------------------------------------ files
     def save(self, path) -> Path:

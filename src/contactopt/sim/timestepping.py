@@ -190,7 +190,7 @@ class TimeStepper:
                 out = self._step(q, v, u, pushes.get(k))
             except SolveError as err:
                 partial = self._result(t[:k + 1], Q[:k + 1], V[:k + 1], U[:k], Z[:k],
-                                       iters[:k], fb[:k], SimStatus.FAILED, str(err))
+                                       iters[:k], fb[:k], SimStatus.FAILED, str(err), pushes)
                 raise SolveError(f"time step {k} (t = {t[k]:.6g} s) failed: {err}",
                                  status=err.status, last_iterate=partial,
                                  problem=err.problem) from err
@@ -199,13 +199,14 @@ class TimeStepper:
             if not np.isfinite(out.v.sum()):
                 partial = self._result(t[:k + 2], Q[:k + 2], V[:k + 2], U[:k + 1],
                                        Z[:k + 1], iters[:k + 1], fb[:k + 1],
-                                       SimStatus.FAILED, "non-finite velocity")
+                                       SimStatus.FAILED, "non-finite velocity", pushes)
                 raise SolveError(f"time step {k}: the velocity became non-finite (is the "
                                  "mass matrix singular or h too large for the springs?)",
                                  status="nonfinite", last_iterate=partial)
-        return self._result(t, Q, V, U, Z, iters, fb, SimStatus.COMPLETED, "")
+        return self._result(t, Q, V, U, Z, iters, fb, SimStatus.COMPLETED, "", pushes)
 
-    def _result(self, t, Q, V, U, Z, iters, fb, status, message) -> SimulationResult:
+    def _result(self, t, Q, V, U, Z, iters, fb, status, message, pushes
+                ) -> SimulationResult:
         L, s = self.layout, self.system
         lam_n = Z[:, :L.m] if len(Z) else np.zeros((0, L.m))
         lam_t = np.zeros((len(Z), L.n_tangent))
@@ -214,7 +215,8 @@ class TimeStepper:
             for c, rows in enumerate(L.tangent_rows):
                 lam_t[:, list(rows)] = lam_d[:, c] @ L.D.T
         active = lam_n > self.options.active_tolerance
-        opts = {**asdict(self.options), "backend": self.backend}
+        opts = {**asdict(self.options), "backend": self.backend,
+                "disturbance_steps": [[k, p.tolist()] for k, p in sorted(pushes.items())]}
         return SimulationResult(t=t.copy(), q=Q.copy(), v=V.copy(), u=U.copy(),
                                 lambda_n=lam_n.copy(), lambda_t=lam_t, active=active,
                                 lcp_iterations=iters.copy(), fallback=fb.copy(),
