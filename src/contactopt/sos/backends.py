@@ -59,7 +59,7 @@ def _clarabel(conic: ConicProblem, options: SolveOptions) -> RawSolution:
     if options.time_limit_s is not None:
         settings.time_limit = options.time_limit_s
     if hasattr(settings, "direct_solve_method"):
-        settings.direct_solve_method = "faer"
+        settings.direct_solve_method = options.direct_solve_method
     cones = []
     if conic.n_zero:
         cones.append(clarabel.ZeroConeT(conic.n_zero))

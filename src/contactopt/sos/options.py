@@ -50,6 +50,7 @@ class SolveOptions(_FromDict):
     time_limit_s: float | None = None
     verbose: bool = False
     raise_on_failure: bool = True
+    direct_solve_method: str = "faer"      # Clarabel's KKT solver ("qdldl" is its default)
 
     def __post_init__(self):
         if not isinstance(self.solver, Solver):

@@ -1,0 +1,345 @@
+"""Benchmark of the SOS engine against Drake's MathematicalProgram, same solver, same run.
+
+Three programs, each built and solved by both (Clarabel in both):
+
+- ``lyapunov``: a degree-4 Lyapunov function for a 4-state cubic system
+  ẋ_i = −x_i − x_i³ + x_i Σ_j s_ij x_j² (s antisymmetric): V − ε|x|² and −V̇ − ε|x|² SOS;
+- ``roa_bisection``: 12 bisection probes on ρ for a 3-state system
+  ẋ_i = −x_i + x_i³ + x_i Σ_j s_ij x_j² with V = |x|²/2 (Lyapunov equation; the exact
+  best level is ρ = 1/2), each probe the slack form of (*) in contactopt.sos.roa with a
+  degree-4 multiplier;
+- ``gram6``: the SOS bound p ≥ t|y|⁶ of a sextic form in 6 variables (a 56 × 56 Gram).
+
+Times: build (program construction + transcription), solve (the solver call), end to end
+(ours includes the independent check() of every certificate). Medians over ``--reps``.
+Our Clarabel runs use the faer KKT solver (our default); Drake's bundled Clarabel does
+not accept that option, so we also time ours with Clarabel's default (qdldl) — the
+same-settings comparison. Writes bench/results/sos.json.
+
+    python bench/sos.py [--reps 3] [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from contactopt.sos import CheckOptions, SolveOptions, SolveStatus, SosProgram, variables
+from contactopt.sos.polynomial import Poly, variable
+from contactopt.sos.roa import lie_derivative
+
+EPS = 1e-3
+PROBES = 12
+
+
+def skew(n: int, seed: int) -> np.ndarray:
+    s = np.random.default_rng(seed).uniform(-1, 1, size=(n, n))
+    return np.triu(s, 1) - np.triu(s, 1).T
+
+
+def dynamics(n: int, sign: float, seed: int) -> tuple[tuple, list[Poly]]:
+    names = tuple(f"x{i}" for i in range(n))
+    x = variables(names)
+    s = skew(n, seed)
+    sq = sum((xi ** 2 for xi in x), Poly.constant(0.0, names))
+    f = []
+    for i in range(n):
+        coupling = sum((s[i, j] * x[j] ** 2 for j in range(n)), Poly.constant(0.0, names))
+        f.append(-x[i] + sign * x[i] ** 3 + x[i] * coupling)
+    return names, f, sq
+
+
+def gram6_poly(seed: int = 0) -> tuple[tuple, Poly]:
+    """A random sextic form in 6 variables (Σ y_i⁶ + 0.1·random): its Newton basis is the
+    56 cubic monomials; the program bounds p(y) ≥ t·|y|⁶ (the form's minimum on the sphere
+    when p − t|y|⁶ is SOS)."""
+    from contactopt.sos.monomials import monomials_of_degree
+
+    names = tuple(f"y{i}" for i in range(6))
+    rng = np.random.default_rng(seed)
+    sextic = monomials_of_degree(6, 6)
+    p = Poly(names, sextic, 0.1 * rng.uniform(-1, 1, size=sextic.shape[0]))
+    for i in range(6):
+        p = p + variable(names[i], names) ** 6
+    return names, p
+
+
+def gram6_norm(names) -> Poly:
+    return sum((variable(v, names) ** 2 for v in names), Poly.constant(0.0, names)) ** 3
+
+
+# ---------------------------------------------------------------------------- ours
+def ours_lyapunov(opts):
+    names, f, sq = dynamics(4, -1.0, 0)
+    t0 = time.perf_counter()
+    prog = SosProgram("lyapunov")
+    V = prog.new_free_poly(names, 4, min_degree=2, name="V")
+    prog.add_sos(V - EPS * sq, name="V pos")
+    prog.add_sos(-lie_derivative(V, f, names) - EPS * sq, name="Vdot neg")
+    build = time.perf_counter() - t0
+    return [_solve_ours(prog, opts, build)]
+
+
+def ours_roa(opts):
+    names, f, sq = dynamics(3, +1.0, 1)
+    V = 0.5 * sq
+    lo, hi, out = 0.0, 1.0, []
+    for _ in range(PROBES):
+        rho = 0.5 * (lo + hi)
+        t0 = time.perf_counter()
+        prog = SosProgram("roa")
+        vdot = lie_derivative(V, f, names)
+        lam = prog.new_free_poly(names, 4, name="lambda")
+        gamma = prog.new_scalar("gamma")
+        prog.add_inequality(gamma + 1.0)
+        prog.add_sos(sq ** 3 * (V - rho) - lam * vdot, slack=gamma, name="roa")
+        prog.minimize(gamma)
+        build = time.perf_counter() - t0
+        rec = _solve_ours(prog, opts, build, require_exact=True)
+        ok = rec["status"] in ("solved", "inaccurate") and rec["objective"] < 0 and rec["valid"]
+        rec["rho"], rec["feasible"] = rho, ok
+        lo, hi = (rho, hi) if ok else (lo, rho)
+        out.append(rec)
+    out[-1]["rho_certified"] = lo
+    return out
+
+
+def ours_gram6(opts):
+    names, p = gram6_poly()
+    t0 = time.perf_counter()
+    prog = SosProgram("gram6")
+    t = prog.new_scalar("t")
+    prog.add_sos(p - t * gram6_norm(names), name="p - t|y|^6")
+    prog.maximize(t)
+    build = time.perf_counter() - t0
+    return [_solve_ours(prog, opts, build)]
+
+
+def _solve_ours(prog, opts, build, require_exact=False):
+    from contactopt.sos.backends import run_backend
+    from contactopt.sos.certificate import SosResult
+    from contactopt.sos.conic import transcribe
+
+    t0 = time.perf_counter()
+    conic = transcribe(prog)
+    build += time.perf_counter() - t0
+    raw = run_backend(conic, opts)
+    res = SosResult.from_solve(prog, conic, raw, build)
+    t1 = time.perf_counter()
+    report = res.check(CheckOptions(require_exact=require_exact, samples=200))
+    check = time.perf_counter() - t1
+    return {"build_s": build, "solve_s": raw.solve_time_s, "check_s": check,
+            "status": res.status.value, "objective": res.objective, "valid": report.valid,
+            "reported_solved": res.status is SolveStatus.SOLVED,
+            "size": [conic.n, conic.m]}
+
+
+# ---------------------------------------------------------------------------- drake
+def _drake_poly(p: Poly, x, coeff=None):
+    """Our numeric Poly as a pydrake Polynomial over indeterminates x."""
+    from pydrake.all import Monomial, Polynomial
+
+    terms = {}
+    for row, c in zip(p.exps, p.const):
+        terms[Monomial({x[j]: int(e) for j, e in enumerate(row) if e})] = float(c)
+    return Polynomial(terms)
+
+
+def _drake_dynamics(n, sign, seed, x):
+    from pydrake.all import Polynomial
+
+    s = skew(n, seed)
+    xs = [Polynomial(x[i]) for i in range(n)]
+    sq = sum((xi * xi for xi in xs), Polynomial(0))
+    f = []
+    for i in range(n):
+        coupling = sum((s[i, j] * xs[j] * xs[j] for j in range(n)), Polynomial(0))
+        f.append(-xs[i] + sign * xs[i] * xs[i] * xs[i] + xs[i] * coupling)
+    return f, sq
+
+
+def _drake_free_poly(prog, x, degree, min_degree):
+    from pydrake.all import MonomialBasis, Polynomial, Variables
+
+    basis = [m for m in MonomialBasis(Variables(x), degree) if m.total_degree() >= min_degree]
+    c = prog.NewContinuousVariables(len(basis), "c")
+    return Polynomial(sum(c[k] * m.ToExpression() for k, m in enumerate(basis)), Variables(x))
+
+
+def _drake_vdot(V, f, x):
+    return sum((V.Differentiate(x[i]) * f[i] for i in range(len(f))), V * 0)
+
+
+def drake_lyapunov(_):
+    from pydrake.all import MathematicalProgram
+
+    t0 = time.perf_counter()
+    prog = MathematicalProgram()
+    x = prog.NewIndeterminates(4, "x")
+    f, sq = _drake_dynamics(4, -1.0, 0, x)
+    V = _drake_free_poly(prog, x, 4, 2)
+    prog.AddSosConstraint(V - EPS * sq)
+    prog.AddSosConstraint(-_drake_vdot(V, f, x) - EPS * sq)
+    build = time.perf_counter() - t0
+    return [_solve_drake(prog, build)]
+
+
+def drake_roa(_):
+    from pydrake.all import MathematicalProgram, Monomial, Polynomial
+
+    lo, hi, out = 0.0, 1.0, []
+    for _ in range(PROBES):
+        rho = 0.5 * (lo + hi)
+        t0 = time.perf_counter()
+        prog = MathematicalProgram()
+        x = prog.NewIndeterminates(3, "x")
+        f, sq = _drake_dynamics(3, +1.0, 1, x)
+        V = 0.5 * sq
+        vdot = _drake_vdot(V, f, x)
+        lam = prog.NewFreePolynomial(_vars(x), 4)
+        gamma = prog.NewContinuousVariables(1, "gamma")[0]
+        prog.AddBoundingBoxConstraint(-1.0, np.inf, gamma)
+        expr = sq * sq * sq * (V - rho) - lam * vdot
+        # slack form: expr + γ·m'm is SOS, m the Newton basis of expr (the same monomials
+        # as ours: Drake's Python API does not expose its basis constructor)
+        basis = np.array([Monomial({x[j]: int(e) for j, e in enumerate(row) if e})
+                          for row in roa_basis()])
+        mm = sum((Polynomial(m * m) for m in basis), Polynomial(0))
+        prog.AddSosConstraint(expr + Polynomial(gamma * mm.ToExpression(), _vars(x)), basis)
+        prog.AddLinearCost(gamma)
+        build = time.perf_counter() - t0
+        rec = _solve_drake(prog, build, gamma)
+        ok = rec["reported_solved"] and rec["objective"] < 0
+        rec["rho"], rec["feasible"] = rho, ok
+        lo, hi = (rho, hi) if ok else (lo, rho)
+        out.append(rec)
+    out[-1]["rho_certified"] = lo
+    return out
+
+
+def roa_basis() -> np.ndarray:
+    """Our Newton basis of the bisection's SOS constraint (identical at every ρ)."""
+    from contactopt.sos.monomials import newton_basis
+
+    names, f, sq = dynamics(3, +1.0, 1)
+    prog = SosProgram("basis")
+    lam = prog.new_free_poly(names, 4)
+    expr = sq ** 3 * (0.5 * sq - 0.25) - lam * lie_derivative(0.5 * sq, f, names)
+    return newton_basis(expr.exps)
+
+
+def _vars(x):
+    from pydrake.all import Variables
+
+    return Variables(x)
+
+
+def drake_gram6(_):
+    from pydrake.all import MathematicalProgram
+
+    names, p = gram6_poly()
+    t0 = time.perf_counter()
+    prog = MathematicalProgram()
+    x = prog.NewIndeterminates(6, "y")
+    t = prog.NewContinuousVariables(1, "t")[0]
+    prog.AddSosConstraint(_drake_poly(p, x) - t * _drake_poly(gram6_norm(names), x))
+    prog.AddLinearCost(-t)
+    build = time.perf_counter() - t0
+    return [_solve_drake(prog, build, t, sign=-1.0)]
+
+
+def _solve_drake(prog, build, objective_var=None, sign=1.0):
+    from pydrake.all import ClarabelSolver
+
+    t0 = time.perf_counter()
+    res = ClarabelSolver().Solve(prog)
+    wall = time.perf_counter() - t0
+    obj = float(res.GetSolution(objective_var)) if objective_var is not None else 0.0
+    return {"build_s": build, "solve_s": wall, "check_s": 0.0,
+            "solver_time_s": float(res.get_solver_details().solve_time),
+            "status": str(res.get_solution_result()), "objective": obj,
+            "reported_solved": bool(res.is_success()), "valid": None}
+
+
+# ---------------------------------------------------------------------------- driver
+PROBLEMS = {"lyapunov": (ours_lyapunov, drake_lyapunov),
+            "roa_bisection": (ours_roa, drake_roa),
+            "gram6": (ours_gram6, drake_gram6)}
+
+
+def summarize(runs: list[list[dict]]) -> dict:
+    tot = [sum(r["build_s"] + r["solve_s"] + r["check_s"] for r in run) for run in runs]
+    build = [sum(r["build_s"] for r in run) for run in runs]
+    solve = [sum(r["solve_s"] for r in run) for run in runs]
+    last = runs[-1]
+    return {"end_to_end_s": statistics.median(tot), "build_s": statistics.median(build),
+            "solve_s": statistics.median(solve),
+            "assembly_fraction": statistics.median(b / s for b, s in zip(build, solve)),
+            "objective": last[-1]["objective"], "rho_certified": last[-1].get("rho_certified"),
+            "status": [r["status"] for r in last],
+            "valid": [r["valid"] for r in last],
+            "valid_but_check_fails": sum(1 for run in runs for r in run
+                                         if r["reported_solved"] and r["valid"] is False),
+            "solves": len(last)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="one repetition, no gram6")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "sos.json"))
+    args = ap.parse_args(argv)
+    reps = 1 if args.quick else args.reps
+    try:
+        import pydrake
+        drake_version = getattr(pydrake, "__version__", "unknown")
+    except ImportError:
+        drake_version = None
+    variants = {"ours_faer": SolveOptions(raise_on_failure=False),
+                "ours_qdldl": SolveOptions(raise_on_failure=False, direct_solve_method="qdldl")}
+    results = {}
+    for name, (ours, drake) in PROBLEMS.items():
+        if args.quick and name == "gram6":
+            continue
+        row = {}
+        for label, opts in variants.items():
+            ours(opts)                                   # warm-up (imports, caches)
+            row[label] = summarize([ours(opts) for _ in range(reps)])
+        if drake_version is not None:
+            drake(None)
+            row["drake"] = summarize([drake(None) for _ in range(reps)])
+            row["speedup_vs_drake"] = row["drake"]["end_to_end_s"] / row["ours_faer"]["end_to_end_s"]
+            row["speedup_vs_drake_same_settings"] = (row["drake"]["end_to_end_s"]
+                                                     / row["ours_qdldl"]["end_to_end_s"])
+        results[name] = row
+        print_row(name, row)
+    meta = {"reps": reps, "python": platform.python_version(), "drake": drake_version,
+            "machine": platform.machine(), "results": results}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(meta, indent=1, default=float) + "\n")
+    print(f"written {args.out}")
+    return 0
+
+
+def print_row(name: str, row: dict) -> None:
+    print(f"\n{name}")
+    print(f"  {'variant':12s} {'end-to-end':>11s} {'build':>9s} {'solve':>9s} {'build/solve':>11s} "
+          f"{'objective':>12s}  status")
+    for label in ("ours_faer", "ours_qdldl", "drake"):
+        if label in row:
+            r = row[label]
+            print(f"  {label:12s} {r['end_to_end_s']:10.3f}s {r['build_s']:8.3f}s "
+                  f"{r['solve_s']:8.3f}s {r['assembly_fraction']:10.1%} {r['objective']:12.6g}  "
+                  f"{sorted(set(r['status']))}")
+    if "speedup_vs_drake" in row:
+        print(f"  speed-up vs Drake: {row['speedup_vs_drake']:.2f}x "
+              f"(same Clarabel settings: {row['speedup_vs_drake_same_settings']:.2f}x)")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
