@@ -115,13 +115,13 @@ def run(ctx: StudyRun) -> None:
 
     ts, ts_rates = timestepping_rates(system, p, q0, v0, T_ts)
     ts.save(ctx.out / "wheel_timestepping")
-    settled = float(np.mean(ts_rates[-5:]))
+    settled = float(np.mean(ts_rates[-10:]))    # impact times are quantized by h: average
     ctx.metric("timestepping_post_impact_rate", settled)
     ctx.metric("timestepping_post_impact_rate_closed_form", w_star)
     rel = abs(settled - w_star) / w_star
     ctx.metric("timestepping_relative_error", rel)
     ctx.check("timestepping_rate_within_1pct", rel <= 0.01,
-              f"relative error {rel:.2%} at h = {H_STEP:g} (mean of the last 5 impacts)")
+              f"relative error {rel:.2%} at h = {H_STEP:g} (mean of the last 10 impacts)")
     Et = ts.energy(system)
     ctx.check("timestepping_energy_never_increases", np.diff(Et).max() <= 1e-9,
               f"max step energy change {np.diff(Et).max():.1e} J")
