@@ -60,7 +60,7 @@ def test_infeasible_program_is_reported_infeasible_never_verified():
     assert res.status is SolveStatus.INFEASIBLE
     report = res.check()
     assert not report.valid and not report.exact
-    assert con.gram.size == 2
+    assert con.size == 2
 
 
 def test_equality_constrained_minimum_on_the_circle():
@@ -135,17 +135,14 @@ def test_tampered_certificate_is_invalid(tmp_path):
     path = res.save(tmp_path / "cert")
     loaded = type(res).load(path)
     assert loaded.check().valid
-    np.testing.assert_allclose(loaded.gram(con.gram), res.gram(con.gram))
+    np.testing.assert_allclose(loaded.gram(loaded.sos_constraints[0]), res.gram(con))
     x_bad = res.x.copy()
-    x_bad[con.gram.start] -= 0.5            # breaks the coefficient identity
+    x_bad[con.grams[0].start] -= 0.5        # breaks the coefficient identity
     bad = type(res)(**{**res.__dict__, "x": x_bad})
     report = bad.check()
     assert not report.valid
     assert "coefficient residual" in report.summary()
-    q = res.gram(con.gram)
-    w, v = np.linalg.eigh(q)
-    # keep the identity but make Q indefinite: add a matrix in the kernel of the Gram map?
-    # simplest: flip the sign of the whole certificate of a positive polynomial
+    # flip the sign of the whole certificate of a positive polynomial: Q is then negative
     neg = type(res)(**{**res.__dict__, "x": -res.x})
     assert not neg.check().valid
 
@@ -156,7 +153,7 @@ def test_exact_certificate_after_projection():
     con = prog.add_sos(x ** 2 + y ** 2 + 1 + x * y)
     res = prog.solve()
     x_pert = res.x.copy()
-    x_pert[con.gram.start] += 1e-9
+    x_pert[con.grams[0].start] += 1e-9
     pert = type(res)(**{**res.__dict__, "x": x_pert})
     item = pert.check(CheckOptions(require_exact=True)).items[0]
     assert item.residual == pytest.approx(1e-9, rel=1e-3)
@@ -181,3 +178,25 @@ def test_errors_in_the_users_terms():
         prog.minimize(x ** 2)
     with pytest.raises(ModelError, match="unknown SolveOptions keys"):
         SolveOptions.from_dict({"solverr": "scs"})
+
+
+def test_sign_symmetry_blocks_are_exact():
+    from contactopt.sos.monomials import sign_symmetry_classes
+
+    p = x ** 4 + y ** 4 - 1.5 * x ** 2 * y ** 2 + x ** 2 + 0.5 * y ** 2    # even in x and y
+    basis = newton_basis((p - 1).exps)
+    blocks = sign_symmetry_classes((p - 1).exps, basis)
+    assert sorted(len(b) for b in blocks) == [1, 1, 1, 3]   # {1, x², y², xy} split by parity
+    values = []
+    for block in (True, False):
+        prog = SosProgram(f"blocks={block}")
+        t = prog.new_scalar("t")
+        con = prog.add_sos(p - t, block_diagonalize=block)
+        prog.maximize(t)
+        res = prog.solve()
+        assert res.check().valid
+        values.append(res.objective)
+        assert len(con.grams) == (4 if block else 1)
+    assert values[0] == pytest.approx(values[1], abs=1e-7)
+    # p is positive definite with p(0) = 0: the bound is 0
+    assert values[0] == pytest.approx(0.0, abs=1e-6)

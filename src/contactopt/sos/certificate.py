@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import SolveError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, ScalarInequality,
                       SosConstraint)
-from .monomials import gram_pairs, row_lookup
+from .monomials import gram_pairs, row_lookup, unique_rows
 from .options import CheckOptions, SolveStatus
 from .polynomial import Poly
 
@@ -120,6 +120,10 @@ class SosResult:
         return p
 
     def gram(self, handle) -> np.ndarray:
+        """The Gram matrix of an SOS constraint (block diagonal, in the order of its
+        ``basis``), of a PSD matrix handle, or of one Gram block."""
+        if isinstance(handle, SosConstraint):
+            return handle.matrix(self.x)
         gram = handle.gram if hasattr(handle, "gram") else handle
         return gram.matrix(self.x)
 
@@ -149,13 +153,6 @@ class SosResult:
         return result_from_files(Path(path))
 
 
-def _gram_coefficients(gram: GramHandle, q: np.ndarray):
-    gm = gram_pairs(gram.basis)
-    vals = np.bincount(gm.target, weights=q[gm.rows, gm.cols] * gm.weights,
-                       minlength=gm.monomials.shape[0])
-    return gm, vals
-
-
 def _slack_value(con: SosConstraint, x: np.ndarray) -> float:
     if con.slack is None:
         return 0.0
@@ -171,30 +168,42 @@ def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> Chec
         return CheckItem(con.name, "sos", False,
                          detail=f"slack {gamma:.3g} > 0: the constraint is not certified")
     ident = con.expr.at(x)
-    gram = con.gram
     scale = 1.0 + (np.abs(ident.const).max() if ident.nterms else 0.0)
-    if gram.size == 0:
+    if con.size == 0:
         res = float(np.abs(ident.const).max()) if ident.nterms else 0.0
         ok = res <= options.residual_tol * scale
         return CheckItem(con.name, "sos", ok, res, exact=res == 0.0,
                          detail="" if ok else f"empty Gram basis but residual {res:.3g}")
-    q = gram.matrix(x) - min(gamma, 0.0) * np.eye(gram.size)
-    gm, gvals = _gram_coefficients(gram, q)
+    blocks = [(g.matrix(x) - min(gamma, 0.0) * np.eye(g.size), gram_pairs(g.basis))
+              for g in con.grams]
+    monos, inverse = unique_rows(np.vstack([gm.monomials for _, gm in blocks]))
+    offsets = np.cumsum([0] + [gm.monomials.shape[0] for _, gm in blocks])
+    targets = [inverse[offsets[b] + gm.target] for b, (_, gm) in enumerate(blocks)]
+    gvals = np.zeros(monos.shape[0])
+    counts = np.zeros(monos.shape[0])
+    for (q, gm), t in zip(blocks, targets):
+        np.add.at(gvals, t, q[gm.rows, gm.cols] * gm.weights)
+        np.add.at(counts, t, gm.weights)
     # residual on the Gram's monomials and on the identity's other monomials
-    pos = row_lookup(gm.monomials, ident.exps)
-    r = -gvals.copy()
+    pos = row_lookup(monos, ident.exps)
+    r = -gvals
     inside = pos >= 0
     np.add.at(r, pos[inside], ident.const[inside])
     outside = float(np.abs(ident.const[~inside]).max()) if np.any(~inside) else 0.0
     res = max(float(np.abs(r).max()), outside)
-    eig = np.linalg.eigvalsh(q)
-    counts = np.bincount(gm.target, weights=gm.weights, minlength=gm.monomials.shape[0])
-    e = np.zeros_like(q)
-    per_entry = (r / counts)[gm.target]
-    e[gm.rows, gm.cols] = per_entry
-    e[gm.cols, gm.rows] = per_entry
-    proj_eig = float(np.linalg.eigvalsh(q + e)[0])
-    rounding = 8 * np.finfo(float).eps * q.shape[0] * max(1.0, float(np.abs(eig).max()))
+    eigs, proj, top = [], [], 1.0
+    for (q, gm), t in zip(blocks, targets):
+        e = np.zeros_like(q)
+        per_entry = (r / counts)[t]
+        e[gm.rows, gm.cols] = per_entry
+        e[gm.cols, gm.rows] = per_entry
+        w = np.linalg.eigvalsh(q)
+        eigs.append(w)
+        proj.append(float(np.linalg.eigvalsh(q + e)[0]))
+        top = max(top, float(np.abs(w).max()))
+    eig = np.array([float(min(w[0] for w in eigs)), float(max(w[-1] for w in eigs))])
+    proj_eig = min(proj)
+    rounding = 8 * np.finfo(float).eps * con.size * top
     exact = outside == 0.0 and proj_eig > rounding
     eig_ok = eig[0] >= -options.psd_tol * (1.0 + max(float(eig[-1]), 0.0))
     res_ok = res <= options.residual_tol * scale

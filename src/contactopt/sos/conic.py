@@ -94,8 +94,10 @@ def transcribe(program) -> ConicProblem:
         return idx
 
     for con in program.sos_constraints:
-        gram_poly = program._gram_poly(con.gram)
-        _add_affine_zero(zero, con.identity() - gram_poly)
+        residual = con.identity()
+        for gram in con.grams:
+            residual = residual - program._gram_poly(gram)
+        _add_affine_zero(zero, residual)
     for eq in program.equalities:
         _add_affine_zero(zero, eq.expr)
     for ineq in program.inequalities:

@@ -62,22 +62,44 @@ class GramHandle:
 
 @dataclass(frozen=True)
 class SosConstraint:
-    """"``expr`` + ``slack``·m(x)ᵀm(x) is SOS" with Gram matrix ``gram``.
+    """"``expr`` + ``slack``·m(x)ᵀm(x) is SOS" with block-diagonal Gram matrix ``grams``.
 
+    ``grams`` are the diagonal blocks (sign-symmetry classes of the basis, see
+    :func:`~contactopt.sos.monomials.sign_symmetry_classes`); m(x) is their bases stacked.
     ``slack`` (an affine scalar or None) is the strict-feasibility slack of 7.3.1.1: a
     solution with slack < 0 proves ``expr`` strictly inside the SOS cone."""
 
     name: str
     expr: Poly
-    gram: GramHandle
+    grams: tuple
     slack: Poly | None = None
+
+    @property
+    def basis(self) -> np.ndarray:
+        """m(x): the stacked bases of the blocks."""
+        if not self.grams:
+            return np.zeros((0, self.expr.nvars), dtype=np.int64)
+        return np.vstack([g.basis for g in self.grams])
+
+    @property
+    def size(self) -> int:
+        return sum(g.size for g in self.grams)
 
     def identity(self) -> Poly:
         """The polynomial that must equal m(x)ᵀ Q m(x)."""
-        if self.slack is None or self.gram.size == 0:
+        if self.slack is None or self.size == 0:
             return self.expr
-        squares = Poly(self.expr.vars, 2 * self.gram.basis, np.ones(self.gram.size))
+        squares = Poly(self.expr.vars, 2 * self.basis, np.ones(self.size))
         return self.expr + self.slack * squares
+
+    def matrix(self, decision) -> np.ndarray:
+        """The full (block-diagonal) Gram matrix, rows in the order of ``basis``."""
+        q = np.zeros((self.size, self.size))
+        k = 0
+        for g in self.grams:
+            q[k:k + g.size, k:k + g.size] = g.matrix(decision)
+            k += g.size
+        return q
 
 
 @dataclass(frozen=True)

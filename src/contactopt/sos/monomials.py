@@ -169,3 +169,42 @@ def _diagonal_prune(support: np.ndarray, basis: np.ndarray) -> np.ndarray:
             return basis
         basis = basis[ok]
     return basis
+
+
+def sign_symmetry_classes(support: np.ndarray, basis: np.ndarray) -> list[np.ndarray]:
+    """Split a Gram basis into blocks by sign symmetry (exact, no conservatism).
+
+    Let H be the GF(2) span of the support's exponent parities. p is invariant under every
+    sign change x → s∘x with s^α = 1 on its support; averaging any Gram matrix of p over
+    that group keeps it PSD and zeroes Q_ij unless parity(m_i) + parity(m_j) ∈ H. So Q can
+    be taken block diagonal, one block per coset of H (monomials with equal parity
+    remainder modulo H). Returns the index arrays of the blocks, largest first."""
+    if basis.shape[0] == 0:
+        return []
+    rows = _gf2_row_basis(support % 2)
+    keys = basis % 2
+    for row in rows:
+        pivot = int(np.flatnonzero(row)[0])
+        flip = keys[:, pivot] == 1
+        keys[flip] ^= row
+    _, inverse = unique_rows(keys)
+    blocks = [np.flatnonzero(inverse == k) for k in range(int(inverse.max()) + 1)]
+    return sorted(blocks, key=lambda b: (-b.size, int(b[0])))
+
+
+def _gf2_row_basis(vectors: np.ndarray) -> list[np.ndarray]:
+    """A row-echelon basis of the GF(2) span of ``vectors`` (pivots distinct)."""
+    basis: list[np.ndarray] = []
+    for v in unique_rows(vectors.astype(np.int64))[0]:
+        v = v.copy()
+        for row in basis:
+            pivot = int(np.flatnonzero(row)[0])
+            if v[pivot]:
+                v ^= row
+        if np.any(v):
+            pivot = int(np.flatnonzero(v)[0])
+            for k, row in enumerate(basis):     # keep the basis reduced at the new pivot
+                if row[pivot]:
+                    basis[k] = row ^ v
+            basis.append(v)
+    return basis

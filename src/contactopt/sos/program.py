@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from ..errors import DimensionError, ModelError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, PsdConstraint,
                       ScalarInequality, SosConstraint, SosKind)
-from .monomials import gram_pairs, monomial_basis, newton_basis
+from .monomials import gram_pairs, monomial_basis, newton_basis, sign_symmetry_classes
 from .polynomial import Poly, as_poly
 
 
@@ -128,10 +128,12 @@ class SosProgram:
 
     # ---- constraints ------------------------------------------------------------------
     def add_sos(self, p, *, name: str | None = None, basis: np.ndarray | None = None,
-                kind: SosKind = SosKind.SOS, slack: Poly | None = None) -> SosConstraint:
+                kind: SosKind = SosKind.SOS, slack: Poly | None = None,
+                block_diagonalize: bool = True) -> SosConstraint:
         """Require ``p`` (+ ``slack``·m(x)ᵀm(x)) to be a sum of squares (3.25)–(3.26).
 
-        The Gram basis is the Newton-polytope basis of ``p`` unless ``basis`` is given."""
+        The Gram basis is the Newton-polytope basis of ``p`` unless ``basis`` is given; with
+        ``block_diagonalize`` the Gram matrix is split by sign symmetry (exact)."""
         p = as_poly(p)
         name = self._name(name, "sos")
         if p.nterms and p.degree % 2:
@@ -142,8 +144,11 @@ class SosProgram:
         if basis is None:
             basis = newton_basis(_support(p))
         basis = np.asarray(basis, dtype=np.int64).reshape(-1, p.nvars)
-        gram = self._new_gram(name + ".gram", p.vars, basis, kind)
-        handle = SosConstraint(name, p, gram, None if slack is None else as_poly(slack))
+        blocks = sign_symmetry_classes(_support(p), basis) if block_diagonalize \
+            else ([np.arange(basis.shape[0])] if basis.shape[0] else [])
+        grams = tuple(self._new_gram(f"{name}.gram{b}", p.vars, basis[idx], kind)
+                      for b, idx in enumerate(blocks))
+        handle = SosConstraint(name, p, grams, None if slack is None else as_poly(slack))
         self.sos_constraints.append(handle)
         return handle
 

@@ -83,12 +83,13 @@ class _Reader:
 
 
 def _sos_meta(w: _Writer, c: SosConstraint) -> dict:
-    return {"name": c.name, "expr": w.poly(c.expr), "gram": w.gram(c.gram),
+    return {"name": c.name, "expr": w.poly(c.expr), "grams": [w.gram(g) for g in c.grams],
             "slack": w.poly(c.slack)}
 
 
 def _sos_from(r: _Reader, m: dict) -> SosConstraint:
-    return SosConstraint(m["name"], r.poly(m["expr"]), r.gram(m["gram"]), r.poly(m["slack"]))
+    return SosConstraint(m["name"], r.poly(m["expr"]), tuple(r.gram(g) for g in m["grams"]),
+                         r.poly(m["slack"]))
 
 
 def result_to_files(result, path: Path) -> Path:
