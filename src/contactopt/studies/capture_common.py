@@ -1,0 +1,74 @@
+"""Shared parts of the capture-* studies (thesis 7.4): run the chain of basins for one
+model, record the per-N metrics and checks, draw the slices. Not a study itself."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..verify.capture.pipeline import run_chain, validate
+from ..verify.capture.slices import Slice
+
+
+def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: str = ""):
+    """Basins for N = 0 … steps (saved in ``ctx.out``), validation, per-N metrics."""
+    ins, outs = run_chain(model, steps, inner, outer, ctx.out, log=ctx.notes.append)
+    reports = validate(model, ins, outs, sl, ctx.rng, samples)
+    for rep in reports:
+        N = rep.steps
+        ctx.metric(f"{prefix}inner_area_{N}", rep.inner_area)
+        ctx.metric(f"{prefix}outer_area_{N}", rep.outer_area)
+        ctx.metric(f"{prefix}solve_time_s_{N}", rep.inner.solve_time_s + rep.outer.solve_time_s)
+        ctx.metric(f"{prefix}inner_solve_time_s_{N}", rep.inner.solve_time_s)
+        ctx.metric(f"{prefix}outer_solve_time_s_{N}", rep.outer.solve_time_s)
+        ctx.metric(f"{prefix}degrees_{N}", {"inner": rep.inner.degrees,
+                                            "outer": rep.outer.degrees})
+        ctx.check(f"{prefix}inner_certificate_{N}", rep.inner.verified, rep.inner.message)
+        ctx.check(f"{prefix}outer_certificate_{N}", rep.outer.verified, rep.outer.message)
+        ctx.notes.append(f"{prefix}N={N}: inner {rep.inner.message}; outer {rep.outer.message}")
+    return ins, outs, reports
+
+
+def record_common(ctx, reports, prefix: str = "") -> None:
+    rates = [r.capture_rate_inside_inner for r in reports if r.inside_inner_samples]
+    rate = min(rates) if rates else math.nan
+    captured = sum(r.captured_outside_outer for r in reports)
+    ctx.metric(f"{prefix}policy_capture_rate_inside_inner", rate)
+    ctx.metric(f"{prefix}captured_outside_outer", captured)
+    ctx.metric(f"{prefix}samples_inside_inner", [r.inside_inner_samples for r in reports])
+    ctx.metric(f"{prefix}samples_outside_outer", [r.outside_outer_samples for r in reports])
+    ctx.check(f"{prefix}policy_captures_inside_inner", rates != [] and rate == 1.0,
+              f"capture rates per N {rates}")
+    ctx.check(f"{prefix}nothing_captured_outside_outer", captured == 0,
+              f"{captured} sampled states outside an outer basin were captured")
+
+
+def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact=None):
+    import matplotlib.pyplot as plt
+
+    a = np.linspace(sl.lower[0], sl.upper[0], 301)
+    b = np.linspace(sl.lower[1], sl.upper[1], 301)
+    A, B = np.meshgrid(a, b)
+    x = sl.points(A, B, model.n)
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for N, (ib, ob) in enumerate(zip(ins, outs)):
+        c = colors[N % len(colors)]
+        for basin, style in ((ib, "solid"), (ob, "dashed")):
+            inside = np.zeros(x.shape[0], dtype=bool)
+            for k in range(N + 1):
+                inside |= (ins if basin.kind == "inner" else outs)[k].contains(x)
+            ax.contour(A, B, inside.reshape(A.shape).astype(float), levels=[0.5], colors=[c],
+                       linestyles=style)
+        if exact is not None:
+            iv = [exact[N](v) for v in b]
+            ax.plot([p[0][0] for p in iv], b, ":", color="k")
+            ax.plot([p[0][1] for p in iv], b, ":", color="k")
+        ax.plot([], [], color=c, label=f"N = {N}")
+    ax.set_xlim(sl.lower[0], sl.upper[0])
+    ax.set_ylim(sl.lower[1], sl.upper[1])
+    ax.set_xlabel(model.states[sl.axes[0]])
+    ax.set_ylabel(model.states[sl.axes[1]])
+    ax.legend(loc="upper right")
+    ax.set_title(caption, fontsize=9)
+    ctx.figure(fig, name, caption)
