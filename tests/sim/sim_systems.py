@@ -1,8 +1,7 @@
 """Small systems for the simulator's tests, built with the model builder directly."""
 import numpy as np
 
-from contactopt.model import (ContactSystem, FlatTerrain, KinematicTree, PointContact,
-                              prismatic, revolute)
+from contactopt.model import ContactSystem, KinematicTree, PointContact, prismatic, revolute
 
 
 def planar_block(mu=0.5, half=0.1, mass=1.0):

@@ -60,3 +60,12 @@ def test_sim_impacts_study(tmp_path):
     assert m["case_b_phases"] == "0:slip- → 0:slip+"
     assert m["two_corner_sequential_outcomes"] == 2
     assert (out / "routh_paths.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sim-block", "sim-rimless-wheel", "sim-impacts"])
+def test_full_sim_studies(name, tmp_path):
+    out = tmp_path / name
+    assert main(["run", name, "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["success"] is True and metrics["quick"] is False

@@ -58,14 +58,6 @@ class ContactLayout:
     def n(self) -> int:         # LCP size
         return self.m + self.nd + self.nf
 
-    def tangent_impulse(self, z: np.ndarray) -> np.ndarray:
-        """λ_T in tangent coordinates (J_T's rows order) from the LCP unknowns."""
-        out = np.zeros(self.n_tangent)
-        lam_d = z[self.m:self.m + self.nd].reshape(self.nf, self.d)
-        for k, rows in enumerate(self.tangent_rows):
-            out[list(rows)] = self.D @ lam_d[k]
-        return out
-
 
 def layout_of(system: ContactSystem, d: int = 4) -> ContactLayout:
     friction = tuple(c.index for c in system.contacts if c.tangent_rows and c.mu > 0)

@@ -218,7 +218,7 @@ class HybridSimulator:
                 status, message = SimStatus.EVENT_LIMIT, f"stopped after {o.max_events} events"
                 break
             q, v = self._project(q, v, mode)
-            seg = self._flow(t, t_end, q, v, mode, ctrl)
+            seg, tags = self._flow(t, t_end, q, v, mode, ctrl)
             for tk, yk in zip(seg.t[1:], seg.y.T[1:]):
                 T.append(tk)
                 Q.append(yk[:s.nq])
@@ -231,7 +231,7 @@ class HybridSimulator:
             q, v = y[:s.nq].copy(), y[s.nq:].copy()
             if seg.status != 1:                        # reached t_end
                 break
-            kind, i = self._which(seg, mode)
+            kind, i = tags[next(j for j, te in enumerate(seg.t_events) if len(te))]
             event = {"t": float(t), "kind": kind, "contact": s.contacts[i].name}
             if kind == "impact":
                 closing = sorted(set(mode.closed) | {i})
@@ -307,7 +307,7 @@ class HybridSimulator:
             a, _ = self.accelerations(qq, vv, ctrl(tt, qq, vv), mode)
             return np.concatenate([s.qdot(qq, vv), a])
 
-        funcs, self._tags = self._event_functions(mode, ctrl)
+        funcs, tags = self._event_functions(mode, ctrl)
         grid = np.arange(t, t_end, o.output_dt)[1:]
         # ignore events at the very start (the contact that just changed)
         guarded = [_after(f, t + 1e-9) for f in funcs]
@@ -320,11 +320,7 @@ class HybridSimulator:
         ts = np.concatenate([grid[grid < t_stop], [t_stop]])
         seg.y = np.column_stack([np.concatenate([q, v])] + [seg.sol(tk) for tk in ts])
         seg.t = np.concatenate([[t], ts])
-        return seg
-
-    def _which(self, seg, mode):
-        hits = [j for j, te in enumerate(seg.t_events) if len(te)]
-        return self._tags[hits[0]]
+        return seg, tags
 
 
 def _rows(items, width) -> np.ndarray:
