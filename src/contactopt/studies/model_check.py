@@ -1,5 +1,6 @@
 """model-check: every model of the zoo has a symmetric positive definite mass matrix and
-conserves energy in passive, contact-free motion (dampers off; RK4, h = 1e-3, 2 s)."""
+conserves energy in passive, contact-free motion (dampers off; RK4, h = 1e-3, 2 s; 0.5 s
+with --quick)."""
 from __future__ import annotations
 
 import time
@@ -26,7 +27,8 @@ def run(ctx: StudyRun) -> None:
 
     rng = ctx.rng
     names = list(all_models())
-    ctx.parameters.update(duration_s=2.0, h=1e-3, drift_tolerance=DRIFT_TOLERANCE,
+    duration = 0.5 if ctx.quick else 2.0
+    ctx.parameters.update(duration_s=duration, h=1e-3, drift_tolerance=DRIFT_TOLERANCE,
                           models=names)
     drifts = {}
     cols = 4
@@ -41,7 +43,7 @@ def run(ctx: StudyRun) -> None:
         passive = without_dampers(system)
         start = time.perf_counter()
         drift = passive_energy_drift(passive, passive.nominal_q,
-                                     rng.uniform(-1, 1, passive.nv), duration=2.0, h=1e-3)
+                                     rng.uniform(-1, 1, passive.nv), duration=duration, h=1e-3)
         drifts[name] = drift.relative_drift
         ctx.metric(f"{name}_energy_drift", drift.relative_drift)
         ctx.metric(f"{name}_energy_check_time_s", time.perf_counter() - start)
@@ -62,7 +64,8 @@ def run(ctx: StudyRun) -> None:
     ax.set_xticks(range(len(drifts)), list(drifts), rotation=60, ha="right")
     ax.set_ylabel("relative energy drift")
     ax.legend()
-    ctx.figure(fig, "energy_drift", "relative energy drift of 2 s of passive RK4 motion")
+    ctx.figure(fig, "energy_drift",
+               f"relative energy drift of {duration:g} s of passive RK4 motion (h = 1 ms)")
 
 
 STUDY = Study(name="model-check",
