@@ -1,0 +1,21 @@
+"""The capture-lipm study end to end through the CLI (--quick)."""
+import json
+
+from contactopt.cli import main
+
+
+def test_capture_lipm_quick_runs_and_passes_its_checks(tmp_path):
+    code = main(["run", "capture-lipm", "--quick", "--out", str(tmp_path)])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert code == 0 and metrics["success"], metrics["checks"]
+    assert metrics["policy_capture_rate_inside_inner"] == 1.0
+    assert metrics["captured_outside_outer"] == 0
+    for N in (0, 1):
+        exact = metrics[f"exact_area_{N}"]
+        assert metrics[f"inner_area_{N}"] <= exact * 1.002
+        assert metrics[f"outer_area_{N}"] >= exact * 0.998
+    assert abs(metrics["outer_area_0"] - metrics["exact_area_0"]) < 0.02 * metrics["exact_area_0"]
+    assert abs(metrics["inner_area_0"] - metrics["exact_area_0"]) < 0.05 * metrics["exact_area_0"]
+    for name in ("inner0", "outer0", "inner1", "outer1"):
+        assert (tmp_path / f"{name}.cert.json").exists()
+    assert (tmp_path / "lipm_basins.png").exists()
