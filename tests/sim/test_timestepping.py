@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from contactopt.errors import DimensionError, ModelError, SolveError
-from contactopt.robots import ball, pendulum_maximal, pendulum_state, PendulumParams
+from contactopt.robots import (PendulumParams, all_models, ball, build_model,
+                              pendulum_maximal, pendulum_state)
 from contactopt.sim import (Disturbance, SimStatus, SimulationResult, TimeStepper,
                             TimeSteppingOptions, simulate)
 
@@ -251,3 +252,12 @@ def test_result_check_recomputes_the_step_residuals(case):
     v = r.v.copy()
     v[len(v) // 2] += 1e-3
     assert not SimulationResult(**{**r.__dict__, "v": v}).check(system)["passed"]
+
+
+@pytest.mark.parametrize("name", list(all_models()))
+def test_every_model_of_the_zoo_time_steps_and_passes_its_residual_check(name):
+    system = build_model(name)
+    r = TimeStepper(system, h=1e-3).simulate(system.nominal_q, np.zeros(system.nv), 0.2)
+    report = r.check(system)
+    assert report["passed"], report
+    assert report["min_gap"] > -1e-6 and not r.fallback.any()

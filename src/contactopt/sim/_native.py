@@ -40,7 +40,9 @@ def load_kernel():
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode:
                 return None
-            shutil.move(str(partial), lib)
+            staging = lib.with_suffix(f".{os.getpid()}.tmp")
+            shutil.copy(partial, staging)
+            os.replace(staging, lib)   # atomic: no process loads half a library
     handle = ctypes.CDLL(str(lib))
     fn = handle.co_lemke
     p = ctypes.c_void_p

@@ -51,7 +51,9 @@ def _library(f: ca.Function) -> tuple[Path, str] | None:
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode:
             return None
-        shutil.move(str(partial), lib)
+        staging = lib.with_suffix(f".{os.getpid()}.tmp")
+        shutil.copy(partial, staging)
+        os.replace(staging, lib)   # atomic: no process loads half a library
     return lib, name
 
 
