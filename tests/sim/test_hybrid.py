@@ -74,3 +74,8 @@ def test_loop_closures_and_joint_limits_in_hybrid_simulation():
     assert r.q.max() <= 0.5 + 1e-9
     # the limit is frictionless and inelastic: all kinetic energy is lost at the stop
     assert r.energy(limited)[-1] == pytest.approx(-G * 0.5 * np.cos(0.5), abs=1e-7)
+
+
+def test_penetrating_initial_states_are_refused(block):
+    with pytest.raises(ModelError, match="penetrates 'c0'"):
+        simulate_hybrid(block, [0, 0.05, 0], np.zeros(3), 0.1)

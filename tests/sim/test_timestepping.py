@@ -182,6 +182,8 @@ def test_disturbance_impulse_is_applied_in_its_step(block):
     assert np.abs(r.v[:k + 1]).max() < 1e-12
     assert abs(r.v[k + 1, 0] - (1.0 - mu * G * h)) < 1e-9
     after = np.flatnonzero((r.t > 0.1 + h) & (np.abs(r.v[:, 0]) <= 1e-9))[0]
+    with pytest.warns(UserWarning, match="outside the simulated interval"):
+        simulate(block, [0, 0.1, 0], np.zeros(3), 0.05, h=h, disturbances=[push])
     assert abs(r.t[after] - 0.1 - 1.0 / (mu * G)) <= 2 * h
 
 

@@ -207,6 +207,12 @@ class HybridSimulator:
         q, v = check_vector("q0", q0, s.nq).copy(), check_vector("v0", v0, s.nv).copy()
         if duration <= 0:
             raise DimensionError(f"duration must be positive, got {duration}")
+        phi0 = s.phi(q)
+        if phi0.size and phi0.min() < -o.gap_tol:
+            i = int(np.argmin(phi0))
+            raise ModelError(f"the initial state penetrates {s.contacts[i].name!r} by "
+                             f"{-phi0[i]:.3g} (φ ≥ −{o.gap_tol:g} is needed for event-driven "
+                             "simulation); lift the system or start from a feasible state")
         ctrl = controller or (lambda t, q, v: np.zeros(s.nu))
         t, t_end = t0, t0 + duration
         T, Q, V, U, LN, LT, ACT = [t], [q.copy()], [v.copy()], [], [], [], []

@@ -23,6 +23,7 @@ curvature, corrected by the φ/h term of (3.10).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Callable
 
@@ -232,6 +233,10 @@ def _schedule(disturbances, t0, h, N, nv) -> dict[int, np.ndarray]:
         p = check_vector("disturbance impulse", dist.impulse, nv)
         if 0 <= k < N:
             pushes[k] = pushes.get(k, 0.0) + p
+        else:
+            warnings.warn(f"disturbance at t = {dist.time:g} s lies outside the simulated "
+                          f"interval [{t0:g}, {t0 + N * h:g}) s and is not applied",
+                          stacklevel=3)
     return pushes
 
 
