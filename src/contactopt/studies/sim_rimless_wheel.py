@@ -98,6 +98,8 @@ def run(ctx: StudyRun) -> None:
     err = abs(rates[-1] - w_star)
     ctx.check("hybrid_rate_within_1e-6", err <= 1e-6,
               f"|{rates[-1]:.9f} − {w_star:.9f}| = {err:.1e} ≤ 1e-6 after {len(rates)} impacts")
+    ctx.check("hybrid_settled", abs(rates[-1] - rates[-2]) <= 1e-6,
+              f"last two post-impact rates differ by {abs(rates[-1] - rates[-2]):.1e}")
     ratio = rates[1:] / np.sqrt(rates[:-1] ** 2 + cf["K"])   # ω⁺ₖ₊₁ / ω⁻ₖ₊₁ per impact
     ctx.metric("impact_ratio", float(np.median(ratio)))
     ctx.metric("impact_ratio_closed_form", cf["rho"])
@@ -118,6 +120,11 @@ def run(ctx: StudyRun) -> None:
     settled = float(np.mean(ts_rates[-10:]))    # impact times are quantized by h: average
     ctx.metric("timestepping_post_impact_rate", settled)
     ctx.metric("timestepping_post_impact_rate_closed_form", w_star)
+    spread = float(np.std(ts_rates[-10:]) / settled)
+    ctx.metric("timestepping_rate_spread", spread)
+    ctx.check("timestepping_settled", spread <= 3e-3,
+              f"relative spread of the last 10 post-impact rates {spread:.1e} (impact times "
+              "are quantized by h)")
     rel = abs(settled - w_star) / w_star
     ctx.metric("timestepping_relative_error", rel)
     ctx.check("timestepping_rate_within_1pct", rel <= 0.01,
