@@ -66,7 +66,8 @@ def test_failure_raises_with_problem_and_iterate():
         lemke(M, q)
     assert err.value.status is LCPStatus.INFEASIBLE
     np.testing.assert_array_equal(err.value.problem[0], M)
-    assert err.value.last_iterate.shape == (2,)
+    z = err.value.last_iterate       # the best almost-complementary iterate: z ≥ 0
+    assert z.shape == (2,) and np.all(z >= 0) and np.all(np.isfinite(z))
 
 
 def test_covering_vector_and_trivial_cases():

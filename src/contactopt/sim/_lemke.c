@@ -5,7 +5,8 @@
  * Tableau T (n rows, 2n + 2 columns, row-major): columns 0..n-1 are w, n..2n-1 are z,
  * 2n is the artificial z0 and 2n + 1 the right-hand side; initially T = [I, -M, -d, q].
  * Returns 0 solved, 1 ray termination (infeasible for a copositive-plus M), 2 iteration
- * limit, 3 bad input. z receives the iterate read from the final basis either way, wout
+ * limit, 3 bad input. z receives the solution, or on failure the almost-complementary
+ * iterate with the smallest artificial z0 (the best one met); wout
  * receives M z + q and res the scaled complementarity residual (infinite on NaN).
  */
 #include <math.h>
@@ -23,6 +24,12 @@ static int lex_less(const double *T, int w, int a, double pa, int b, double pb, 
         if (x > y + scale) return 0;
     }
     return 0;
+}
+
+static void read_z(const double *T, int w, int n, const int *basis, double *z) {
+    for (int i = 0; i < n; ++i) z[i] = 0.0;
+    for (int i = 0; i < n; ++i)
+        if (basis[i] >= n && basis[i] < 2 * n) z[basis[i] - n] = T[i * w + 2 * n + 1];
 }
 
 static void pivot(double *T, int w, int n, int r, int c) {
@@ -60,11 +67,18 @@ int co_lemke(int n, const double *M, const double *q, const double *d, double *z
         return 0;
     }
     int enter = 2 * n;
+    double best_z0 = INFINITY;
     for (k = 0; k < max_iter; ++k) {
         pivot(T, w, n, r, enter);
         int leaving = basis[r];
         basis[r] = enter;
         if (leaving == 2 * n) { status = 0; break; }
+        /* keep the almost-complementary iterate with the smallest z0: the best one */
+        for (int i = 0; i < n; ++i)
+            if (basis[i] == 2 * n && T[i * w + 2 * n + 1] < best_z0) {
+                best_z0 = T[i * w + 2 * n + 1];
+                read_z(T, w, n, basis, z);
+            }
         enter = leaving < n ? leaving + n : leaving - n;
         r = -1;
         int z0_row = -1;
@@ -84,8 +98,7 @@ int co_lemke(int n, const double *M, const double *q, const double *d, double *z
         }
     }
     *iters = status == 2 ? max_iter : k + 1;
-    for (int i = 0; i < n; ++i)
-        if (basis[i] >= n && basis[i] < 2 * n) z[basis[i] - n] = T[i * w + 2 * n + 1];
+    if (status == 0) read_z(T, w, n, basis, z);
     /* w = M z + q and the scaled complementarity residual of lcp.residual() */
     double viol = 0.0, qmax = 0.0;
     for (int i = 0; i < n; ++i) {

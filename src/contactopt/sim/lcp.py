@@ -177,7 +177,11 @@ def _lex_less(T, a, pa, b, pb, n):
 
 
 def lemke_numpy(M, q, d, *, max_iter: int, tol: float = 1e-12):
-    """The reference Lemke pivoting, identical to the C kernel: (code, z, pivots)."""
+    """The reference Lemke pivoting, identical to the C kernel: (code, z, pivots).
+
+    On failure z is the almost-complementary iterate with the smallest artificial
+    variable z0 met along the path (the best iterate).
+    """
     n = q.size
     T = np.hstack([np.eye(n), -M, -d.reshape(-1, 1), q.reshape(-1, 1)])
     basis = list(range(n))
@@ -188,6 +192,7 @@ def lemke_numpy(M, q, d, *, max_iter: int, tol: float = 1e-12):
     if r is None:
         return 0, np.zeros(n), 0
     enter, code, k = 2 * n, 2, 0
+    best_z0, z = np.inf, np.zeros(n)
     for k in range(max_iter):
         T[r] /= T[r, enter]
         col = T[:, enter].copy()
@@ -197,6 +202,9 @@ def lemke_numpy(M, q, d, *, max_iter: int, tol: float = 1e-12):
         if leaving == 2 * n:
             code = 0
             break
+        z0 = T[basis.index(2 * n), -1]
+        if z0 < best_z0:                  # the best almost-complementary iterate so far
+            best_z0, z = z0, _read_z(T, basis, n)
         enter = leaving + n if leaving < n else leaving - n
         rows = [i for i in range(n) if T[i, enter] > tol]
         if not rows:
@@ -212,11 +220,17 @@ def lemke_numpy(M, q, d, *, max_iter: int, tol: float = 1e-12):
             b = T[r, -1] / T[r, enter]
             if a <= b + 1e-12 * (1.0 + abs(b)):
                 r = z0[-1]
+    if code == 0:
+        z = _read_z(T, basis, n)
+    return code, z, (max_iter if code == 2 else k + 1)
+
+
+def _read_z(T, basis, n) -> np.ndarray:
     z = np.zeros(n)
     for i, b in enumerate(basis):
         if n <= b < 2 * n:
             z[b - n] = T[i, -1]
-    return code, z, (max_iter if code == 2 else k + 1)
+    return z
 
 
 def pgs(M, q, z0=None, *, max_iter: int = 2000, tol: float = 1e-10,
