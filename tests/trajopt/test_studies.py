@@ -27,3 +27,17 @@ def test_finger_spin_quick(tmp_path):
 def test_finger_spin_full(tmp_path):
     code, m = run_study("finger-spin", tmp_path, quick=False)
     assert code == 0 and m["success"], m["checks"]
+
+
+def test_flamingo_walk_quick(tmp_path):
+    code, m = run_study("flamingo-walk", tmp_path)
+    assert code == 0 and m["success"], m["checks"]
+    assert m["cost_of_transport"] < m["initial_cost_of_transport"]
+    assert m["stride_length"] >= 0.3 - 1e-6
+    assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
+
+
+@pytest.mark.slow
+def test_flamingo_walk_full(tmp_path):
+    code, m = run_study("flamingo-walk", tmp_path, quick=False)
+    assert code == 0 and m["success"], m["checks"]

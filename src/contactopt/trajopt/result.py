@@ -84,6 +84,11 @@ class ProgramResult:
     metadata: dict = field(default_factory=dict)
 
     @property
+    def costs(self) -> dict:
+        """The value of every named cost term at the answer."""
+        return dict(self.metadata.get("costs", {}))
+
+    @property
     def max_residual(self) -> float:
         return max(self.residuals.values(), default=0.0)
 

@@ -226,7 +226,15 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
     for i, value in enumerate(strategy.schedule):
         stage.update(index=i, parameter=value)
         prev = stages[-1].status if stages else Status.SOLVED.value
+        before, lam_before = xk, lam
         xk, lam, st, report = _run_stage(warm if i else solver, nlp, xk, lam, value, nlp.ubx)
+        if (value == 0.0 and i and st is not Status.SOLVED and nlp.pairs
+                and strategy.name != "fischer-burmeister"):
+            polished = _polish(warm, nlp, before, lam_before)
+            iters += polished[3].iterations
+            total += polished[3].time_s
+            if polished[2] is Status.SOLVED:
+                xk, lam, st, report = polished
         iters += report.iterations
         total += report.time_s
         stages.append(report)
@@ -239,6 +247,19 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
         st = Status.FEASIBLE  # the last (ε = 0) stage restored feasibility uncertified
     return _finish(program, nlp, xk, res, stages, st, iters, total, build, options,
                    strategy, metadata)
+
+
+def _polish(solver, nlp: _Assembled, x_prev, lam):
+    """ε = 0 on the branch the last relaxed stage identified: of each pair (α_i, β_i)
+    the smaller is fixed at 0 (the tightened NLP of MPCC theory), which has the
+    constraint qualifications that α_i β_i ≤ 0 lacks. A fallback when the plain ε = 0
+    solve is not certified."""
+    ubx, x0 = nlp.ubx.copy(), x_prev.copy()
+    for a, b in nlp.pairs:
+        zero = np.where(x_prev[a] <= x_prev[b], a, b)
+        ubx[zero] = 0.0
+        x0[zero] = 0.0
+    return _run_stage(solver, nlp, x0, lam, 0.0, ubx)
 
 
 def _run_stage(solver, nlp: _Assembled, x0, lam, value: float, ubx):
@@ -276,8 +297,10 @@ def _finish(program, nlp, xk, res, stages, st, iters, total, build, options, str
     if st in (Status.SOLVED, Status.INACCURATE, Status.FEASIBLE):
         ok = Status.FEASIBLE if st is Status.FEASIBLE else Status.SOLVED
         status = ok if worst <= options.feasibility_tol else Status.INACCURATE
-    f_prog = float(ca.Function("f", [nlp.x[:nlp.n_program]],
-                               [sum((e for _, e in program.costs.values()), ca.SX(0))])(xp))
+    xs = nlp.x[:nlp.n_program]
+    costs = {name: float(ca.Function("cost", [xs], [e])(xp))
+             for name, (_, e) in program.costs.items()}
+    f_prog = float(sum(costs.values()))
     message = "" if status is Status.SOLVED else (
         f"{status.value}: solver said {stages[-1].solver_status!r}; worst residual "
         f"{worst:.2e} in {max(res, key=res.get)!r} (tolerance {options.feasibility_tol:g})")
@@ -286,7 +309,7 @@ def _finish(program, nlp, xk, res, stages, st, iters, total, build, options, str
     success = status in (Status.SOLVED, Status.FEASIBLE)
     result = ProgramResult(status, success, f_prog, program.unpack(xp), res,
                            tuple(stages), iters, total, build, options.solver, strategy.name,
-                           message, dict(metadata or {}))
+                           message, {**dict(metadata or {}), "costs": costs})
     if not result.success and options.raise_on_failure:
         raise SolveError(f"program {program.name!r} failed: {message}", status=status,
                          last_iterate=result, problem=program)
