@@ -129,7 +129,7 @@ def _study_system(ctx, label, system, q0, reference, intervals):
                 rows["dircon_error"].append(err)
                 rows["dircon_drift"].append(chk.manifold_violation)
                 rows["dircon_spline"].append(chk.spline_violation)
-                rows["integration_error"].append(chk.integration_error)
+                rows["integration_error"].append(chk.open_loop_error)
                 rows["check_final_error"].append(chk.final_error)
                 stats["dynamics"] = max(stats["dynamics"], chk.dynamics_residual)
                 stats["residual"] = max(stats["residual"], max(chk.residuals.values()))

@@ -188,7 +188,8 @@ class DirconProblem:
         vq = vc
         if self.projection == "dircon" and self.sets[j].size:
             vq = vc + ca.mtimes(J.T, p.var(f"gamma_c:{j}", k))
-        out = {"q": qdc - s.sym.qdot(qc, vq), "v": ca.mtimes(H, vdc) - rhs,
+        out = {"view": _PointView(q=qc, v=vc, u=uc, vdot=vdc),
+               "q": qdc - s.sym.qdot(qc, vq), "v": ca.mtimes(H, vdc) - rhs,
                "alpha": (ca.mtimes(J, vdc) + self.sets[j].jdot_v(qc, vc))
                if self.sets[j].size else ca.SX(0, 1)}
         self._cache[k] = out
@@ -340,16 +341,27 @@ class DirconProblem:
         total = sum((m.knots - 1) * p.var(f"h:{j}") for j, m in enumerate(self.modes))
         p.add_constraint("duration", total, lower=lower, upper=upper, knots=0)
 
-    def add_running_cost(self, name: str, term) -> None:
-        """∫ ℓ dt by the trapezoid rule over each mode: Σ_k w_k h_j ℓ(view_k) (5.4);
-        ``term(view)`` reads ``view.q``, ``view.v``, ``view.u``, ``view.vdot``."""
+    def add_running_cost(self, name: str, term, *, quadrature: str = "simpson") -> None:
+        """∫ ℓ dt over every mode, ``term(view)`` reading ``view.q``, ``view.v``,
+        ``view.u``, ``view.vdot``. Simpson's rule on the Hermite spline (default:
+        h/6 (ℓ_k + 4 ℓ_c + ℓ_{k+1}) with ℓ_c at the collocation point and u_c, fourth
+        order like the dynamics) or the trapezoid rule (knots only, as in (5.4))."""
+        if quadrature not in ("simpson", "trapezoid"):
+            raise ModelError(f"quadrature must be 'simpson' or 'trapezoid', got "
+                             f"{quadrature!r}")
+        p = self.program
         for j, m in enumerate(self.modes):
             ks = self.knots(j)
             ends = (ks[0], ks[-1])
-            self.program.add_cost(
-                f"{name}:{m.name}",
-                lambda view, j=j, ends=ends: (0.5 if view.knot in ends else 1.0)
-                * self.program.var(f"h:{j}") * term(view), knots=ks)
+            w_end, w_mid = (1 / 6, 1 / 3) if quadrature == "simpson" else (0.5, 1.0)
+            p.add_cost(f"{name}:{m.name}",
+                       lambda view, j=j, ends=ends, a=w_end, b=w_mid:
+                       (a if view.knot in ends else b) * p.var(f"h:{j}") * term(view),
+                       knots=ks)
+            if quadrature == "simpson":
+                p.add_cost(f"{name}:{m.name}:midpoints",
+                           lambda view, j=j: (2 / 3) * p.var(f"h:{j}")
+                           * term(self._interval(view.knot)["view"]), knots=ks[:-1])
 
     def add_final_cost(self, name: str, term) -> None:
         self.program.add_cost(name, term, knots=self.n_knots - 1)
@@ -404,6 +416,17 @@ class DirconProblem:
                              f"{[m.name for m in self.modes]} failed: {raw.message}",
                              status=raw.status, last_iterate=result, problem=self)
         return result
+
+
+class _PointView:
+    """The collocation point's q, v, u, v̇ for running-cost terms (Simpson's rule)."""
+
+    def __init__(self, **values):
+        self.__dict__.update(values)
+        self.knot = None
+
+    def __getitem__(self, name):
+        return self.__dict__[name]
 
 
 def _scatter(values: ca.SX, rows: list[int], size: int) -> ca.SX:

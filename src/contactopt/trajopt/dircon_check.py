@@ -6,10 +6,11 @@
   jumps (5.10)–(5.11).
 - Drift off the manifold: max |φ| at the knots, and separately along the cubic splines
   (DIRCON holds the knots exactly; between them the spline is O(h⁴) off, (5.5)).
-- True integration error: each mode integrated from its first knot by DOP853 (rtol
-  1e-11) under the constrained dynamics ``[H −Jᵀ; J 0] [v̇; λ] = [Bu − C; −J̇v]`` with the
-  first-order-hold input (least squares, so rank-deficient J is fine), compared with the
-  knots.
+- True integration error: DOP853 (rtol 1e-11) under the constrained dynamics
+  ``[H −Jᵀ; J 0] [v̇; λ] = [Bu − C; −J̇v]`` with the first-order-hold input (least
+  squares, so rank-deficient J is fine): one step from every knot to the next (the local
+  error of Theorem 5.2, meaningful for unstable gaits too) and each mode from its first
+  knot (the open-loop error, which an unstable system amplifies).
 """
 from __future__ import annotations
 
@@ -28,9 +29,10 @@ class DirconCheck:
     dynamics_residual: float
     manifold_violation: float        # max |φ − c| at the knots (drift)
     spline_violation: float          # max |φ − c| along the cubic splines between knots
-    integration_error: float | None  # max over knots of ‖x_integrated − x_k‖∞
+    integration_error: float | None  # max over intervals of the one-step error (local)
+    open_loop_error: float | None    # max over knots, each mode integrated from its start
     integrated_drift: float | None   # max |φ| along the integrated trajectory
-    final_error: float | None        # ‖x_integrated − x‖∞ at the last knot of the last mode
+    final_error: float | None        # open-loop ‖x_integrated − x‖∞ at the last knot
     tol: float
 
     @property
@@ -109,11 +111,11 @@ def check_result(result, system, *, tol: float = 1e-6, integrate: bool = True) -
         put("jump:v", _amax(system.mass_matrix(result.q[k]) @ (result.v[k + 1] - result.v[k])
                             - (J.T @ imp if nxt.size else 0.0)))
         put("friction", _cone_violation(problem, nxt, imp))
-    err = idrift = final = None
+    local = err = idrift = final = None
     if integrate:
-        err, idrift, final = _integrate(result, system, problem)
-    return DirconCheck(res, res.get("dynamics", 0.0), drift, max(spline, drift), err, idrift,
-                       final, tol)
+        local, err, idrift, final = _integrate(result, system, problem)
+    return DirconCheck(res, res.get("dynamics", 0.0), drift, max(spline, drift), local, err,
+                       idrift, final, tol)
 
 
 def _interval(result, system, problem, j, piece, i, k, c, put) -> float:
@@ -146,10 +148,10 @@ def _cone_violation(problem, a: ActiveSet, lam) -> float:
     return max(worst, 0.0)
 
 
-def _integrate(result, system, problem) -> tuple[float, float, float]:
-    """Re-integrate each mode from its first knot: the max state error at knots, max |φ|
-    along the integrated motion, and the error at the final knot."""
-    err, drift, final = 0.0, 0.0, 0.0
+def _integrate(result, system, problem) -> tuple[float, float, float, float]:
+    """The max one-step error; each mode re-integrated from its first knot: the max state
+    error at knots, max |φ| along the integrated motion, the error at the final knot."""
+    local, err, drift, final = 0.0, 0.0, 0.0, 0.0
     nq = system.nq
     for j, piece in enumerate(result.pieces):
         a, rel = problem.sets[j], problem.relative[j]
@@ -168,14 +170,17 @@ def _integrate(result, system, problem) -> tuple[float, float, float]:
             vd, _ = constrained_acceleration(system, a, q, v, u_of(t))
             return np.r_[system.qdot(q, v), vd]
 
-        x0 = np.r_[result.q[ks[0]], result.v[ks[0]]]
-        sol = solve_ivp(f, (t_k[0], t_k[-1]), x0, method="DOP853", t_eval=t_k,
+        X = np.c_[result.q[ks], result.v[ks]]
+        for i in range(len(ks) - 1):
+            one = solve_ivp(f, (t_k[i], t_k[i + 1]), X[i], method="DOP853", rtol=1e-11,
+                            atol=1e-11)
+            local = max(local, _amax(one.y[:, -1] - X[i + 1]) if one.success else np.inf)
+        sol = solve_ivp(f, (t_k[0], t_k[-1]), X[0], method="DOP853", t_eval=t_k,
                         rtol=1e-11, atol=1e-11)
         if not sol.success or sol.y.shape[1] != len(ks):
-            return float("inf"), float("inf"), float("inf")
-        X = np.c_[result.q[ks], result.v[ks]]
+            return local, float("inf"), float("inf"), float("inf")
         err = max(err, _amax(sol.y.T - X))
         final = _amax(sol.y[:, -1] - X[-1])
         if a.size:
             drift = max(drift, max(_amax(a.position_num(x[:nq]) - c) for x in sol.y.T))
-    return err, drift, final
+    return local, err, drift, final
