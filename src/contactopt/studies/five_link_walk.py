@@ -1,0 +1,166 @@
+"""five-link-walk: a periodic walking gait of the five-link biped by hybrid DIRCON (5.1.2).
+
+The problem of MODELS.md: three modes (left stance, right stance, left stance), 10 knots
+each, every time step in [0.01, 0.3] s, total duration in [1, 2] s, step length 0.3 m
+(the stance foot's relative x offset moves 0.3 m at the first touchdown), |u| ≤ 150,
+torso pitch within ±0.05 rad, cost ∫ uᵀ(10 I)u + vᵀv dt. Touchdowns are inelastic impacts
+(5.10)–(5.11); the swing foot and the knee limits are guards (φ ≥ 0).
+
+Periodicity by the left/right map M (swap the legs' joints, keep z and pitch; x free): the
+post-impact state of each mode is M times the previous mode's, and the last mode ends in M
+times the second mode's end. These three conditions are independent; a fourth (end of
+mode 0 against end of mode 1) would be implied by them through the symmetric impact law and
+make the constraint Jacobian rank deficient.
+
+Robustness (5.5): every solve starts from the constant nominal pose and white-noise inputs.
+"""
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..robots import build_model
+from ..trajopt.dircon import DirconProblem, Mode
+from .contract import Study, StudyRun
+
+STEP_LENGTH = 0.3
+KNOTS = 10
+
+
+def mirror_map(system) -> np.ndarray:
+    """The left/right map M on q (and v): legs swapped, base unchanged."""
+    names = list(system.q_names)
+    M = np.zeros((len(names), len(names)))
+    for i, n in enumerate(names):
+        other = n.replace("left", "@").replace("right", "left").replace("@", "right")
+        M[i, names.index(other)] = 1.0
+    return M
+
+
+def build_gait(system, *, knots: int = KNOTS, friction: str = "cone") -> DirconProblem:
+    """The three-mode periodic gait problem of the module docstring (not yet seeded)."""
+    modes = [Mode("left_stance", ("left_foot",), knots, (0.1, 1.0)),
+             Mode("right_stance", ("right_foot",), knots, (0.1, 1.0)),
+             Mode("left_stance_2", ("left_foot",), knots, (0.1, 1.0))]
+    prob = DirconProblem(system, modes, friction=friction, step_bounds=(0.01, 0.3),
+                         name="five-link walk")
+    prob.set_total_duration(1.0, 2.0)
+    p = prob.program
+    p.set_bounds("offset:0", 0.0, 0.0)
+    p.add_constraint("step_length", prob.offset(1) - prob.offset(0), lower=STEP_LENGTH,
+                     upper=STEP_LENGTH, knots=0)
+    p.set_bounds("u", -150.0, 150.0)
+    pitch = system.q_names.index("torso_pitch")
+    lo, hi = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
+    lo[pitch], hi[pitch] = -0.05, 0.05
+    p.set_bounds("q", lo, hi)
+    M = mirror_map(system)
+    rows = [i for i, n in enumerate(system.q_names) if n != "torso_x"]
+    first = [prob.knots(j)[0] for j in range(3)]
+    last = [prob.knots(j)[-1] for j in range(3)]
+    for name, a, b in (("symmetry:start:1", first[0], first[1]),
+                       ("symmetry:start:2", first[1], first[2]),
+                       ("symmetry:end:2", last[1], last[2])):
+        prob.add_periodicity(name, q_map=M, v_map=M, q_rows=rows, first=a, last=b)
+    prob.add_running_cost("effort", lambda v: 10.0 * ca.sumsqr(v.u) + ca.sumsqr(v.v))
+    return prob
+
+
+def seed_gait(prob: DirconProblem, rng, noise: float = 1.0) -> None:
+    """Constant nominal pose, white-noise inputs, stance forces at body weight (5.5)."""
+    s = prob.system
+    prob.seed(rng, noise=noise, durations=[0.5, 0.5, 0.5])
+    weight = s.parameters.gravity * (s.parameters.torso_mass + 2 * s.parameters.thigh_mass
+                                     + 2 * s.parameters.shin_mass)
+    for j in range(len(prob.modes)):
+        normal = prob.sets[j].index(f"{prob.modes[j].active[0]}:n")
+        for block in (f"lambda:{j}", f"lambda_c:{j}"):
+            g = np.zeros(prob.program.block(block).size)
+            g[normal] = weight
+            prob.program.set_guess(block, g)
+
+
+def step_length(result) -> float:
+    return float(result.pieces[1].offset[0] - result.pieces[0].offset[0])
+
+
+def solve_gait(system, rng, *, options=None):
+    prob = build_gait(system)
+    seed_gait(prob, rng)
+    t0 = time.perf_counter()
+    result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
+    return result, time.perf_counter() - t0
+
+
+def run(ctx: StudyRun) -> None:
+    import matplotlib.pyplot as plt
+
+    system = build_model("five-link-biped")
+    n_seeds = 1 if ctx.quick else 5
+    ctx.parameters.update(knots_per_mode=KNOTS, step_length=STEP_LENGTH, seeds=n_seeds,
+                          cost="∫ 10 uᵀu + vᵀv dt", friction="cone μ²λ_N² ≥ λ_T²")
+    results = []
+    for seed in range(n_seeds):
+        r, wall = solve_gait(system, np.random.default_rng(ctx.seed + seed))
+        results.append((r, wall))
+        ctx.metric(f"seed_{seed}_status", r.status.value)
+        ctx.metric(f"seed_{seed}_cost", r.objective)
+    converged = [(r, w) for r, w in results if r.success]
+    ctx.metric("seeds_converged", len(converged))
+    ctx.metric("seeds_tried", n_seeds)
+    ctx.check("seeds_converged", len(converged) >= max(1, n_seeds - 1),
+              f"{len(converged)} of {n_seeds} white-noise seeds converged")
+    best, wall = min(converged or results, key=lambda rw: rw[0].objective)
+    if not best.success:
+        best.save(ctx.out / "failed_last_iterate")
+    chk = best.check()
+    ctx.metric("cost", best.objective)
+    ctx.metric("step_length", step_length(best))
+    ctx.metric("duration_s", best.duration)
+    ctx.metric("solve_time_s", best.program.solve_time_s)
+    ctx.metric("solve_wall_time_s", wall)
+    ctx.metric("build_time_s", best.program.build_time_s)
+    ctx.metric("iterations", best.program.iterations)
+    ctx.metric("dynamics_residual", chk.dynamics_residual)
+    ctx.metric("max_manifold_violation", chk.manifold_violation)
+    ctx.metric("spline_manifold_violation", chk.spline_violation)
+    ctx.metric("integration_error", chk.integration_error)
+    ctx.metric("open_loop_integration_error", chk.open_loop_error)
+    ctx.metric("residuals", chk.residuals)
+    ctx.check("residuals_recomputed", chk.passed,
+              f"max recomputed residual {max(chk.residuals.values()):.2e}")
+    ctx.check("step_length", abs(step_length(best) - STEP_LENGTH) < 1e-6,
+              f"stance foot moved {step_length(best):.6f} m")
+    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
+              f"max |φ| at knots {chk.manifold_violation:.2e}")
+    ctx.check("integration_error", chk.integration_error < 1e-2,
+              f"every interval re-integrated by DOP853 from its knot: max one-step state "
+              f"error {chk.integration_error:.2e} (open loop over a mode: "
+              f"{chk.open_loop_error:.2e}, the gait is unstable)")
+    best.save(ctx.out / "gait")
+    _plot(ctx, best, plt)
+
+
+def _plot(ctx, result, plt) -> None:
+    t = np.linspace(result.t[0], result.t[-1], 300)
+    Q, _, U = result.interpolate(t)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    names = result.q_names
+    for i, n in enumerate(names[3:], start=3):
+        axes[0].plot(t, Q[:, i], label=n)
+    axes[0].set(xlabel="t (s)", ylabel="joint angle (rad)", title="joints (cubic spline)")
+    for i in range(U.shape[1]):
+        axes[1].plot(t, U[:, i], label=f"u{i}")
+    axes[1].set(xlabel="t (s)", ylabel="torque (N·m)", title="inputs (first-order hold)")
+    for ax in axes:
+        for p in result.pieces[1:]:
+            ax.axvline(result.t[p.knots[0]], color="k", lw=0.5, ls=":")
+        ax.legend(fontsize=7)
+    ctx.figure(fig, "gait", "the periodic gait; dotted lines are the touchdowns")
+
+
+STUDY = Study(name="five-link-walk",
+              description="periodic 3-mode five-link biped gait by hybrid DIRCON (5.1.2)",
+              run=run)
