@@ -1,0 +1,264 @@
+"""One builder for every verification SOS program of 6.3: global (6.22), regional (6.25),
+its bisection variant, safety (6.26), the steps of Algorithm 6.1 and the closed loop (6.27).
+
+Each piece is either *fixed* (a number or a numeric polynomial) or a *decision* of the
+program; a product of two decisions is bilinear, so :func:`build` asks for the multiplier
+of such a product to be given (held fixed, 3.4.3):
+
+- V: a numeric Poly, or an int (a decision polynomial of that degree, V(0) = 0);
+- g_O = ξᵀG_Oξ: None (no outer set: G_O = ℝ²ⁿ), a matrix, or ``DECISION``;
+- g_I = ξᵀG_Iξ: None, a matrix (then "V ≤ 1 on A ∩ G_I", Algorithm 6.1 line 12), or
+  ``DECISION`` (then "g_I ≥ 1 on A \\ Ω_1" and min Trace(G_I), (6.25));
+- u: None, numeric Polys, or an int (a decision feedback law of that degree, (6.27)).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ...errors import ModelError
+from ...sos import Poly, SosProgram
+from ...sos.monomials import monomial_basis
+from ...sos.polynomial import variable
+from .conditions import (Claim, Imposed, admissible, impose, lyapunov_claims,
+                         trig_equalities)
+from .polyform import PolynomialForm
+
+DECISION = "decision"
+OUTER = "1 - g_O >= 0 (G_O)"
+BOUNDARY = "g_O = 1"
+OUTSIDE = "V - 1 >= 0 (outside Omega_1)"
+INNER = "1 - g_I >= 0 (G_I)"
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """What a program is built from (module docstring); ``fixed`` maps a condition name to
+    the multiplier held fixed for its bilinear product."""
+
+    V: object
+    G_O: object = None
+    G_I: object = None
+    u: object = None
+    fixed: Mapping = field(default_factory=dict)
+    unsafe: tuple = ()               # sets X_u, each a tuple of (label, g ≥ 0)
+    positivity: str | None = "region"  # "region", "ball" or None (safety, 6.26)
+    epsilon: float = 1e-3
+    ball_radius: float = 1.0
+    unsafe_margin: float = 1e-3
+    degrees: object = None
+    boost: int = 0
+    v_basis_vars: tuple | None = None
+
+
+@dataclass
+class Built:
+    prog: SosProgram
+    imposed: dict
+    V: Poly
+    g_O: Poly | None
+    g_I: Poly | None
+    G_O: object
+    G_I: object
+    u: tuple | None
+    xi: list
+
+
+def quadratic(G, xi: Sequence[Poly], prog: SosProgram | None = None):
+    """ξᵀ G ξ for a matrix G, or for a PSD decision handle."""
+    n = len(xi)
+    total = Poly.constant(0.0, xi[0].vars)
+    for i in range(n):
+        for j in range(n):
+            if prog is not None:
+                total = total + (xi[i] * xi[j]) * prog.psd_entry(G, i, j)
+            elif G[i, j] != 0.0:
+                total = total + (xi[i] * xi[j]) * float(G[i, j])
+    return total
+
+
+def lyapunov_basis(form: PolynomialForm, degree: int, vars: Sequence[str] | None = None):
+    """Monomials of V up to ``degree`` in the state, at most linear in each s (the rest is
+    redundant modulo s² + c² = 1), without the constant."""
+    vars = form.vars if vars is None else tuple(vars)
+    basis = monomial_basis(len(vars), degree, 1)
+    for _, s, _c in form.trig:
+        if s in vars:
+            basis = basis[basis[:, vars.index(s)] <= 1]
+    full = np.zeros((basis.shape[0], len(form.vars)), dtype=np.int64)
+    for k, v in enumerate(vars):
+        full[:, form.vars.index(v)] = basis[:, k]
+    return full
+
+
+def _origin_value(form: PolynomialForm, p: Poly):
+    values = dict(zip(form.vars, form.origin()))
+    return p.subs({v: values[v] for v in p.vars if v in values})
+
+
+def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
+    prog = SosProgram(name)
+    xi = form.coordinates()
+    imposed: dict[str, Imposed] = {}
+    fixed = dict(pieces.fixed)
+    if isinstance(pieces.V, (int, np.integer)):
+        V = prog.new_free_poly(form.vars, int(pieces.V),
+                               basis=lyapunov_basis(form, int(pieces.V), pieces.v_basis_vars),
+                               name="V")
+        if pieces.positivity is not None:
+            prog.add_equality(_origin_value(form, V), name="V(0) = 0")
+    else:
+        V = pieces.V.with_vars(tuple(dict.fromkeys(form.vars + pieces.V.vars)))
+    V_decision = V.lin is not None
+    G_O, g_O = _quadratic_piece(prog, pieces.G_O, xi, "G_O")
+    G_I, g_I = _quadratic_piece(prog, pieces.G_I, xi, "G_I")
+    u = _feedback(prog, form, pieces.u)
+    outer = [] if g_O is None else [(OUTER, 1.0 - g_O)]
+    deg = pieces.degrees
+
+    def add(claim: Claim, bilinear_label: str | None = None, g: Poly | None = None):
+        pairs = []
+        if bilinear_label is not None:
+            if claim.name not in fixed:
+                raise ModelError(f"{claim.name}: the set '{bilinear_label}' is a decision "
+                                 "and so is its multiplier; give the multiplier in "
+                                 "Pieces.fixed (bilinear alternation, 3.4.3)")
+            pairs = [(fixed[claim.name], g)]
+        imposed[claim.name] = impose(prog, claim, name=f"c{len(imposed)}", fixed=pairs,
+                                     degrees=deg, boost=_boost(claim, pairs, pieces))
+
+    def add_on_outer(claim: Claim):
+        if G_O is not None and not isinstance(pieces.G_O, np.ndarray):
+            add(claim, OUTER, 1.0 - g_O)
+        else:
+            add(claim.with_region(outer))
+
+    for claim in lyapunov_claims(form, V, u):
+        add_on_outer(claim)
+    pos_norm = positivity_norm(form)
+    if pieces.positivity == "region":
+        add_on_outer(Claim("positivity V >= eps psi (6.25)", V - pieces.epsilon * pos_norm,
+                           admissible(form), trig_equalities(form)))
+    elif pieces.positivity == "ball":
+        ball = pieces.ball_radius ** 2 - pos_norm
+        add(Claim("positivity V >= eps psi near 0 (6.22)", V - pieces.epsilon * pos_norm,
+                  admissible(form) + (("ball", ball),), trig_equalities(form)))
+    if g_O is not None:
+        name = "V >= 1 on the boundary of G_O (6.25)"
+        if isinstance(pieces.G_O, np.ndarray):
+            add(Claim(name, V - 1.0, admissible(form),
+                      trig_equalities(form) + ((BOUNDARY, g_O - 1.0),)))
+        else:
+            if name not in fixed:
+                raise ModelError(f"{name}: G_O is a decision; give its multiplier in "
+                                 "Pieces.fixed")
+            claim = Claim(name, V - 1.0 - fixed[name] * (g_O - 1.0), admissible(form),
+                          trig_equalities(form))
+            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg)
+    if g_I is not None:
+        if isinstance(pieces.G_I, np.ndarray):
+            add(Claim("V <= 1 on G_I (Algorithm 6.1)", 1.0 - V,
+                      admissible(form) + ((INNER, 1.0 - g_I),), trig_equalities(form)))
+        else:
+            name = "g_I >= 1 outside Omega_1 (6.25)"
+            claim = Claim(name, g_I - 1.0, admissible(form) + ((OUTSIDE, V - 1.0),),
+                          trig_equalities(form))
+            if V_decision:
+                add(Claim(name, g_I - 1.0, admissible(form), trig_equalities(form)),
+                    OUTSIDE, V - 1.0)
+            else:
+                add(claim)
+            prog.minimize(_trace(prog, G_I, len(xi)))
+    for k, sets in enumerate(pieces.unsafe):
+        add(Claim(f"V > 1 on the unsafe set {k} (6.26)", V - 1.0 - pieces.unsafe_margin,
+                  admissible(form) + tuple(sets), trig_equalities(form)))
+    return Built(prog, imposed, V, g_O, g_I, G_O, G_I, u, xi)
+
+
+def positivity_norm(form: PolynomialForm) -> Poly:
+    """ψ of the class-K bound V ≥ ε ψ (6.22): ‖v‖² + Σ_i φ_i + the squares of the position
+    coordinates no gap depends on. Gravity makes energy grow linearly in the gaps, so a
+    bound quadratic in every coordinate would refuse energy; ψ is positive definite on A
+    near the origin when the gaps fix the remaining coordinates (every example here)."""
+    total = sum((form.var(v) ** 2 for v in form.vel_vars), Poly.constant(0.0, form.vars))
+    total = total + sum(form.phi, Poly.constant(0.0, form.vars))
+    xi = form.coordinates()
+    used = {v for p in form.phi for v in p.vars if p.degree_in(v) > 0}
+    trig = {s: c for _, s, c in form.trig}
+    for k, v in enumerate(form.pos_vars):
+        if v in used or v in trig.values() and any(s in used for s, c in trig.items()
+                                                   if c == v):
+            continue
+        if v in trig and trig[v] in used:
+            continue
+        total = total + xi[k] * xi[k]
+    return total
+
+
+def _boost(claim: Claim, fixed_pairs, pieces: Pieces) -> int:
+    """Raise the multiplier degrees only for the conditions whose target is quadratic or
+    less and that hold on a ball or G_O, which can carry the raised top degree: this is
+    what lets energy-like V use the gaps' curvature (φ ≈ α|θ| − θ²/2)."""
+    labels = {label for label, _ in claim.ineqs}
+    on_region = bool(labels & {OUTER, "ball"}) or bool(fixed_pairs)
+    return pieces.boost if on_region and claim.target.degree <= 2 else 0
+
+
+def _quadratic_piece(prog, G, xi, name):
+    if G is None:
+        return None, None
+    if isinstance(G, str):
+        if G != DECISION:
+            raise ModelError(f"{name} must be None, a matrix or DECISION, got {G!r}")
+        handle = prog.new_psd_matrix(len(xi), name=name)
+        return handle, quadratic(handle, xi, prog)
+    G = np.asarray(G, float)
+    if G.shape != (len(xi), len(xi)):
+        raise ModelError(f"{name} must be {len(xi)} × {len(xi)} (the coordinates ξ), got "
+                         f"{G.shape}")
+    return G, quadratic(G, xi)
+
+
+def _trace(prog, handle, n):
+    return sum((prog.psd_entry(handle, i, i) for i in range(n)), Poly.constant(0.0))
+
+
+def _feedback(prog, form, u):
+    if u is None or form.nu == 0:
+        return None
+    if isinstance(u, (int, np.integer)):
+        return tuple(prog.new_free_poly(form.vars, int(u), min_degree=1, name=f"u{a}")
+                     for a in range(form.nu))
+    u = tuple(u)
+    if len(u) != form.nu:
+        raise ModelError(f"the feedback law has {len(u)} entries for {form.nu} inputs")
+    return u
+
+
+def region_multiplier(imp: Imposed, x) -> Poly:
+    return imp.multipliers[OUTER].at(x)
+
+
+def boundary_multiplier(imp: Imposed, x) -> Poly:
+    return imp.handle.q[-1].at(x)
+
+
+def outside_multiplier(imp: Imposed, x) -> Poly:
+    return imp.multipliers[OUTSIDE].at(x)
+
+
+def program_size(prog: SosProgram) -> dict:
+    """The SDP's size: PSD blocks (count, sizes), decision variables, SOS identities."""
+    sizes = sorted((g.size for g in prog.grams), reverse=True)
+    return {"psd_blocks": int(sum(1 for s in sizes if s > 1)),
+            "psd_block_max": int(sizes[0]) if sizes else 0,
+            "psd_block_sizes_sum": int(sum(sizes)),
+            "scalar_blocks": int(sum(1 for s in sizes if s == 1)),
+            "variables": int(prog.ndecision),
+            "sos_constraints": len(prog.sos_constraints)}
+
+
+__all__ = ["Built", "DECISION", "Pieces", "build", "lyapunov_basis", "program_size",
+           "quadratic", "region_multiplier", "boundary_multiplier", "outside_multiplier"]

@@ -1,0 +1,225 @@
+"""The verification algorithms of 6.3: global (6.22), regional (6.25) by bilinear
+alternation, its bisection variant on a fixed G_I shape, and safety (6.26) by bisection.
+
+Every returned :class:`~.result.Verification` carries the independent check of its
+final certificate (:func:`~.certify.certify`); a program the solver calls feasible but
+whose certificate fails the check is returned unverified, naming the failing condition.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ...errors import ModelError
+from ...sos import Poly, SolveOptions
+from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisect
+from ...sos.options import CheckOptions, SolveStatus, _FromDict
+from .builder import (DECISION, Pieces, boundary_multiplier, build, outside_multiplier,
+                      program_size, region_multiplier)
+from .certify import CertificateCheck, certify
+from .polyform import PolynomialForm
+from .result import Verification
+
+
+@dataclass(frozen=True)
+class VerifyOptions(_FromDict):
+    """Options shared by the programs: margins (ε of V ≥ εψ, the unsafe margin), the
+    multiplier degrees (None: balanced; an int or a mapping set label → degree), the
+    solver and the check tolerances, the alternation's limits and checkpoint folder."""
+
+    epsilon: float = 1e-3
+    ball_radius: float = 1.0
+    unsafe_margin: float = 1e-3
+    degrees: object = None
+    boost: int = 2
+    solve: SolveOptions = field(default_factory=lambda: SolveOptions(raise_on_failure=False))
+    check: CheckOptions = field(default_factory=CheckOptions)
+    max_iters: int = 10
+    rel_tol: float = 1e-2
+    checkpoint_dir: str | None = None
+    verbose: bool = False
+
+
+def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
+    t0 = time.perf_counter()
+    built = build(form, pieces, name=name)
+    build_s = time.perf_counter() - t0
+    res = built.prog.solve(options.solve)
+    check = certify(res, built.imposed, options.check)
+    return built, res, check, build_s
+
+
+def _value(res, expr):
+    return None if expr is None else res.value(expr)
+
+
+def verify_global(form: PolynomialForm, V: Poly | int = 2,
+                  options: VerifyOptions | None = None) -> Verification:
+    """Global verification (6.22): V(0) = 0, V ≥ εψ near the origin on A, dV ≤ 0 on A by
+    Theorem 6.9. ``V`` is a candidate to check (e.g. energy) or the degree to search."""
+    options = VerifyOptions() if options is None else options
+    pieces = Pieces(V=V, positivity="ball", epsilon=options.epsilon,
+                    ball_radius=options.ball_radius, degrees=options.degrees,
+                    boost=options.boost)
+    built, res, check, build_s = _solve(form, pieces, options, "global (6.22)")
+    Vn = res.value(built.V) if built.V.lin is not None else built.V
+    return Verification("global (6.22)", form.name, Vn if res.success or
+                        res.status is SolveStatus.INACCURATE else None, check,
+                        size=program_size(built.prog), solve_time_s=res.solve_time_s,
+                        build_time_s=build_s)
+
+
+# ---- regional verification (6.25) ------------------------------------------------------
+
+def _pack(prefix: str, p: Poly, out: dict):
+    out[f"{prefix}_e"], out[f"{prefix}_c"] = p.exps, p.const
+    out[f"{prefix}_v"] = np.array(list(p.vars))
+
+
+def _unpack(prefix: str, state: dict) -> Poly:
+    return Poly(tuple(str(v) for v in state[f"{prefix}_v"]), state[f"{prefix}_e"],
+                state[f"{prefix}_c"])
+
+
+def _multiplier_state(built, res) -> dict:
+    """The multipliers of the bilinear products, to hold fixed in step B (3.4.3)."""
+    out = {}
+    names = sorted(built.imposed)
+    for k, name in enumerate(names):
+        imp = built.imposed[name]
+        if "(G_O)" in " ".join(imp.multipliers):
+            sigma = region_multiplier(imp, res.x)
+        elif name.startswith("V >= 1 on the boundary"):
+            sigma = boundary_multiplier(imp, res.x)
+        elif name.startswith("g_I >= 1 outside"):
+            sigma = outside_multiplier(imp, res.x)
+        else:
+            continue
+        _pack(f"m{k}", sigma, out)
+    out["names"] = np.array(names)
+    return out
+
+
+def _fixed_from_state(state: dict) -> dict:
+    names = [str(n) for n in state["names"]]
+    return {n: _unpack(f"m{k}", state) for k, n in enumerate(names) if f"m{k}_e" in state}
+
+
+def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: np.ndarray,
+                  options: VerifyOptions | None = None, V0: Poly | None = None
+                  ) -> Verification:
+    """Regional verification (6.25): INITIALIZE (V with V ≤ 1 on A ∩ G_I0, G_O0 fixed; or
+    the given ``V0``), then alternate step A (V, G_O fixed: multipliers and G_I) and step
+    B (multipliers fixed: V, G_O and G_I), each minimizing Trace(G_I). The final
+    certificate is the last step A, checked independently."""
+    options = VerifyOptions() if options is None else options
+    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost)
+    history = []
+    if V0 is None:
+        built, res, check, _ = _solve(form, Pieces(V=degree, G_O=G_O0, G_I=G_I0, **common),
+                                      options, "initialize (Algorithm 6.1)")
+        history.append({"step": "initialize", "status": res.status.value,
+                        "solve_time_s": res.solve_time_s, "verified": check.verified})
+        if res.status not in (SolveStatus.SOLVED, SolveStatus.INACCURATE):
+            return Verification("regional (6.25)", form.name, None, check,
+                                history=tuple(history),
+                                message="INITIALIZE is infeasible: choose a smaller G_I0 "
+                                        "or a different G_O0")
+        V0 = res.value(built.V)
+    last = {}
+
+    def step_a(state):
+        V = _unpack("V", state)
+        built, res, check, _ = _solve(form, Pieces(V=V, G_O=state["G_O"], G_I=DECISION,
+                                                   **common), options, "step A (6.25)")
+        ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE) and check.verified
+        last["A"] = (built, res, check)
+        new = dict(state)
+        if ok:
+            new.update(_multiplier_state(built, res))
+            new["G_I"] = res.gram(built.G_I)
+        return StepOutcome(new, float(np.trace(new.get("G_I", np.full((1, 1), np.nan)))),
+                           ok, "" if ok else check.summary())
+
+    def step_b(state):
+        fixed = _fixed_from_state(state)
+        built, res, check, _ = _solve(form, Pieces(V=degree, G_O=DECISION, G_I=DECISION,
+                                                   fixed=fixed, **common), options,
+                                      "step B (6.25)")
+        ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE) and check.verified
+        new = dict(state)
+        if ok:
+            _pack("V", res.value(built.V), new)
+            new["G_O"] = res.gram(built.G_O)
+            new["G_I"] = res.gram(built.G_I)
+        return StepOutcome(new, float(np.trace(new["G_I"])) if ok else math.nan, ok,
+                           "" if ok else check.summary())
+
+    state = {"G_O": np.asarray(G_O0, float)}
+    _pack("V", V0, state)
+    alt = alternate([("A", step_a), ("B", step_b)], state,
+                    AlternationOptions(max_iters=options.max_iters, rel_tol=options.rel_tol,
+                                       checkpoint_dir=options.checkpoint_dir,
+                                       verbose=options.verbose))
+    history += [r.__dict__ for r in alt.history]
+    final = step_a(alt.state)          # the certificate of the final V, G_O
+    built, res, check = last["A"]
+    V = _unpack("V", alt.state)
+    G_I = res.gram(built.G_I) if final.ok else None
+    return Verification("regional (6.25)", form.name, V, check, G_I=G_I,
+                        G_O=np.asarray(alt.state["G_O"]), size=program_size(built.prog),
+                        solve_time_s=res.solve_time_s, history=tuple(history),
+                        message=alt.reason)
+
+
+def verify_region_bisection(form: PolynomialForm, *, degree: int, shape: np.ndarray,
+                            G_O: np.ndarray | None, lo: float, hi: float,
+                            options: VerifyOptions | None = None, unsafe=(),
+                            positivity: str | None = "region", rel_tol: float = 1e-2,
+                            kind: str = "regional bisection (6.25)") -> Verification:
+    """The bisection variant (6.3.2): G_O fixed, G_I = shape/ρ, the largest ρ for which
+    V ≤ 1 on A ∩ {ξᵀ shape ξ ≤ ρ} with the Lyapunov conditions on G_O is feasible *and*
+    its certificate passes the check. With ``unsafe`` sets and ``positivity=None`` this
+    is the safety program (6.26)."""
+    options = VerifyOptions() if options is None else options
+    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
+                  unsafe_margin=options.unsafe_margin, positivity=positivity,
+                  unsafe=tuple(unsafe))
+    shape = np.asarray(shape, float)
+
+    def feasible(rho):
+        built, res, check, build_s = _solve(form, Pieces(V=degree, G_O=G_O, G_I=shape / rho,
+                                                         **common), options, kind)
+        return check.verified, (built, res, check, build_s)
+
+    out = bisect(feasible, lo, hi, rel_tol=rel_tol, verbose=options.verbose)
+    hist = tuple({"rho": r, "feasible": ok} for r, ok in out.history)
+    if out.payload is None:
+        _, (built, res, check, build_s) = feasible(lo)
+        return Verification(kind, form.name, None, check, rho=math.nan, history=hist,
+                            message=f"infeasible already at rho = {lo}")
+    built, res, check, build_s = out.payload
+    return Verification(kind, form.name, res.value(built.V), check, G_I=shape / out.value,
+                        G_O=None if G_O is None else np.asarray(G_O), rho=out.value,
+                        size=program_size(built.prog), solve_time_s=res.solve_time_s,
+                        build_time_s=build_s, history=hist,
+                        message=f"largest verified rho {out.value:.4g} (first refused "
+                                f"{out.upper:.4g})")
+
+
+def verify_safety(form: PolynomialForm, *, degree: int, shape: np.ndarray, unsafe,
+                  lo: float, hi: float, G_O: np.ndarray | None = None,
+                  options: VerifyOptions | None = None, rel_tol: float = 1e-2
+                  ) -> Verification:
+    """Safety (6.26): the largest G_I(ρ) = {ξᵀ shape ξ < ρ} from which no trajectory
+    reaches the unsafe sets, by bisection on ρ (6.4.3). V need not be positive definite."""
+    return verify_region_bisection(form, degree=degree, shape=shape, G_O=G_O, lo=lo, hi=hi,
+                                   options=options, unsafe=unsafe, positivity=None,
+                                   rel_tol=rel_tol, kind="safety (6.26)")
+
+
+__all__ = ["VerifyOptions", "verify_global", "verify_region", "verify_region_bisection",
+           "verify_safety"]
