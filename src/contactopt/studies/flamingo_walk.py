@@ -66,8 +66,12 @@ def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 
 
 
 def gait_problem(system, n_steps: int, stride: float, duration) -> ContactImplicitProblem:
-    """The half-gait program: symmetry (4.23), minimum stride (4.24), steps (4.20)."""
-    prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step")
+    """The half-gait program: symmetry (4.23), minimum stride (4.24), steps (4.20) each
+    within [0.4, 2.5] × the mean step (chosen here: without a floor the pairing (4.20)
+    lets the optimizer alternate near-zero and long steps)."""
+    h_mean = 0.5 * (duration[0] + duration[1]) / n_steps
+    prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step",
+                                  step_bounds=(0.4 * h_mean, 2.5 * h_mean))
     S = symmetry_map(system, SWAP)
     rows = [i for i, name in enumerate(system.q_names) if name != "torso_x"]
     prob.add_periodicity(q_map=S, v_map=S, q_rows=rows)
@@ -114,6 +118,34 @@ def solve_efficient(system, n_steps, stride, duration, nominal, options):
     slack = np.abs(nominal.u * (system.B.T @ nominal.v[1:].T).T)
     p.set_guess("power_slack", slack)
     return prob.solve(options)
+
+
+def discretization_energy(system, traj) -> float:
+    """Energy the backward-Euler steps create on their own: Σ_k [E(x_k) − E(x_{k−1})
+    − h_k v_kᵀ (B u_k + J_Nᵀ λ_N + J_Dᵀ λ_D)] (J). Positive values mean the integration
+    error, not the actuators, powers part of the gait (chapter 5's motivation)."""
+    from ..trajopt.trajectory import Layout
+
+    layout = Layout.of(system)
+    total = 0.0
+    for k in range(1, traj.N + 1):
+        q1, v1 = traj.q[k], traj.v[k]
+        force = system.B @ traj.u[k - 1] + system.J_n(q1).T @ traj.lambda_n[k - 1] + \
+            layout.friction_jacobian(system.J_t(q1), system.nv).T @ traj.lambda_d[k - 1]
+        total += (system.energy(q1, v1) - system.energy(traj.q[k - 1], traj.v[k - 1])
+                  - traj.h[k - 1] * v1 @ force)
+    return float(total)
+
+
+def contact_work(system, traj) -> float:
+    """Σ_k h_k v_kᵀ (J_Nᵀ λ_N + J_Dᵀ λ_D) (J): the work of the contact and limit forces."""
+    from ..trajopt.trajectory import Layout
+
+    layout = Layout.of(system)
+    return float(sum(traj.h[k - 1] * traj.v[k] @ (
+        system.J_n(traj.q[k]).T @ traj.lambda_n[k - 1]
+        + layout.friction_jacobian(system.J_t(traj.q[k]), system.nv).T @ traj.lambda_d[k - 1])
+        for k in range(1, traj.N + 1)))
 
 
 def contact_pattern(result, n_feet: int = 4) -> np.ndarray:
@@ -196,6 +228,11 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("stride_length", best.q[-1, 0] - best.q[0, 0])
     ctx.metric("duration_s", float(np.sum(best.h)))
     ctx.metric("mode_changes_vs_initial", modes_changed)
+    ctx.metric("discretization_energy_J", discretization_energy(system, best))
+    ctx.metric("initial_discretization_energy_J", discretization_energy(system, nominal))
+    ctx.metric("contact_work_J", contact_work(system, best))
+    ctx.metric("actuator_work_J", cot * sum(b.mass for b in system.tree.bodies)
+               * system.tree.gravity * (best.q[-1, 0] - best.q[0, 0]))
     ctx.metric("complementarity_residual",
                max(r.complementarity_residual for r in reports.values()))
     ctx.metric("dynamics_residual", max(r.dynamics_residual for r in reports.values()))

@@ -181,6 +181,13 @@ IPOPT_WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "mu_init": 1e-6}
 
 
+def _plugin_option_names(solver: str) -> list:
+    try:
+        return list(ca.nlpsol_options(solver))
+    except RuntimeError:
+        raise SolverUnavailable(f"no CasADi nlpsol plugin named {solver!r}") from None
+
+
 def _make_solver(nlp: _Assembled, options: SolverOptions, stage: dict, warm: bool = False):
     opts: dict = {}
     plugin = dict(options.plugin_options)
@@ -188,6 +195,9 @@ def _make_solver(nlp: _Assembled, options: SolverOptions, stage: dict, warm: boo
         plugin = {**IPOPT_DEFAULTS, "max_iter": options.max_iter, **(IPOPT_WARM if warm else {}),
                   **plugin}
         opts["ipopt"] = plugin
+        opts["print_time"] = False
+    elif options.solver in _plugin_option_names(options.solver):
+        opts[options.solver] = plugin       # plugins with their own option tree (uno, …)
         opts["print_time"] = False
     else:
         opts.update(plugin)
