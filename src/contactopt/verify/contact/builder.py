@@ -142,7 +142,7 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
         add_on_outer(Claim("positivity V >= eps psi (6.25)", V - pieces.epsilon * pos_norm,
                            admissible(form), trig_equalities(form)))
     elif pieces.positivity == "ball":
-        ball = pieces.ball_radius ** 2 - pos_norm
+        ball = pieces.ball_radius ** 2 - sum((x * x for x in xi), Poly.constant(0.0))
         add(Claim("positivity V >= eps psi near 0 (6.22)", V - pieces.epsilon * pos_norm,
                   admissible(form) + (("ball", ball),), trig_equalities(form)))
     if g_O is not None:
