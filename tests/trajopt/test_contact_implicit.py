@@ -114,9 +114,9 @@ def test_per_step_time_steps_keep_pairs_equal():
     res = prob.solve()
     h = res.h
     assert res.success and np.sum(h) == pytest.approx(1.0, abs=1e-8)
-    for j in range((10 - 3 + 1) // 2):
-        if 2 * j + 3 < 10:
-            assert h[2 * j] + h[2 * j + 1] == pytest.approx(h[2 * j + 2] + h[2 * j + 3], abs=1e-8)
+    for j in range(1, (10 - 3) // 2 + 1):          # (4.20), 1-based h_k = h[k − 1]
+        assert h[2 * j - 2] + h[2 * j - 1] == pytest.approx(h[2 * j] + h[2 * j + 1], abs=1e-8)
+    assert prob.program.groups["time_steps:pairwise"].handle.rows_per_knot == 3
     assert res.check().passed
 
 

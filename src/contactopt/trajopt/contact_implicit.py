@@ -164,9 +164,11 @@ class ContactImplicitProblem:
         total = ca.sum1(ca.vertcat(*h))
         lo, hi = self.duration_bounds
         p.add_constraint("duration", total, lower=lo, upper=hi, knots=0)
-        pairs = [h[2 * j] + h[2 * j + 1] - h[2 * j + 2] - h[2 * j + 3]
-                 for j in range((N - 3 + 1) // 2) if 2 * j + 3 < N]
-        if pairs:  # (4.20): h_{2j−1} + h_{2j} = h_{2j+1} + h_{2j+2}
+        # (4.20): h_{2j−1} + h_{2j} = h_{2j+1} + h_{2j+2}, j = 1 … floor((N−3)/2),
+        # with h_k (1-based) the step into knot k, i.e. h[k − 1] here
+        pairs = [h[2 * j - 2] + h[2 * j - 1] - h[2 * j] - h[2 * j + 1]
+                 for j in range(1, (N - 3) // 2 + 1)]
+        if pairs:
             p.add_constraint("time_steps:pairwise", ca.vertcat(*pairs), knots=0)
 
     # ------------------------------------------------------------------ contacts by name
