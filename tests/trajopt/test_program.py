@@ -97,6 +97,17 @@ def test_infeasible_program_raises_with_last_iterate():
     assert res.status in (Status.INFEASIBLE, Status.INACCURATE) and res.max_residual > 0.1
 
 
+def test_warm_start_from_an_earlier_result_converges_at_once():
+    first = solve_program(double_integrator())
+    again = double_integrator()
+    again.pack(first.values)
+    warm = solve_program(again)
+    assert warm.objective == pytest.approx(first.objective, rel=1e-10)
+    assert warm.iterations <= 2
+    with pytest.raises(DimensionError, match="warm start: block 'u' needs shape"):
+        again.pack({"u": np.zeros((3, 1))})
+
+
 def test_result_round_trips(tmp_path):
     res = solve_program(double_integrator())
     write_bundle(tmp_path / "r", res.to_json(), res.arrays())
@@ -117,11 +128,10 @@ def test_tampered_result_is_refused(tmp_path):
 
 
 def test_other_nlp_solver_by_name():
-    res = solve_program(double_integrator(), {"solver": "sqpmethod",
-                                              "plugin_options": {"qpsol": "qrqp",
-                                                                 "print_time": False,
-                                                                 "qpsol_options": {"print_iter": False, "print_header": False},
-                                                                 "print_iteration": False, "print_header": False}})
+    quiet = {"print_iter": False, "print_header": False}
+    plugin = {"qpsol": "qrqp", "print_time": False, "qpsol_options": quiet,
+              "print_iteration": False, "print_header": False}
+    res = solve_program(double_integrator(), {"solver": "sqpmethod", "plugin_options": plugin})
     assert res.success and res.solver == "sqpmethod"
 
 

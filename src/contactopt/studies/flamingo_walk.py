@@ -193,7 +193,7 @@ def run(ctx: StudyRun) -> None:
     n_steps, stride, duration = (10, 0.3, (0.3, 0.8)) if ctx.quick else (15, 0.4, (0.3, 1.0))
     ctx.parameters.update(n_steps=n_steps, min_stride_m=stride, duration_bounds_s=duration)
     system = spring_flamingo()
-    options = {"raise_on_failure": False}
+    options = {"raise_on_failure": False, "progress": not ctx.quick}   # long solves report
     nominal, _ = solve_nominal(system, n_steps, stride, duration, options)
     best = solve_efficient(system, n_steps, stride, duration, nominal, options)
     nominal.save(ctx.out / "flamingo_nominal")

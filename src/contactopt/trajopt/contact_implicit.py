@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import DimensionError, ModelError
-from ..model import ContactSystem, friction_basis_2d
+from ..model import ContactSystem
 from .program import KnotSpec, Term, TrajectoryProgram
 from .solve import SolverOptions, solve_program
 from .trajectory import ContactImplicitResult, Layout
