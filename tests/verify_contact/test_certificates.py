@@ -61,7 +61,8 @@ def test_corrupted_certificate_is_reported_with_condition_and_margin(form):
     assert not bad.verified
     failed = {c.name: c for c in bad.failures()}
     assert "contact ground (6.11)" in failed
-    assert failed["contact ground (6.11)"].margin < 0
+    assert failed["contact ground (6.11)"].margin < 0      # at the solver's point
+    assert failed["contact ground (6.11)"].residual > 1e-3   # after the PSD projection
     assert "contact ground (6.11)" in bad.summary()
 
 

@@ -156,7 +156,8 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
                                  "Pieces.fixed")
             claim = Claim(name, V - 1.0 - fixed[name] * (g_O - 1.0), admissible(form),
                           trig_equalities(form))
-            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg)
+            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg,
+                                   boost=pieces.boost if claim.target.degree <= 4 else 0)
     if g_I is not None:
         if isinstance(pieces.G_I, np.ndarray):
             add(Claim("V <= 1 on G_I (Algorithm 6.1)", 1.0 - V,
@@ -201,8 +202,8 @@ def _boost(claim: Claim, fixed_pairs, pieces: Pieces) -> int:
     """Raise the multiplier degrees only for the conditions whose target is quadratic or
     less and that hold on a ball or G_O, which can carry the raised top degree: this is
     what lets energy-like V use the gaps' curvature (φ ≈ α|θ| − θ²/2)."""
-    labels = {label for label, _ in claim.ineqs}
-    on_region = bool(labels & {OUTER, "ball"}) or bool(fixed_pairs)
+    labels = {label for label, _ in claim.ineqs + claim.eqs}
+    on_region = bool(labels & {OUTER, "ball", INNER, OUTSIDE, BOUNDARY}) or bool(fixed_pairs)
     return pieces.boost if on_region and claim.target.degree <= 2 else 0
 
 

@@ -2,24 +2,27 @@
 
 A program the solver reports feasible is *verified* only when the SOS engine's
 ``check()`` passes every identity and Gram matrix and, in addition, every S-procedure
-multiplier's Gram matrix is PSD (the engine's ``check()`` samples a claim but does not
+multiplier's Gram matrix is PSD, at the decision vector projected onto the PSD
+cones (:func:`project_psd`) (the engine's ``check()`` samples a claim but does not
 look at the multipliers' Gram matrices, and a multiplier with a negative eigenvalue
 breaks the S-procedure argument (3.22)–(3.24)). Each failure names the condition of the
 thesis it belongs to and its margin (smallest eigenvalue, or residual).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ...sos.monomials import triu_indices_colmajor
 from ...sos.options import CheckOptions, SolveStatus
 
 
 @dataclass(frozen=True)
 class ConditionCheck:
     """The outcome for one condition: ``margin`` is the smallest Gram eigenvalue over its
-    SOS part and multipliers (≥ −tolerance to pass); ``residual`` the identity residual."""
+    SOS part and multipliers at the solver's point (before the PSD projection);
+    ``residual`` the largest identity residual at the projected point."""
 
     name: str
     passed: bool
@@ -30,8 +33,13 @@ class ConditionCheck:
 
 @dataclass(frozen=True)
 class CertificateCheck:
+    """Per-condition outcomes; ``clipped`` is the largest eigenvalue clipped by the PSD
+    projection and ``x`` the projected decision vector the checks were made at."""
+
     status: str
     conditions: tuple
+    clipped: float = 0.0
+    x: np.ndarray | None = None
 
     @property
     def verified(self) -> bool:
@@ -56,10 +64,50 @@ class CertificateCheck:
                                           f"{c.residual:.3g}: {c.detail})" for c in bad)
 
 
+def _blocks(con) -> list:
+    """The Gram blocks of an SOS constraint (one matrix, or sign-symmetry blocks)."""
+    if con is None:
+        return []
+    return list(con.grams) if hasattr(con, "grams") else [con.gram]
+
+
+def _grams(result):
+    grams = [g for c in result.sos_constraints for g in _blocks(c)]
+    grams += [p.gram for p in result.psd_constraints]
+    grams += [g for c in result.claims for g in c.sigma_grams]
+    return grams
+
+
+def project_psd(result) -> tuple[np.ndarray, float]:
+    """The decision vector with every Gram matrix replaced by its nearest PSD matrix
+    (eigenvalues clipped at 0), and the largest clipped amount. An interior-point solver
+    ends slightly outside the cone; the projected matrices are PSD by construction, so
+    the certificate is then judged by its identity residuals alone, recomputed."""
+    x = np.array(result.x, dtype=float, copy=True)
+    worst = 0.0
+    for gram in _grams(result):
+        if gram.size == 0:
+            continue
+        q = gram.matrix(x)
+        w, U = np.linalg.eigh(q)
+        if w[0] >= 0:
+            continue
+        worst = max(worst, float(-w[0]))
+        q = (U * np.maximum(w, 0.0)) @ U.T
+        rows, cols = triu_indices_colmajor(gram.size)
+        x[gram.start:gram.start + gram.n_entries] = q[rows, cols]
+    return x, worst
+
+
 def certify(result, imposed: dict, options: CheckOptions | None = None) -> CertificateCheck:
     """Check ``result`` (an SosResult) condition by condition; ``imposed`` maps a
-    condition's name to its :class:`~.conditions.Imposed` (or to a raw SOS handle name)."""
+    condition's name to its :class:`~.conditions.Imposed`. The Gram matrices are first
+    projected onto the PSD cone (:func:`project_psd`); the check then recomputes every
+    identity residual at the projected point."""
     options = CheckOptions() if options is None else options
+    x, clipped = project_psd(result)
+    x_solver = result.x
+    result = replace(result, x=x)
     report = result.check(options)
     by_name = {item.name: item for item in report.items}
     out, used = [], set()
@@ -68,18 +116,19 @@ def certify(result, imposed: dict, options: CheckOptions | None = None) -> Certi
         prefix = handle.name
         items = [i for k, i in by_name.items() if k == prefix or k.startswith(prefix + ".")]
         used.update(i.name for i in items)
-        eigs = [i.min_eig for i in items if np.isfinite(i.min_eig)]
         passed = all(i.passed for i in items)
         details = [f"{i.name}: {i.detail}" for i in items if not i.passed and i.detail]
-        for k, gram in enumerate(handle.sigma_grams):
-            q = gram.matrix(result.x)
-            if q.size == 0:
-                continue
-            ev = np.linalg.eigvalsh(q)
-            eigs.append(float(ev[0]))
-            if ev[0] < -options.psd_tol * (1.0 + max(float(ev[-1]), 0.0)):
+        eigs = []
+        own = _blocks(handle.sos)
+        labels = list(imp.multipliers)
+        for k, gram in enumerate(own + list(handle.sigma_grams)):
+            if gram.size:
+                eigs.append(float(np.linalg.eigvalsh(gram.matrix(x_solver))[0]))
+            ev = np.linalg.eigvalsh(gram.matrix(result.x)) if gram.size else np.zeros(1)
+            if k >= len(own) and ev[0] < -options.psd_tol * (1.0 + max(float(ev[-1]), 0.0)):
                 passed = False
-                label = list(imp.multipliers)[k] if k < len(imp.multipliers) else str(k)
+                j = k - len(own)
+                label = labels[j] if j < len(labels) else str(j)
                 details.append(f"multiplier of '{label}' has eigenvalue {ev[0]:.3g}")
         residual = max((i.residual for i in items), default=0.0)
         out.append(ConditionCheck(name, bool(passed), min(eigs) if eigs else 0.0,
@@ -91,7 +140,7 @@ def certify(result, imposed: dict, options: CheckOptions | None = None) -> Certi
                                   item.detail))
     status = result.status.value if isinstance(result.status, SolveStatus) else str(
         result.status)
-    return CertificateCheck(status, tuple(out))
+    return CertificateCheck(status, tuple(out), clipped, x)
 
 
 __all__ = ["CertificateCheck", "ConditionCheck", "certify"]

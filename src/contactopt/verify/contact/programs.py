@@ -49,6 +49,8 @@ def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
     build_s = time.perf_counter() - t0
     res = built.prog.solve(options.solve)
     check = certify(res, built.imposed, options.check)
+    if check.x is not None:
+        res = replace(res, x=check.x)      # values from the PSD-projected certificate
     return built, res, check, build_s
 
 
