@@ -2,13 +2,17 @@
 
 Three programs, each built and solved by both (Clarabel in both):
 
-- ``lyapunov``: a degree-4 Lyapunov function for a 4-state cubic system
-  ẋ_i = −x_i − x_i³ + x_i Σ_j s_ij x_j² (s antisymmetric): V − ε|x|² and −V̇ − ε|x|² SOS;
-- ``roa_bisection``: 12 bisection probes on ρ for a 3-state system
-  ẋ_i = −x_i + x_i³ + x_i Σ_j s_ij x_j² with V = |x|²/2 (Lyapunov equation; the exact
-  best level is ρ = 1/2), each probe the slack form of (*) in contactopt.sos.roa with a
-  degree-4 multiplier;
-- ``gram6``: the SOS bound p ≥ t|y|⁶ of a sextic form in 6 variables (a 56 × 56 Gram).
+- ``lyapunov``: a degree-4 Lyapunov function for the 4-state odd cubic system
+  ẋ = −x − |x|²x + S(x)x (S(x) a skew-symmetric matrix of random quadratic forms):
+  V − ε|x|² and −V̇ − ε|x|² SOS, V of even degree;
+- ``roa_bisection``: 12 bisection probes on ρ for ẋ = −x + |x|²x + S(x)x in 3 states with
+  V = |x|²/2 (from the Lyapunov equation; the exact best level is ρ = 1/2), each probe the
+  slack form of (*) in contactopt.sos.roa with an even degree-4 multiplier;
+- ``gram6``: the SOS bound p ≥ t|y|⁶ of a random sextic form in 6 variables (a dense
+  56 × 56 Gram matrix: no symmetry to exploit).
+
+Both engines get identical programs (same monomial bases). Ours splits Gram matrices
+by sign symmetry (exact); Drake does not.
 
 Times: build (program construction + transcription), solve (the solver call), end to end
 (ours includes the independent check() of every certificate). Medians over ``--reps``.
@@ -35,23 +39,48 @@ from contactopt.sos.roa import lie_derivative
 
 EPS = 1e-3
 PROBES = 12
+N_LYAP, N_ROA = 4, 3
 
 
-def skew(n: int, seed: int) -> np.ndarray:
-    s = np.random.default_rng(seed).uniform(-1, 1, size=(n, n))
-    return np.triu(s, 1) - np.triu(s, 1).T
+def couplings(n: int, seed: int) -> np.ndarray:
+    """C[i, j] symmetric n × n matrices with C[j, i] = −C[i, j]: S(x)_ij = xᵀ C[i, j] x is a
+    skew-symmetric matrix of quadratic forms, so xᵀ S(x) x = 0."""
+    rng = np.random.default_rng(seed)
+    c = np.zeros((n, n, n, n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = rng.uniform(-1, 1, size=(n, n))
+            c[i, j] = 0.5 * (m + m.T)
+            c[j, i] = -c[i, j]
+    return c
 
 
-def dynamics(n: int, sign: float, seed: int) -> tuple[tuple, list[Poly]]:
+def dynamics(n: int, sign: float, seed: int) -> tuple[tuple, list[Poly], Poly]:
+    """ẋ = −x + sign·|x|² x + S(x) x (odd in x). V = |x|² gives V̇ = −2|x|² + 2 sign |x|⁴:
+    globally stable for sign = −1, and for sign = +1 the best level of V = |x|²/2 is 1/2."""
     names = tuple(f"x{i}" for i in range(n))
     x = variables(names)
-    s = skew(n, seed)
+    c = couplings(n, seed)
     sq = sum((xi ** 2 for xi in x), Poly.constant(0.0, names))
     f = []
     for i in range(n):
-        coupling = sum((s[i, j] * x[j] ** 2 for j in range(n)), Poly.constant(0.0, names))
-        f.append(-x[i] + sign * x[i] ** 3 + x[i] * coupling)
+        fi = -x[i] + sign * sq * x[i]
+        for j in range(n):
+            if j != i:
+                form = sum((c[i, j, k, m] * x[k] * x[m] for k in range(n) for m in range(n)),
+                           Poly.constant(0.0, names))
+                fi = fi + form * x[j]
+        f.append(fi)
     return names, f, sq
+
+
+def even_basis(n: int, degree: int, min_degree: int = 0) -> np.ndarray:
+    """Monomials of even total degree: the systems below are odd (f(−x) = −f(x)), so V and λ
+    may be taken even without loss. The same bases are given to Drake."""
+    from contactopt.sos.monomials import monomial_basis
+
+    b = monomial_basis(n, degree, min_degree)
+    return b[b.sum(axis=1) % 2 == 0]
 
 
 def gram6_poly(seed: int = 0) -> tuple[tuple, Poly]:
@@ -75,10 +104,10 @@ def gram6_norm(names) -> Poly:
 
 # ---------------------------------------------------------------------------- ours
 def ours_lyapunov(opts):
-    names, f, sq = dynamics(4, -1.0, 0)
+    names, f, sq = dynamics(N_LYAP, -1.0, 0)
     t0 = time.perf_counter()
     prog = SosProgram("lyapunov")
-    V = prog.new_free_poly(names, 4, min_degree=2, name="V")
+    V = prog.new_free_poly(names, 4, basis=even_basis(len(names), 4, 2), name="V")
     prog.add_sos(V - EPS * sq, name="V pos")
     prog.add_sos(-lie_derivative(V, f, names) - EPS * sq, name="Vdot neg")
     build = time.perf_counter() - t0
@@ -86,18 +115,19 @@ def ours_lyapunov(opts):
 
 
 def ours_roa(opts):
-    names, f, sq = dynamics(3, +1.0, 1)
+    names, f, sq = dynamics(N_ROA, +1.0, 1)
     V = 0.5 * sq
+    vdot, sq3 = lie_derivative(V, f, names), sq ** 3
+    sq3v = sq3 * V
     lo, hi, out = 0.0, 1.0, []
     for _ in range(PROBES):
         rho = 0.5 * (lo + hi)
         t0 = time.perf_counter()
         prog = SosProgram("roa")
-        vdot = lie_derivative(V, f, names)
-        lam = prog.new_free_poly(names, 4, name="lambda")
+        lam = prog.new_free_poly(names, 4, basis=even_basis(len(names), 4), name="lambda")
         gamma = prog.new_scalar("gamma")
         prog.add_inequality(gamma + 1.0)
-        prog.add_sos(sq ** 3 * (V - rho) - lam * vdot, slack=gamma, name="roa")
+        prog.add_sos(sq3v - rho * sq3 - lam * vdot, slack=gamma, name="roa")
         prog.minimize(gamma)
         build = time.perf_counter() - t0
         rec = _solve_ours(prog, opts, build, require_exact=True)
@@ -153,20 +183,25 @@ def _drake_poly(p: Poly, x, coeff=None):
 def _drake_dynamics(n, sign, seed, x):
     from pydrake.all import Polynomial
 
-    s = skew(n, seed)
+    c = couplings(n, seed)
     xs = [Polynomial(x[i]) for i in range(n)]
     sq = sum((xi * xi for xi in xs), Polynomial(0))
     f = []
     for i in range(n):
-        coupling = sum((s[i, j] * xs[j] * xs[j] for j in range(n)), Polynomial(0))
-        f.append(-xs[i] + sign * xs[i] * xs[i] * xs[i] + xs[i] * coupling)
+        fi = -xs[i] + sign * sq * xs[i]
+        for j in range(n):
+            if j != i:
+                form = sum((c[i, j, k, m] * xs[k] * xs[m] for k in range(n) for m in range(n)),
+                           Polynomial(0))
+                fi = fi + form * xs[j]
+        f.append(fi)
     return f, sq
 
 
-def _drake_free_poly(prog, x, degree, min_degree):
-    from pydrake.all import MonomialBasis, Polynomial, Variables
+def _drake_free_poly(prog, x, basis_rows):
+    from pydrake.all import Monomial, Polynomial, Variables
 
-    basis = [m for m in MonomialBasis(Variables(x), degree) if m.total_degree() >= min_degree]
+    basis = [Monomial({x[j]: int(e) for j, e in enumerate(row) if e}) for row in basis_rows]
     c = prog.NewContinuousVariables(len(basis), "c")
     return Polynomial(sum(c[k] * m.ToExpression() for k, m in enumerate(basis)), Variables(x))
 
@@ -180,9 +215,9 @@ def drake_lyapunov(_):
 
     t0 = time.perf_counter()
     prog = MathematicalProgram()
-    x = prog.NewIndeterminates(4, "x")
-    f, sq = _drake_dynamics(4, -1.0, 0, x)
-    V = _drake_free_poly(prog, x, 4, 2)
+    x = prog.NewIndeterminates(N_LYAP, "x")
+    f, sq = _drake_dynamics(N_LYAP, -1.0, 0, x)
+    V = _drake_free_poly(prog, x, even_basis(N_LYAP, 4, 2))
     prog.AddSosConstraint(V - EPS * sq)
     prog.AddSosConstraint(-_drake_vdot(V, f, x) - EPS * sq)
     build = time.perf_counter() - t0
@@ -193,22 +228,25 @@ def drake_roa(_):
     from pydrake.all import MathematicalProgram, Monomial, Polynomial
 
     lo, hi, out = 0.0, 1.0, []
+    basis_rows = roa_basis()
+    x = MathematicalProgram().NewIndeterminates(N_ROA, "x")   # shared by every probe
+    f, sq = _drake_dynamics(N_ROA, +1.0, 1, x)                 # numeric parts once, as ours
+    V = 0.5 * sq
+    vdot, sq3 = _drake_vdot(V, f, x), sq * sq * sq
+    sq3v = sq3 * V
     for _ in range(PROBES):
         rho = 0.5 * (lo + hi)
         t0 = time.perf_counter()
         prog = MathematicalProgram()
-        x = prog.NewIndeterminates(3, "x")
-        f, sq = _drake_dynamics(3, +1.0, 1, x)
-        V = 0.5 * sq
-        vdot = _drake_vdot(V, f, x)
-        lam = prog.NewFreePolynomial(_vars(x), 4)
+        prog.AddIndeterminates(x)
+        lam = _drake_free_poly(prog, x, even_basis(N_ROA, 4))
         gamma = prog.NewContinuousVariables(1, "gamma")[0]
         prog.AddBoundingBoxConstraint(-1.0, np.inf, gamma)
-        expr = sq * sq * sq * (V - rho) - lam * vdot
+        expr = sq3v - rho * sq3 - lam * vdot
         # slack form: expr + γ·m'm is SOS, m the Newton basis of expr (the same monomials
         # as ours: Drake's Python API does not expose its basis constructor)
         basis = np.array([Monomial({x[j]: int(e) for j, e in enumerate(row) if e})
-                          for row in roa_basis()])
+                          for row in basis_rows])
         mm = sum((Polynomial(m * m) for m in basis), Polynomial(0))
         prog.AddSosConstraint(expr + Polynomial(gamma * mm.ToExpression(), _vars(x)), basis)
         prog.AddLinearCost(gamma)
@@ -226,9 +264,9 @@ def roa_basis() -> np.ndarray:
     """Our Newton basis of the bisection's SOS constraint (identical at every ρ)."""
     from contactopt.sos.monomials import newton_basis
 
-    names, f, sq = dynamics(3, +1.0, 1)
+    names, f, sq = dynamics(N_ROA, +1.0, 1)
     prog = SosProgram("basis")
-    lam = prog.new_free_poly(names, 4)
+    lam = prog.new_free_poly(names, 4, basis=even_basis(len(names), 4))
     expr = sq ** 3 * (0.5 * sq - 0.25) - lam * lie_derivative(0.5 * sq, f, names)
     return newton_basis(expr.exps)
 
@@ -307,18 +345,21 @@ def main(argv=None) -> int:
         if args.quick and name == "gram6":
             continue
         row = {}
+        n_rep = 1 if name == "gram6" else reps          # gram6 takes minutes in Drake
         for label, opts in variants.items():
-            ours(opts)                                   # warm-up (imports, caches)
-            row[label] = summarize([ours(opts) for _ in range(reps)])
+            if n_rep > 1:
+                ours(opts)                               # warm-up (imports, caches)
+            row[label] = summarize([ours(opts) for _ in range(n_rep)])
         if drake_version is not None:
-            drake(None)
-            row["drake"] = summarize([drake(None) for _ in range(reps)])
+            if n_rep > 1:
+                drake(None)
+            row["drake"] = summarize([drake(None) for _ in range(n_rep)])
             row["speedup_vs_drake"] = row["drake"]["end_to_end_s"] / row["ours_faer"]["end_to_end_s"]
             row["speedup_vs_drake_same_settings"] = (row["drake"]["end_to_end_s"]
                                                      / row["ours_qdldl"]["end_to_end_s"])
         results[name] = row
         print_row(name, row)
-    meta = {"reps": reps, "python": platform.python_version(), "drake": drake_version,
+    meta = {"reps": reps, "gram6_reps": 1, "python": platform.python_version(), "drake": drake_version,
             "machine": platform.machine(), "results": results}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(meta, indent=1, default=float) + "\n")

@@ -162,7 +162,7 @@ def bisect(feasible: Callable[[float], tuple[bool, object]], lo: float, hi: floa
         raise ModelError(f"bisection needs lo < hi, got [{lo}, {hi}]")
     history, payload, evals = [], None, 0
 
-    def probe(t: float) -> bool:
+    def probe(t: float) -> tuple[bool, object]:
         nonlocal evals
         ok, data = feasible(t)
         evals += 1

@@ -14,7 +14,6 @@ import scipy.sparse as sp
 
 from ..errors import SolverUnavailable
 from .conic import ConicProblem
-from .monomials import triu_indices_colmajor
 from .options import SolveOptions, Solver, SolveStatus
 
 

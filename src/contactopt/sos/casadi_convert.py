@@ -105,9 +105,9 @@ class _Walker:
             elif op == ca.OP_SQ:
                 work[i_out[0]] = work[i_in[0]] * work[i_in[0]]
             elif op == ca.OP_DIV:
-                work[i_out[0]] = work[i_in[0]] / self._number(work[i_in[1]], "division", k)
+                work[i_out[0]] = work[i_in[0]] / self._number(work[i_in[1]], "division")
             elif op in (ca.OP_POW, ca.OP_CONSTPOW):
-                e = self._number(work[i_in[1]], "power", k)
+                e = self._number(work[i_in[1]], "power")
                 if e != int(e) or e < 0:
                     raise ModelError(f"the CasADi expression raises to the power {e}: only "
                                      "nonnegative integer powers are polynomial")
@@ -123,7 +123,7 @@ class _Walker:
                     "polynomial, or Taylor-expand it first)")
         return out
 
-    def _number(self, p: Poly, what: str, k: int) -> float:
+    def _number(self, p: Poly, what: str) -> float:
         if p.degree > 0:
             raise ModelError(f"the CasADi expression has a {what} by a non-constant "
                              f"expression ({p.to_string(3)}), which is not polynomial")

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .handles import GramHandle, SosKind
-from .monomials import triu_indices_colmajor
+from .monomials import triu_indices_colmajor, unique_rows
 from .polynomial import Poly
 
 SQRT2 = np.sqrt(2.0)
@@ -60,18 +60,24 @@ class _Rows:
             self.rhs.append(np.asarray(b, dtype=float).reshape(-1))
 
     def add_coo(self, rows, cols, vals, n_rows: int, b) -> None:
-        self.add(sp.coo_matrix((vals, (rows, cols)), shape=(n_rows, max(cols, default=-1) + 1)),
-                 b)
+        cols = np.asarray(cols, dtype=np.int64)
+        width = int(cols.max()) + 1 if cols.size else 0
+        self.add(sp.coo_matrix((vals, (rows, cols)), shape=(n_rows, width)), b)
 
     @property
     def count(self) -> int:
         return sum(r.size for r in self.rhs)
 
     def stack(self, n: int) -> tuple[sp.coo_matrix, np.ndarray]:
+        """One COO matrix of all blocks (rows offset block by block), and the rhs."""
         if not self.blocks:
             return sp.coo_matrix((0, n)), np.zeros(0)
-        mats = [sp.coo_matrix((m.data, (m.row, m.col)), shape=(m.shape[0], n)) for m in self.blocks]
-        return sp.vstack(mats, format="coo"), np.concatenate(self.rhs)
+        offsets = np.cumsum([0] + [m.shape[0] for m in self.blocks])
+        rows = np.concatenate([m.row + off for m, off in zip(self.blocks, offsets)])
+        cols = np.concatenate([m.col for m in self.blocks])
+        vals = np.concatenate([m.data for m in self.blocks])
+        return sp.coo_matrix((vals, (rows, cols)), shape=(int(offsets[-1]), n)), \
+            np.concatenate(self.rhs)
 
 
 def _add_affine_zero(rows: _Rows, expr: Poly) -> None:
@@ -80,6 +86,34 @@ def _add_affine_zero(rows: _Rows, expr: Poly) -> None:
         return
     lin = expr.lin if expr.lin is not None else sp.csr_matrix((expr.nterms, 0))
     rows.add(lin, -expr.const)
+
+
+def _add_gram_identity(zero: _Rows, con) -> None:
+    """Rows 'coefficients of identity − Σ_blocks m_bᵀ Q_b m_b = 0' (3.25), one per monomial,
+    assembled in one pass: a single sort of all monomials, then COO triplets."""
+    ident = con.identity()
+    pair_exps, pair_cols, pair_vals = [], [], []
+    for gram in con.grams:
+        rows, cols = triu_indices_colmajor(gram.size)
+        pair_exps.append(gram.basis[rows] + gram.basis[cols])
+        pair_cols.append(gram.start + np.arange(rows.size))
+        pair_vals.append(np.where(rows == cols, -1.0, -2.0))
+    exps = np.vstack([ident.exps] + pair_exps)
+    if exps.shape[0] == 0:
+        return
+    monos, inverse = unique_rows(exps)
+    m0 = ident.nterms
+    row_ident, row_pair = inverse[:m0], inverse[m0:]
+    b = -np.bincount(row_ident, weights=ident.const, minlength=monos.shape[0])
+    r, c, v = [row_pair], [np.concatenate(pair_cols) if pair_cols else np.zeros(0, int)], \
+        [np.concatenate(pair_vals) if pair_vals else np.zeros(0)]
+    if ident.lin is not None:
+        lin = ident.lin.tocoo()
+        r.append(row_ident[lin.row])
+        c.append(lin.col)
+        v.append(lin.data)
+    zero.add_coo(np.concatenate(r), np.concatenate(c).astype(np.int64), np.concatenate(v),
+                 monos.shape[0], b)
 
 
 def transcribe(program) -> ConicProblem:
@@ -94,10 +128,7 @@ def transcribe(program) -> ConicProblem:
         return idx
 
     for con in program.sos_constraints:
-        residual = con.identity()
-        for gram in con.grams:
-            residual = residual - program._gram_poly(gram)
-        _add_affine_zero(zero, residual)
+        _add_gram_identity(zero, con)
     for eq in program.equalities:
         _add_affine_zero(zero, eq.expr)
     for ineq in program.inequalities:
@@ -120,7 +151,11 @@ def transcribe(program) -> ConicProblem:
     a_z, b_z = zero.stack(n)
     a_l, b_l = nonneg.stack(n)
     a_s, b_s = psd.stack(n)
-    A = sp.vstack([a_z, a_l, a_s], format="csc")
+    A = sp.coo_matrix((np.concatenate([a_z.data, a_l.data, a_s.data]),
+                       (np.concatenate([a_z.row, a_l.row + a_z.shape[0],
+                                        a_s.row + a_z.shape[0] + a_l.shape[0]]),
+                        np.concatenate([a_z.col, a_l.col, a_s.col]))),
+                      shape=(a_z.shape[0] + a_l.shape[0] + a_s.shape[0], n)).tocsc()
     b = np.concatenate([b_z, b_l, b_s])
     q = np.zeros(n)
     obj = program.objective

@@ -7,7 +7,7 @@ coefficient identities. Handles are frozen and serializable (see :mod:`.certific
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -139,7 +139,6 @@ class NonnegativeOn:
     sigma_grams: tuple = ()
     q: tuple = ()
     sos: SosConstraint | None = None
-    extra: dict = field(default_factory=dict)
 
     def multipliers(self, result) -> tuple[list[Poly], list[Poly]]:
         """The numeric multipliers σ_i and q_j of a solved program."""

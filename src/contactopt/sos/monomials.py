@@ -51,6 +51,13 @@ def unique_rows(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return exps, np.zeros(0, dtype=np.int64)
     if exps.shape[1] == 0:
         return exps[:1], np.zeros(exps.shape[0], dtype=np.int64)
+    base = int(exps.max()) + 1
+    if base ** exps.shape[1] < 2 ** 62:
+        # mixed-radix keys, first column most significant: sorted keys = lexicographic rows
+        weights = base ** np.arange(exps.shape[1] - 1, -1, -1, dtype=np.int64)
+        keys, first, inverse = np.unique(exps @ weights, return_index=True,
+                                         return_inverse=True)
+        return exps[first], inverse.reshape(-1)
     uniq, inverse = np.unique(exps, axis=0, return_inverse=True)
     return uniq, inverse.reshape(-1)
 

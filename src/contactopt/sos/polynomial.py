@@ -23,9 +23,6 @@ import scipy.sparse as sp
 from ..errors import DimensionError, ModelError
 from .monomials import unique_rows
 
-Coefficient = "Poly | float"
-
-
 def _as_csr(lin, rows: int) -> sp.csr_matrix | None:
     if lin is None:
         return None
@@ -428,11 +425,14 @@ def from_basis(vars: Sequence[str], basis: np.ndarray, coefficients) -> Poly:
     return Poly(vars, basis, coefficients)
 
 
-def dot(polys: Sequence[Poly], others: Sequence) -> Poly:
-    """Σ_i polys[i] · others[i]."""
-    if len(polys) != len(others):
-        raise DimensionError(f"dot of {len(polys)} and {len(others)} entries")
-    total = as_poly(0.0)
-    for p, q in zip(polys, others):
-        total = total + p * q
-    return total
+def poly_sum(polys: Sequence[Poly]) -> Poly:
+    """Σ polys in one pass (a single canonicalization instead of one per addition)."""
+    polys = [as_poly(p) for p in polys]
+    if not polys:
+        return Poly.constant(0.0)
+    vars = tuple(dict.fromkeys(v for p in polys for v in p.vars))
+    polys = [p.with_vars(vars) for p in polys]
+    nd = max(p.ndecision for p in polys)
+    lin = sp.vstack([_pad_cols(p.lin, p.nterms, nd) for p in polys]) if nd else None
+    return Poly(vars, np.vstack([p.exps for p in polys]),
+                np.concatenate([p.const for p in polys]), lin)

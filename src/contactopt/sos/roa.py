@@ -29,7 +29,7 @@ from ..errors import ModelError
 from .alternation import AlternationOptions, StepOutcome, alternate, bisect
 from .certificate import CertificateReport, SosResult
 from .options import CheckOptions, SolveOptions, SolveStatus, _FromDict
-from .polynomial import Poly, as_poly, variable
+from .polynomial import Poly, as_poly, poly_sum, variable
 from .program import SosProgram
 
 
@@ -75,10 +75,8 @@ class RoaResult:
 
 def lie_derivative(V: Poly, f: Sequence[Poly], vars: Sequence[str]) -> Poly:
     """V̇ = ∇V · f."""
-    total = Poly.constant(0.0, tuple(vars))
-    for v, fi in zip(vars, f):
-        total = total + V.diff(v) * fi
-    return total
+    return poly_sum([Poly.constant(0.0, tuple(vars))] +
+                    [V.diff(v) * fi for v, fi in zip(vars, f)])
 
 
 def linearization(f: Sequence[Poly], vars: Sequence[str]) -> np.ndarray:
