@@ -202,12 +202,13 @@ class DirconProblem:
         return bool(np.all(b.lower[r] == b.upper[r]))
 
     def _position_rows(self, j: int, k: int) -> list[int]:
-        """Position rows of mode j at knot k, less those already implied: a fixed q, or
-        at a mode's first knot a non-relative row also held by the previous mode."""
+        """Position rows of mode j at knot k, less those already implied: non-relative
+        rows at a fixed q (constants), or at a mode's first knot a non-relative row also
+        held by the previous mode."""
         a = self.sets[j]
-        if self._fixed("q", k):
-            return []
         rows = list(range(a.size))
+        if self._fixed("q", k):  # the relative rows still define their offsets
+            return [i for i in rows if i in self.relative[j]]
         if j and k == self.starts[j]:
             prev = {r.name for i, r in enumerate(self.sets[j - 1].rows)
                     if i not in self.relative[j - 1]}
@@ -304,9 +305,32 @@ class DirconProblem:
             p.add_constraint(f"friction:impulse:{tag}", ca.vertcat(*cone), lower=0.0,
                              upper=np.inf, knots=0)
 
+    def _check_fixed_states(self) -> None:
+        """A fixed q (v) must lie on its mode's manifold: its rows are constants, so an
+        off-manifold value would otherwise go unnoticed. Refused before solving."""
+        p = self.program
+        for j, (m, a) in enumerate(zip(self.modes, self.sets)):
+            fixed_rows = [i for i in range(a.size) if i not in self.relative[j]]
+            for k in self.knots(j):
+                if not (a.size and self._fixed("q", k)):
+                    continue
+                q = p.block("q").lower[p.block("q").row(k)]
+                bad = {a.rows[i].name: g for i, g in zip(fixed_rows, a.position_num(q)
+                                                         [fixed_rows]) if abs(g) > 1e-9}
+                if self._fixed("v", k):
+                    v = p.block("v").lower[p.block("v").row(k)]
+                    bad.update({f"{r.name} (velocity)": g for r, g in
+                                zip(a.rows, a.jacobian_num(q) @ v) if abs(g) > 1e-9})
+                if bad:
+                    listed = ", ".join(f"{n} = {g:.3g}" for n, g in bad.items())
+                    raise ModelError(f"the state fixed at knot {k} is off the manifold of "
+                                     f"mode {m.name!r}: {listed}; move it onto the "
+                                     f"constraints or change the mode's active set")
+
     def build(self) -> TrajectoryProgram:
         """Add the transcription's constraint groups (once); returns the program."""
         if not self._built:
+            self._check_fixed_states()
             for j in range(len(self.modes)):
                 self._add_mode(j)
                 if j + 1 < len(self.modes):
