@@ -86,8 +86,8 @@ def step_length(result) -> float:
     return float(result.pieces[1].offset[0] - result.pieces[0].offset[0])
 
 
-def solve_gait(system, rng, *, options=None):
-    prob = build_gait(system)
+def solve_gait(system, rng, *, knots: int = KNOTS, options=None):
+    prob = build_gait(system, knots=knots)
     seed_gait(prob, rng)
     t0 = time.perf_counter()
     result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
@@ -99,11 +99,12 @@ def run(ctx: StudyRun) -> None:
 
     system = build_model("five-link-biped")
     n_seeds = 1 if ctx.quick else 5
-    ctx.parameters.update(knots_per_mode=KNOTS, step_length=STEP_LENGTH, seeds=n_seeds,
+    knots = 6 if ctx.quick else KNOTS
+    ctx.parameters.update(knots_per_mode=knots, step_length=STEP_LENGTH, seeds=n_seeds,
                           cost="∫ 10 uᵀu + vᵀv dt", friction="cone μ²λ_N² ≥ λ_T²")
     results = []
     for seed in range(n_seeds):
-        r, wall = solve_gait(system, np.random.default_rng(ctx.seed + seed))
+        r, wall = solve_gait(system, np.random.default_rng(ctx.seed + seed), knots=knots)
         results.append((r, wall))
         ctx.metric(f"seed_{seed}_status", r.status.value)
         ctx.metric(f"seed_{seed}_cost", r.objective)
@@ -135,7 +136,7 @@ def run(ctx: StudyRun) -> None:
               f"stance foot moved {step_length(best):.6f} m")
     ctx.check("on_manifold", chk.manifold_violation < 1e-6,
               f"max |φ| at knots {chk.manifold_violation:.2e}")
-    ctx.check("integration_error", chk.integration_error < 1e-2,
+    ctx.check("integration_error", chk.integration_error < (1e-2 if knots >= KNOTS else 5e-2),
               f"every interval re-integrated by DOP853 from its knot: max one-step state "
               f"error {chk.integration_error:.2e} (open loop over a mode: "
               f"{chk.open_loop_error:.2e}, the gait is unstable)")
