@@ -1,6 +1,8 @@
 """Contact-implicit trajectory optimization (chapter 4) against answers known without it."""
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -160,3 +162,15 @@ def test_infeasible_task_reports_failure_with_residuals():
     last = err.value.last_iterate
     assert isinstance(last, ContactImplicitResult) and not last.success
     assert last.program.max_residual > 1e-3
+
+
+def test_check_catches_a_tampered_trajectory():
+    system, prob = pushed_block(N=10)
+    res = prob.solve()
+    assert res.check().passed
+    bad = dataclasses.replace(res, q=res.q + np.r_[0.0, 0.01][None, :],
+                              lambda_n=res.lambda_n * 0.5)
+    report = bad.check()
+    assert not report.passed
+    assert report.dynamics_residual > 1e-3 and report.complementarity_residual > 1e-3
+    assert report.resim_max_state_error is None or report.resim_max_state_error > 1e-3

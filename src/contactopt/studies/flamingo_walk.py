@@ -161,10 +161,8 @@ def _figure(system, nominal, best):
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     for label, r in (("nominal", nominal), ("min cost of transport", best)):
-        com = [np.dot(_masses(system), _body_z(system, q)) / _masses(system).sum()
-               for q in r.q]
-        axes[0].plot(r.t, com, label=label)
-    axes[0].set(xlabel="t [s]", ylabel="torso-weighted height [m]", title="height (cf. 4-4b)")
+        axes[0].plot(r.t, [com_height(system, q) for q in r.q], label=label)
+    axes[0].set(xlabel="t [s]", ylabel="centre of mass height [m]", title="cf. Figure 4-4b")
     for ax, r, title in ((axes[1], nominal, "nominal modes"), (axes[2], best, "optimized modes")):
         pat = contact_pattern(r)
         for j, name in enumerate(system.contacts[:4]):
@@ -181,12 +179,12 @@ def _ankle(system, q, side):
     return system.body_poses(q)[0][names.index(f"{side}_foot")]
 
 
-def _masses(system):
-    return np.array([b.mass for b in system.tree.bodies])
-
-
-def _body_z(system, q):
-    return system.body_poses(q)[0][:, 2]
+def com_height(system, q) -> float:
+    """Height of the centre of mass (Figure 4-4b)."""
+    p, R = system.body_poses(q)
+    bodies = system.tree.bodies
+    mass = sum(b.mass for b in bodies)
+    return float(sum(b.mass * (p[i] + R[i] @ b.com)[2] for i, b in enumerate(bodies)) / mass)
 
 
 def run(ctx: StudyRun) -> None:
