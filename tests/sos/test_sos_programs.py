@@ -200,3 +200,58 @@ def test_sign_symmetry_blocks_are_exact():
     assert values[0] == pytest.approx(values[1], abs=1e-7)
     # p is positive definite with p(0) = 0: the bound is 0
     assert values[0] == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("solver", [Solver.CLARABEL, Solver.SCS])
+def test_psd_cone_ordering_gives_the_smallest_eigenvalue(solver):
+    # max t s.t. M − tI ⪰ 0 has the answer λ_min(M); a wrong triangle order would not
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(4, 4))
+    M = a + a.T
+    prog = SosProgram("eig")
+    t = prog.new_scalar("t")
+    P = prog.new_psd_matrix(4, name="P")
+    for i in range(4):
+        for j in range(i, 4):
+            prog.add_equality(prog.psd_entry(P, i, j), M[i, j] - (t if i == j else 0.0))
+    prog.maximize(t)
+    res = prog.solve(SolveOptions(solver=solver, tol=1e-7))
+    assert res.objective == pytest.approx(np.linalg.eigvalsh(M)[0], abs=1e-4)
+    assert res.check(CheckOptions(psd_tol=1e-5, residual_tol=1e-5)).valid
+
+
+def test_mosek_without_licence_is_a_clear_error():
+    try:
+        import mosek  # noqa: F401
+        pytest.skip("MOSEK is installed here")
+    except ImportError:
+        pass
+    from contactopt.errors import SolverUnavailable
+
+    with pytest.raises(SolverUnavailable, match="MOSEK is not installed"):
+        lower_bound(x ** 2 + 1, solver=Solver.MOSEK)
+
+
+def test_global_lyapunov_search_finds_a_certificate():
+    # ẋ = −x − 2y², ẏ = −y − xy − 2y³ (Parrilo's example); V = x² + 2y² works
+    from contactopt.sos.roa import lie_derivative
+
+    f = [-x - 2 * y ** 2, -y - x * y - 2 * y ** 3]
+    prog = SosProgram("lyapunov")
+    V = prog.new_free_poly(("x", "y"), 2, min_degree=2, name="V")
+    prog.add_sos(V - 0.01 * (x ** 2 + y ** 2), name="V positive")
+    prog.add_sos(-lie_derivative(V, f, ("x", "y")) - 0.01 * y ** 2, name="Vdot")
+    prog.add_equality(V.subs({"x": 1.0, "y": 0.0}), 1.0, name="normalize")
+    res = prog.solve()
+    assert res.status is SolveStatus.SOLVED and res.check().valid
+    Vn = res.value(V)
+    pts = np.random.default_rng(0).normal(size=(2000, 2))
+    assert np.all(Vn.evaluate(pts) > 0)
+    assert np.all(lie_derivative(Vn, f, ("x", "y")).evaluate(pts) < 0)
+    # the same search for the unstable ẋ = x, ẏ = −y is infeasible
+    prog = SosProgram("unstable")
+    V = prog.new_free_poly(("x", "y"), 2, min_degree=2, name="V")
+    prog.add_sos(V - 0.01 * (x ** 2 + y ** 2))
+    prog.add_sos(-lie_derivative(V, [x, -y], ("x", "y")) - 0.01 * (x ** 2 + y ** 2))
+    res = prog.solve()
+    assert res.status is SolveStatus.INFEASIBLE and not res.check().valid

@@ -62,7 +62,7 @@ def run_command(args) -> int:
 
 def estimate(spec: OdeSpec, run) -> None:
     """Estimate the region, record metrics and checks, save the certificate and the plot."""
-    options = RoaOptions(multiplier_degree=spec.multiplier_degree, seed=run.seed,
+    options = RoaOptions(multiplier_degree=spec.multiplier_degree, seed=run.seed, verbose=True,
                          max_alternations=3 if run.quick else 8,
                          samples=5000 if run.quick else 20000,
                          checkpoint_dir=str(run.out / "alternation"))
