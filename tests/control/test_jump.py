@@ -80,3 +80,24 @@ def test_jump_riccati_carries_the_cost_to_go_through_the_impact():
     assert lqr.manifold_residual < 1e-8
     # the gain in flight acts on x, the only input direction
     assert np.abs(lqr.K[0]).max() > 0
+
+
+def test_phase_reset_at_early_and_late_touchdowns():
+    from contactopt.control import QPController
+    system = build_model("point-mass")
+    nominal = landing_nominal("ground/normal")
+    lqr = design_lqr(system, nominal, np.diag([10.0, 10.0, 1.0, 1.0]), 0.1)
+    early = QPController(system, lqr, resync_window=0.02)
+    t = T_IMPACT - 0.01
+    landed_q, landed_v = np.array([VX * t, 0.0]), np.array([VX, 0.0])
+    assert early.clock(t, landed_q, landed_v, system.phi(landed_q)) == pytest.approx(
+        T_IMPACT)
+    assert early.clock(t + 0.005, landed_q, landed_v, system.phi(landed_q)) == \
+        pytest.approx(T_IMPACT + 0.005)                     # the clock runs on, shifted
+    late = QPController(system, lqr, resync_window=0.02)
+    air_q, air_v = np.array([VX * T_IMPACT, 0.01]), np.array([VX, -4.0])
+    held = late.clock(T_IMPACT + 0.005, air_q, air_v, system.phi(air_q))
+    assert held < T_IMPACT and held == pytest.approx(T_IMPACT, abs=1e-8)
+    assert late.lqr.nominal.active_at(held) == late.lqr.nominal.active[0]
+    off = QPController(system, lqr)                          # default: no phase reset
+    assert off.clock(t, landed_q, landed_v, system.phi(landed_q)) == pytest.approx(t)

@@ -59,6 +59,13 @@ class QPOptions:
     slack_weight : weight of the contact-acceleration slacks of the relaxed QP that is
         tried when the exact one fails (infeasible: no sticking forces exist); None skips
     fallback : the action when both fail (Fallback)
+    resync_window : phase reset at impacts (s; 0, the default, disables): a planned
+        touchdown that happens up to this early moves the controller's clock to the
+        planned impact (the post-impact reference); a late one holds the pre-impact
+        reference until it happens or the window ends. Time-indexed tracking otherwise
+        compares a landed foot with a swinging reference (5.5's observation on footfall
+        timing). On the five-link walk it lowered tracking errors but raised the
+        executed cost of transport (docs/control.md), hence off by default.
     """
 
     solver: str = "daqp"
@@ -69,6 +76,7 @@ class QPOptions:
     plan_margin: float = 5e-3
     slack_weight: float | None = 1e4
     fallback: Fallback = Fallback.LQR
+    resync_window: float = 0.0
     solver_settings: dict = field(default_factory=dict)
 
 
@@ -84,12 +92,13 @@ class QPStats:
     unplanned: list = field(default_factory=list)
     failed: list = field(default_factory=list)
     relaxed: list = field(default_factory=list)
+    clock: list = field(default_factory=list)
     messages: list = field(default_factory=list)
 
     def arrays(self) -> dict:
         return {f"qp_{k}": np.asarray(getattr(self, k), float)
                 for k in ("t", "solve_time", "total_time", "iterations", "n_contacts",
-                          "unplanned", "failed", "relaxed")}
+                          "unplanned", "failed", "relaxed", "clock")}
 
 
 class QPController:
@@ -108,12 +117,52 @@ class QPController:
         lim = np.asarray(system.effort_limits, float).reshape(-1)
         self._umax = np.where(np.isfinite(lim), lim, np.inf) if lim.size else np.zeros(0)
         self._last_u = None
+        self._offset = 0.0
+        self._accepted: set = set()
+        self._impacts = self._impact_schedule()
         n = system.nv
         if lqr.S.shape[-1] != 2 * n:
             raise DimensionError(f"the LQR has a state of size {lqr.S.shape[-1]}, model "
                                  f"{system.name!r} needs 2·nv = {2 * n}")
         self._D = (np.array([[1.0], [-1.0]]) if system.planar
                    else friction_basis_2d(self.options.friction_directions).T)
+
+    # ------------------------------------------------------------------ phase reset
+    def _impact_schedule(self) -> list:
+        """(t_i, indices of the contacts that close at t_i) for every planned impact."""
+        nom, out = self.lqr.nominal, []
+        index = {c.name: c.index for c in self.system.contacts}
+        for k in range(nom.n_samples - 1):
+            if nom.t[k + 1] == nom.t[k]:
+                new = nom.active[k + 1].contact_names() - nom.active[k].contact_names()
+                if new:
+                    out.append((float(nom.t[k]), [index[n] for n in sorted(new)]))
+        return out
+
+    def clock(self, t: float, q, v, phi) -> float:
+        """The nominal's time τ for real time t, reset at early or late touchdowns (a
+        touchdown: the gap closed and the contact no longer approaching, i.e. after the
+        impact)."""
+        w = self.options.resync_window
+        tau = t + self._offset
+        if w <= 0:
+            return tau
+        for i, (ti, rows) in enumerate(self._impacts):
+            if i in self._accepted or abs(tau - ti) > w:
+                continue
+            near = [r for r in rows if phi[r] <= self.options.contact_gap]
+            touching = bool(near) and bool(np.all(self.system.J_n(q)[near] @ v >= -0.05))
+            if touching:
+                self._accepted.add(i)
+                if tau < ti:                        # early: jump to the post-impact mode
+                    self._offset += ti - tau
+                    tau = ti
+            elif tau >= ti:                         # late: hold the pre-impact reference
+                hold = ti - 1e-9
+                self._offset += hold - tau
+                tau = hold
+            break
+        return tau
 
     # ------------------------------------------------------------------ contact set
     def contact_set(self, t: float, q, phi) -> tuple[list, int]:
@@ -193,6 +242,7 @@ class QPController:
         s = self.system
         q, v = check_vector("q", q, s.nq), check_vector("v", v, s.nv)
         start = time.perf_counter()
+        t_real, t = t, self.clock(t, q, v, s.phi(q)) if self._impacts else t
         data, ctx = self.build(t, q, v)
         sol = self.backend.solve(*data)
         nu, msg, relaxed = s.nu, "", False
@@ -202,18 +252,19 @@ class QPController:
             sol = self._relaxed_backend.solve(*self.relax(*data))
             sol = QPSolution(sol.z, sol.success, sol.status, sol.iterations,
                              sol.solve_time + first.solve_time)
-            msg = f"t = {t:.4f} s: exact QP failed ({first.status}); relaxed QP used"
+            msg = f"t = {t_real:.4f} s: exact QP failed ({first.status}); relaxed QP used"
         if sol.success:
             u = sol.z[:nu].copy()
             self._last_u = u
         else:
             u = self._fallback(ctx)
-            msg = (f"t = {t:.4f} s: QP failed ({sol.status}); fallback "
+            msg = (f"t = {t_real:.4f} s: QP failed ({sol.status}); fallback "
                    f"{self.options.fallback.value}")
         if msg:
             log.warning(msg)
         st = self.stats
-        st.t.append(t)
+        st.t.append(t_real)
+        st.clock.append(t)
         st.solve_time.append(sol.solve_time)
         st.total_time.append(time.perf_counter() - start)
         st.iterations.append(sol.iterations)
@@ -244,9 +295,11 @@ class QPController:
         return np.clip(u, -self._umax, self._umax)
 
     def reset(self) -> None:
-        """Forget the statistics and the warm start."""
+        """Forget the statistics, the warm start and the clock's phase resets."""
         self.stats = QPStats()
         self.backend = make_backend(self.options.solver, **self.options.solver_settings)
         self._relaxed_backend = make_backend(self.options.solver,
                                              **self.options.solver_settings)
         self._last_u = None
+        self._offset = 0.0
+        self._accepted = set()
