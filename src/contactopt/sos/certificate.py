@@ -131,11 +131,11 @@ class SosResult:
     def check(self, options: CheckOptions | None = None) -> CertificateReport:
         """Recompute every identity, eigenvalue and sampled claim (module docstring)."""
         options = CheckOptions() if options is None else options
-        items = [_check_sos(c, self.x, options) for c in self.sos_constraints]
+        rng = np.random.default_rng(options.seed)
+        items = [_check_sos(c, self.x, options, rng) for c in self.sos_constraints]
         items += [_check_equality(e, self.x, options) for e in self.equalities]
         items += [_check_inequality(e, self.x, options) for e in self.inequalities]
         items += [_check_psd(p.name, p.gram, self.x, options) for p in self.psd_constraints]
-        rng = np.random.default_rng(options.seed)
         items += [_check_claim(c, self.x, options, rng) for c in self.claims]
         return CertificateReport(tuple(items), self.status)
 
@@ -160,7 +160,15 @@ def _slack_value(con: SosConstraint, x: np.ndarray) -> float:
     return float(val.const.sum()) if val.nterms else 0.0
 
 
-def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> CheckItem:
+def _sampled_min(p: Poly, options: CheckOptions, rng) -> tuple[float, float]:
+    """Smallest sampled value of a numeric polynomial and the tolerance it must meet."""
+    if p.nterms == 0 or options.samples <= 0:
+        return 0.0, 0.0
+    vals = p.evaluate(rng.normal(scale=options.sample_scale, size=(options.samples, p.nvars)))
+    return float(vals.min()), options.residual_tol * (1.0 + float(np.abs(vals).max()))
+
+
+def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions, rng) -> CheckItem:
     """Check "expr is SOS". With a slack γ ≤ 0 the Gram matrix of expr itself is Q − γI
     (strictly inside the cone when γ < 0); γ > 0 certifies nothing about expr."""
     gamma = _slack_value(con, x)
@@ -207,8 +215,12 @@ def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions) -> Chec
     exact = outside == 0.0 and proj_eig > rounding
     eig_ok = eig[0] >= -options.psd_tol * (1.0 + max(float(eig[-1]), 0.0))
     res_ok = res <= options.residual_tol * scale
-    ok = eig_ok and res_ok and (exact or not options.require_exact)
+    worst, tol = _sampled_min(ident, options, rng)
+    sample_ok = worst >= -tol
+    ok = eig_ok and res_ok and sample_ok and (exact or not options.require_exact)
     detail = []
+    if not sample_ok:
+        detail.append(f"negative at a sampled point ({worst:.3g})")
     if not res_ok:
         detail.append(f"coefficient residual {res:.3g} > {options.residual_tol:g}·{scale:.3g}")
     if not eig_ok:
