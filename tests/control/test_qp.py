@@ -119,7 +119,7 @@ def test_biped_standing_recovers_from_a_push(biped, tmp_path):
     err = np.abs(res.position_error())
     assert err[600:].max() > 5e-3             # the push did move the robot …
     assert err[-1].max() < 1e-2               # … and the controller brought it back
-    assert res.sim.check(system)["nonpenetrating"]
+    assert res.min_gap(system) > -1e-4
     assert not res.stats["qp_failed"].any()
     assert len(res.qp_solve_times()) == 1250
     back = ClosedLoopResult.load(res.save(tmp_path / "push"))

@@ -61,6 +61,10 @@ class ClosedLoopResult:
     def max_abs_error(self, index: int) -> float:
         return float(np.abs(self.position_error()[:, index]).max())
 
+    def min_gap(self, system: ContactSystem) -> float:
+        """The smallest gap φ over the run, recomputed from the model (penetration < 0)."""
+        return float(min(system.phi(q).min(initial=np.inf) for q in self.sim.q))
+
     def qp_solve_times(self) -> np.ndarray:
         return np.asarray(self.stats.get("qp_solve_time", ()), float)
 

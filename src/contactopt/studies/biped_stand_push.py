@@ -84,7 +84,8 @@ def run(ctx: StudyRun) -> None:
         if i == 0:
             res.save(ctx.out / "push_backward")
             _plot(ctx, system, res, push)
-            ctx.check("no_penetration", res.sim.check(system, tol=1e-4)["nonpenetrating"])
+            gap = res.min_gap(system)
+            ctx.check("no_penetration", gap > -1e-4, f"smallest gap {gap:.2e} m")
     st = np.asarray(solve_times)
     ctx.metric("pushes", len(pushes))
     ctx.metric("recovered_fraction", float(np.mean(recovered)))
