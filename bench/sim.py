@@ -14,6 +14,7 @@ pure-NumPy Lemke on the same LCPs.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -46,7 +47,7 @@ def _time_run(stepper, q0, v0, controller, repeats):
         start = time.perf_counter()
         result = stepper.simulate(q0, v0, DURATION, controller=controller)
         times.append(time.perf_counter() - start)
-    return float(np.median(times)), result
+    return float(np.median(times)), float(np.min(times)), result
 
 
 def _lcp_rows(stepper, result, repeats=3):
@@ -74,6 +75,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
+    load = os.getloadavg()[0]
     rows = []
     for name, factory in (("five-link-biped", five_link_biped),
                           ("spring-flamingo", spring_flamingo)):
@@ -86,11 +88,12 @@ def main() -> None:
         for label, stepper, reps in (("native", native, args.repeats),
                                      ("interpreted", interpreted, max(1, args.repeats // 3))):
             for control, ctrl in (("passive", None), ("pd", pd)):
-                elapsed, result = _time_run(stepper, q0, v0, ctrl, reps)
+                elapsed, best, result = _time_run(stepper, q0, v0, ctrl, reps)
                 steps = result.n_steps
                 rows.append({"model": name, "path": label, "controller": control,
                              "lcp_size": stepper.layout.n, "steps_per_s": steps / elapsed,
                              "real_time_factor": DURATION / elapsed,
+                             "best_real_time_factor": DURATION / best,
                              "mean_pivots": float(result.lcp_iterations.mean()),
                              "fallback_steps": int(result.fallback.sum()),
                              "min_gap_m": float(min(system.phi(q).min() for q in result.q)),
@@ -101,12 +104,14 @@ def main() -> None:
                      "lemke_native_us": 1e6 * lcp["native"],
                      "lemke_numpy_us": 1e6 * lcp["numpy"]})
     columns = ["model", "path", "controller", "lcp_size", "steps_per_s", "real_time_factor",
-               "mean_pivots", "fallback_steps", "min_gap_m", "build_s", "lemke_native_us",
+               "best_real_time_factor", "mean_pivots", "fallback_steps", "min_gap_m", "build_s", "lemke_native_us",
                "lemke_numpy_us"]
     notes = (f"h = {H:g} s, {DURATION:g} s per run, medians of {args.repeats} runs (native) "
              "and of a third as many (interpreted); build_s includes compiling the step "
              "(cached in $CONTACTOPT_CACHE/jit after the first run). Goal: real-time "
-             "factor ≥ 10 for the five-link biped.")
+             "factor ≥ 10 for the five-link biped. Load average at the start "
+             f"{load:.1f} on {os.cpu_count()} cores: on a shared machine the best run is "
+             "the better estimate of the code's speed.")
     path = report("sim", rows, columns, notes)
     print(f"written {path}")
 

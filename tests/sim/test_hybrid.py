@@ -79,3 +79,27 @@ def test_loop_closures_and_joint_limits_in_hybrid_simulation():
 def test_penetrating_initial_states_are_refused(block):
     with pytest.raises(ModelError, match="penetrates 'c0'"):
         simulate_hybrid(block, [0, 0.05, 0], np.zeros(3), 0.1)
+
+
+def test_a_pinned_rod_falls_onto_the_floor_and_rests():
+    """Loop closure and contact together: a rod pinned at one end (maximal coordinates)
+    swings down onto a floor under its free end; it must come to rest on it."""
+    from contactopt.model import ContactSystem, FlatTerrain, KinematicTree, LoopClosure, \
+        PointContact
+
+    tree = KinematicTree("planar", name="rod-on-floor")
+    tree.add_floating_base("rod", mass=1.0, inertia=1 / 12)
+    pin = LoopClosure("pivot", "rod", (0, 0, 0.5), axes=("x", "z"))
+    floor = FlatTerrain(height=-0.5)           # the tip touches it where cos θ = 1/2
+    tip = PointContact("tip", "rod", (0, 0, -0.5), mu=0.8, terrain=floor)
+    system = ContactSystem(tree, [tip], bilateral=[pin])
+    theta0 = 1.2                                      # released from rest at 1.2 rad
+    q0 = np.array([-0.5 * np.sin(theta0), -0.5 * np.cos(theta0), theta0])
+    r = simulate_hybrid(system, q0, np.zeros(3), 1.5)
+    kinds = [e["kind"] for e in r.events]
+    assert kinds[0] == "impact" and len(kinds) <= 5    # no chattering between modes
+    # the tip reaches the floor (height −0.5 below the pin at height 0): cos θ = 0.5
+    assert abs(abs(r.q[-1, 2]) - np.pi / 3) < 1e-6
+    assert np.abs(r.v[-1]).max() < 1e-8
+    assert np.abs([system.bilateral_phi(q) for q in r.q]).max() < 1e-8
+    assert np.diff(r.energy(system)).max() <= 1e-7

@@ -141,14 +141,13 @@ class HybridSimulator:
                 if phi[i] <= o.gap_tol and abs(Jn[i] @ v) <= o.vel_tol]
         if not cand:
             return Mode()
-        Pi = _inverse_inertia(s, q)
+        Pi = _inverse_inertia(s, q)        # H⁻¹, constrained by the loop closures
         a_free = Pi @ (s.B @ u - C)
-        if s.n_bilateral:
+        if s.n_bilateral:                  # ... and their J̇_eq v term
             Jb = s.bilateral_J(q)
             HJ = np.linalg.solve(H, Jb.T)
-            a_free -= HJ @ np.linalg.pinv(Jb @ HJ) @ (s.bilateral_Jdot_v(q, v)
-                                                      + Jb @ np.linalg.solve(H, s.B @ u - C))
-        cols, rows, offs, fric = [], [], [], []
+            a_free -= HJ @ np.linalg.pinv(Jb @ HJ) @ s.bilateral_Jdot_v(q, v)
+        cols, rows, offs = [], [], []
         for i in cand:
             t, tdot = self._tangent(Jt, dt, i)
             vt = t @ v
@@ -179,9 +178,9 @@ class HybridSimulator:
         b = np.concatenate([Ar @ a_free + np.array(offs), np.zeros(nf)])
         sol = self._lemke.solve(M, b, check=False)
         if not sol.success:
-            raise SolveError("hybrid simulation: no consistent contact forces exist at "
-                             f"t-event (Painlevé's paradox?); acceleration LCP "
-                             f"{sol.status.value}", status=sol.status, last_iterate=sol.z,
+            raise SolveError("hybrid simulation: no consistent contact forces exist in "
+                             "this state (Painlevé's paradox?); the acceleration LCP "
+                             f"ended {sol.status.value}", status=sol.status, last_iterate=sol.z,
                              problem=(M, b))
         z = sol.z
         closed, slide = [], []
