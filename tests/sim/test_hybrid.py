@@ -103,3 +103,13 @@ def test_a_pinned_rod_falls_onto_the_floor_and_rests():
     assert np.abs(r.v[-1]).max() < 1e-8
     assert np.abs([system.bilateral_phi(q) for q in r.q]).max() < 1e-8
     assert np.diff(r.energy(system)).max() <= 1e-7
+
+
+def test_a_block_landing_flat_impacts_on_both_corners_at_once():
+    system = planar_block(mu=0.5)
+    r = simulate_hybrid(system, [0, 0.3, 0], [0, 0, 0], 0.5)
+    impacts = [e for e in r.events if e["kind"] == "impact"]
+    assert len(impacts) == 1                               # one simultaneous impact
+    assert np.count_nonzero(impacts[0]["impulse_n"]) == 2
+    assert impacts[0]["t"] == pytest.approx(np.sqrt(2 * 0.2 / G), abs=1e-9)
+    assert np.abs(r.v[-1]).max() < 1e-9 and np.abs(r.q[:, 2]).max() < 1e-9

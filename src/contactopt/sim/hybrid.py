@@ -239,7 +239,11 @@ class HybridSimulator:
             kind, i = tags[next(j for j, te in enumerate(seg.t_events) if len(te))]
             event = {"t": float(t), "kind": kind, "contact": s.contacts[i].name}
             if kind == "impact":
-                closing = sorted(set(mode.closed) | {i})
+                # every contact at φ = 0 that approaches impacts with it (𝒥 of 3.2.2)
+                phi, vn = s.phi(q), s.J_n(q) @ v
+                touching = {j for j in range(s.n_contacts)
+                            if phi[j] <= o.gap_tol and vn[j] < o.vel_tol}
+                closing = sorted(set(mode.closed) | {i} | touching)
                 out = self.law(s, q, v, closing)
                 v = out.v_plus
                 LN[-1], LT[-1] = out.impulse_n, out.impulse_t
