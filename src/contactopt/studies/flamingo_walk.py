@@ -67,11 +67,11 @@ def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 
 
 def gait_problem(system, n_steps: int, stride: float, duration) -> ContactImplicitProblem:
     """The half-gait program: symmetry (4.23), minimum stride (4.24), steps (4.20) each
-    within [0.4, 2.5] × the mean step (chosen here: without a floor the pairing (4.20)
+    within [0.5, 1.5] × the mean step (chosen here: without a floor the pairing (4.20)
     lets the optimizer alternate near-zero and long steps)."""
     h_mean = 0.5 * (duration[0] + duration[1]) / n_steps
     prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step",
-                                  step_bounds=(0.4 * h_mean, 2.5 * h_mean))
+                                  step_bounds=(0.5 * h_mean, 1.5 * h_mean))
     S = symmetry_map(system, SWAP)
     rows = [i for i, name in enumerate(system.q_names) if name != "torso_x"]
     prob.add_periodicity(q_map=S, v_map=S, q_rows=rows)

@@ -177,8 +177,9 @@ class Resimulation:
     step_error : max over k of the state error of one re-simulated step from the plan's
         knot k to k + 1 (the plan's inputs, its step h_k; Newton from the prediction,
         then from the plan's next state if the implicit step has several solutions)
-    rollout_error : max state error of the open-loop rollout from the first knot
-        (None if a step of it had no solution or did not converge)
+    rollout_error : max state error of the open-loop rollout from the first knot, each
+        step's Newton also tried from the plan's next state (None if a step of it had no
+        solution or did not converge)
     """
 
     step_error: float | None
@@ -221,7 +222,10 @@ def _rollout(stepper, traj) -> tuple[float | None, str]:
     err = 0.0
     for k in range(traj.N):
         try:
-            q, v, _, _ = stepper.step(q, v, traj.u[k], float(traj.h[k]))
+            q, v, _, _ = stepper.step(q, v, traj.u[k], float(traj.h[k]),
+                                      hint=np.r_[traj.q[k + 1], traj.v[k + 1]],
+                                      hint_forces=np.r_[traj.lambda_n[k], traj.lambda_d[k]],
+                                      hint_gamma=traj.gamma[k])
         except (SolveError, np.linalg.LinAlgError) as exc:
             return None, f"stopped at step {k + 1} ({str(exc).split(':')[0]})"
         err = max(err, float(np.max(np.abs(np.r_[q - traj.q[k + 1], v - traj.v[k + 1]]))))
