@@ -1,6 +1,5 @@
 """Equivalence tests of the constrained LQR (5.13)–(5.18): known answers."""
 import numpy as np
-import pytest
 import scipy.linalg as sla
 
 from contactopt.control import (ConstrainedDynamics, Nominal, constrained_riccati, design_lqr,

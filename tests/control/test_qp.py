@@ -5,7 +5,7 @@ import logging
 import numpy as np
 import pytest
 
-from contactopt.control import (ClosedLoopResult, QPController, QPOptions, design_lqr,
+from contactopt.control import (ClosedLoopResult, QPController, design_lqr,
                                 run_closed_loop, state_weight, static_nominal)
 from contactopt.control.qp_solvers import QPSolution
 from contactopt.robots import CartPoleParams, build_model, cart_pole
@@ -125,3 +125,15 @@ def test_biped_standing_recovers_from_a_push(biped, tmp_path):
     back = ClosedLoopResult.load(res.save(tmp_path / "push"))
     assert np.array_equal(back.sim.q, res.sim.q) and back.control_rate == 500
     assert np.array_equal(back.stats["qp_solve_time"], res.stats["qp_solve_time"])
+
+
+def test_osqp_backend_gives_the_same_input(biped, rng):
+    pytest.importorskip("osqp")
+    system, q, nominal, lqr = biped
+    daqp_ctrl, osqp_ctrl = QPController(system, lqr), QPController(system, lqr, solver="osqp")
+    for _ in range(3):
+        v = on_manifold_velocity(lqr, rng, 0.3)
+        assert np.allclose(daqp_ctrl(0.1, q, v), osqp_ctrl(0.1, q, v), atol=1e-3)
+    from contactopt.errors import SolverUnavailable
+    with pytest.raises(SolverUnavailable, match="unknown QP solver"):
+        QPController(system, lqr, solver="proxsuite")

@@ -90,7 +90,7 @@ class OsqpBackend:
             raise SolverUnavailable("the QP solver osqp is not installed: pip install osqp"
                                     ) from None
         self._osqp, self._sp = osqp, sp
-        self._settings = dict(verbose=False, eps_abs=1e-7, eps_rel=1e-7, polish=True,
+        self._settings = dict(verbose=False, eps_abs=1e-7, eps_rel=1e-7, polishing=True,
                               max_iter=20000, **settings)
         self._solver = None
         self._shape = None
@@ -111,7 +111,7 @@ class OsqpBackend:
             self._shape = (n, me)
         else:
             self._solver.update(q=f, l=lo, u=hi, Px=Hs.data, Ax=Ms.data)
-        res = self._solver.solve()
+        res = self._solver.solve(raise_error=False)
         elapsed = time.perf_counter() - start
         status = str(res.info.status)
         ok = status.lower().startswith("solved") and np.all(np.isfinite(res.x))

@@ -121,8 +121,7 @@ def run(ctx: StudyRun) -> None:
     system = build_model("five-link-biped", jit=True)
     gait = solve_gait(system)
     gait.save(ctx.out / "gait")
-    res_names = {k: v for k, v in gait.residuals.items()}
-    worst = max(res_names.values()) if res_names else np.inf
+    worst = max(gait.residuals.values(), default=np.inf)
     ctx.metric("gait_solver_status", str(gait.status.value if hasattr(gait.status, "value")
                                          else gait.status))
     ctx.metric("gait_worst_residual", worst)
