@@ -6,7 +6,7 @@ import pytest
 
 from contactopt.cli import main
 from contactopt.errors import ModelError
-from contactopt.sos import variables
+from contactopt.sos import Poly, variables
 from contactopt.sos.roa import (RoaOptions, lie_derivative, lyapunov_quadratic, roa_for_v,
                                 roa_search_v, sampled_rho_upper)
 
@@ -33,17 +33,18 @@ def test_van_der_pol_level_matches_the_true_level_and_sampling():
     V, _ = lyapunov_quadratic(VDP, ("x", "y"))
     res = roa_for_v(("x", "y"), VDP, V)
     assert res.certificate_valid, res.report.summary()
-    # the best level for this V: min V on {V̇ = 0, x ≠ 0}, computed on a fine polar grid
-    th = np.linspace(0, 2 * np.pi, 1501)[:-1]
-    r = np.linspace(1e-3, 4, 2000)
-    R, T = np.meshgrid(r, th)
-    pts = np.stack([(R * np.cos(T)).ravel(), (R * np.sin(T)).ravel()], axis=1)
-    vdot = lie_derivative(V, VDP, ("x", "y")).evaluate(pts).reshape(R.shape)
-    first = np.argmax(vdot >= 0, axis=1)
-    has = np.any(vdot >= 0, axis=1)
-    idx = np.flatnonzero(has)
-    boundary = pts.reshape(R.shape + (2,))[idx, first[idx]]
-    true_level = V.evaluate(boundary).min()
+    # the best level for this V: along the ray x = r(cos θ, sin θ), V̇ = a(θ) r² + b(θ) r⁴
+    # (quadratic V, linear + cubic f), so V̇ first vanishes at r² = −a/b where b > 0 and the
+    # level there is −a v(θ)/b with v(θ) = V(cos θ, sin θ): minimize over a fine θ grid
+    vdot = lie_derivative(V, VDP, ("x", "y"))
+    deg = vdot.exps.sum(axis=1)
+    quad = Poly(vdot.vars, vdot.exps[deg == 2], vdot.const[deg == 2])
+    quart = Poly(vdot.vars, vdot.exps[deg == 4], vdot.const[deg == 4])
+    th = np.linspace(0, 2 * np.pi, 200001)
+    ray = np.stack([np.cos(th), np.sin(th)], axis=1)
+    a, b, v = quad.evaluate(ray), quart.evaluate(ray), V.evaluate(ray)
+    assert np.all(a < 0)
+    true_level = np.min(-a[b > 0] * v[b > 0] / b[b > 0])
     assert true_level == pytest.approx(2.31, abs=0.02)
     assert res.rho <= true_level + 1e-3
     assert res.rho == pytest.approx(true_level, rel=5e-3)
