@@ -70,7 +70,8 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         prob = build(system)
         t_build = time.perf_counter() - t0
-        label = f"{solver}/{strategy.name}{'/' + ','.join(f'{k}={v}' for k, v in plugin.items()) if plugin else ''}"
+        extra = ",".join(f"{k}={v}" for k, v in plugin.items())
+        label = f"{solver}/{strategy.name}" + (f"/{extra}" if extra else "")
         if strategy.name != "exact-penalty":
             label += f" {len(strategy.schedule)} stages"
         try:

@@ -33,7 +33,8 @@ def leg_angles(dx: float, dz: float, thigh: float, shank: float) -> tuple[float,
     """Hip and knee angles placing the ankle at (dx, dz) from the hip (knee flexed ≤ 0).
 
     The hip turns about +y (the thigh's −z axis goes to (−sin θ, −cos θ)) and the knee
-    about −y, so the ankle is thigh·(−sin θ, −cos θ) + shank·(−sin(θ − k), −cos(θ − k)).
+    about −y, so the ankle is at thigh·(−sin θ, −cos θ) + shank·(−sin(θ − k),
+    −cos(θ − k)) from the hip.
     """
     r = np.hypot(dx, dz)
     c = np.clip((r * r - thigh ** 2 - shank ** 2) / (2 * thigh * shank), -1.0, 1.0)

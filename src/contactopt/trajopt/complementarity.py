@@ -89,7 +89,7 @@ class ExactPenalty(_Strategy):
 
 @dataclass(frozen=True)
 class FischerBurmeister(_Strategy):
-    """α + β − sqrt(α² + β² + 2ε) = 0 (so α, β > 0 and α_i β_i = ε), ε from ``schedule``."""
+    """α + β − sqrt(α² + β² + 2ε) = 0, so α, β > 0 and α_i β_i = ε; ε from ``schedule``."""
 
     schedule: tuple = (1e-1, 1e-2, 1e-4, 1e-6, 1e-8, 1e-14)
     name = "fischer-burmeister"

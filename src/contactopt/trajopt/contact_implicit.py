@@ -6,7 +6,8 @@ cone (4.18)–(4.19) (planar: ``λ_T+``, ``λ_T−``), the sliding-speed slacks 
 bilateral forces and the step ``h_k`` from knot k−1 to k. The program (4.1) holds
 
 - backward-Euler dynamics (4.2): ``q_k − q_{k−1} − h_k N(q_k) v_k = 0`` and
-  ``H_k (v_k − v_{k−1}) + h_k (C_k − B u_k − J_N,kᵀ λ_N,k − J_D,kᵀ λ_D,k − J_eq,kᵀ λ_eq,k) = 0``;
+  ``H_k (v_k − v_{k−1}) + h_k (C_k − B u_k − J_N,kᵀ λ_N,k − J_D,kᵀ λ_D,k
+  − J_eq,kᵀ λ_eq,k) = 0``;
 - complementarity (4.3)–(4.6) per contact, (4.18)–(4.19) in 3D, and joint limits (4.7)
   through the same normal-row code (they are frictionless unilateral rows of the model);
 - ``φ(q_0) ≥ 0`` and the loop closures ``φ_eq(q_k) = 0`` at every knot.

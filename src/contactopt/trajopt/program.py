@@ -157,9 +157,9 @@ class TrajectoryProgram:
         syms = [ca.SX.sym(f"{name}_{'g' if ks is None else k}", size)
                 for k in (ks or [None])]
         shape = (copies, size)
-        block = VariableBlock(name, int(size), ks, syms, np.broadcast_to(lower, shape).astype(float),
-                              np.broadcast_to(upper, shape).astype(float),
-                              np.broadcast_to(guess, shape).astype(float))
+        block = VariableBlock(name, int(size), ks, syms,
+                              *(np.broadcast_to(a, shape).astype(float)
+                                for a in (lower, upper, guess)))
         self.blocks[name] = block
         return block
 

@@ -74,8 +74,8 @@ class ImplicitStepper:
         Newton starts from the explicit prediction (q + h v, v), else from (q, v). The
         implicit step can have several solutions (large h·v, curved contacts); if the one
         found is farther than ``near`` from ``hint`` (the plan's next state), Newton is
-        run again from the hint (and its forces) and, if that converges too, its solution is taken and
-        ``took_hint`` is true: the plan follows another, equally valid, branch.
+        run again from the hint (and its forces) and, if that converges too, its solution
+        is taken and ``took_hint`` is true: the plan follows another, equally valid, branch.
         """
         found, error = None, None
         for x0 in (np.r_[self.system.integrate(q, v, h), v], np.r_[q, v]):
