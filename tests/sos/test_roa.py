@@ -72,6 +72,21 @@ def test_sos_search_of_v_grows_the_region(tmp_path):
     assert vdot[inside].max() < 0
 
 
+def test_saved_result_rechecks_and_a_tampered_rho_fails(tmp_path):
+    from dataclasses import replace
+
+    from contactopt.sos.roa import RoaResult
+
+    (u,) = variables("u")
+    res = roa_for_v(("u",), [-u + u ** 3], u ** 2)
+    loaded = RoaResult.load(res.save(tmp_path / "roa"))
+    assert loaded.check().valid and loaded.rho == res.rho
+    tampered = replace(loaded, rho=1.5)          # claims more than the certificate proves
+    report = tampered.check()
+    assert not report.valid
+    assert any("identity is (*)" in i.name and not i.passed for i in report.items)
+
+
 def test_unstable_or_shifted_origin_is_refused():
     with pytest.raises(ModelError, match="not stable"):
         lyapunov_quadratic([x + y, -y], ("x", "y"))
@@ -103,9 +118,10 @@ def test_roa_command_writes_metrics_and_plot(tmp_path, capsys):
     assert metrics["certificate_valid"] is True and metrics["success"] is True
     assert 0.5 < metrics["rho"] < 1.0 and metrics["solve_time_s"] > 0
     assert (out / "region.png").exists() and (out / "report.html").exists()
-    from contactopt.sos.certificate import SosResult
+    from contactopt.sos.roa import RoaResult
 
-    assert SosResult.load(out / "certificate.json").check().valid
+    loaded = RoaResult.load(out / "roa.json")
+    assert loaded.certificate_valid and loaded.rho == metrics["rho"]
 
 
 @pytest.mark.parametrize("text, message", [

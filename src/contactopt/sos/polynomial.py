@@ -233,6 +233,13 @@ class Poly:
 
     __hash__ = None
 
+    def chop(self, rel_tol: float = 1e-12) -> "Poly":
+        """Drop numeric terms with |coefficient| ≤ rel_tol · (largest |coefficient|)."""
+        if self.lin is not None or self.nterms == 0:
+            return self
+        keep = np.abs(self.const) > rel_tol * np.abs(self.const).max()
+        return Poly(self.vars, self.exps[keep], self.const[keep], canonical=True)
+
     def is_zero(self, tol: float = 0.0) -> bool:
         if self.nterms == 0:
             return True

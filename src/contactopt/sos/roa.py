@@ -18,8 +18,10 @@ V − ε xᵀx SOS.
 """
 from __future__ import annotations
 
+import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -27,7 +29,7 @@ import scipy.linalg as sla
 
 from ..errors import ModelError
 from .alternation import AlternationOptions, StepOutcome, alternate, bisect
-from .certificate import CertificateReport, SosResult
+from .certificate import CheckItem, CertificateReport, SosResult
 from .options import CheckOptions, SolveOptions, SolveStatus, _FromDict
 from .polynomial import Poly, as_poly, poly_sum, variable
 from .program import SosProgram
@@ -66,11 +68,79 @@ class RoaResult:
     solves: int
     history: tuple = ()
     multiplier: Poly | None = None
+    k: int = 0
 
     @property
     def certificate_valid(self) -> bool:
         return bool(self.certificate is not None and self.report is not None
                     and self.report.valid and self.vdot_negative_near_origin and self.rho > 0)
+
+    def check(self, options: CheckOptions | None = None) -> CertificateReport:
+        """Recheck everything from the stored data: the SOS certificate (exactly), that its
+        identity is (*) for this V, f and ρ, and that V̇ < 0 near the origin."""
+        options = CheckOptions(require_exact=True) if options is None else options
+        if self.certificate is None or self.multiplier is None:
+            return CertificateReport((CheckItem("roa", "roa", False,
+                                                detail="no level was certified"),),
+                                     SolveStatus.INFEASIBLE)
+        base = self.certificate.check(options)
+        vars = self.vars
+        xx = poly_sum([variable(v, vars) ** 2 for v in vars])
+        expected = xx ** self.k * (self.V - self.rho) - \
+            self.multiplier * lie_derivative(self.V, self.f, vars)
+        stored = self.certificate.sos_constraints[0].expr.at(self.certificate.x)
+        diff = expected - stored
+        gap = float(np.abs(diff.const).max()) if diff.nterms else 0.0
+        tol = options.residual_tol * (1.0 + float(np.abs(expected.const).max()))
+        items = list(base.items) + [
+            CheckItem("identity is (*) for V, f, rho", "roa", gap <= tol, gap,
+                      detail="" if gap <= tol else f"stored identity differs by {gap:.3g}"),
+            CheckItem("dV/dt < 0 near the origin", "roa",
+                      vdot_negative_near_origin(vars, self.f, self.V)),
+            CheckItem("rho > 0", "roa", self.rho > 0, detail=f"rho = {self.rho:.6g}")]
+        return CertificateReport(tuple(items), base.status)
+
+    def save(self, path) -> Path:
+        """JSON (ρ, metadata) + NPZ (V, f, λ) + the certificate beside it."""
+        from .serialize import _Writer
+
+        path = Path(path).with_suffix(".json")
+        w = _Writer()
+        meta = {"format": "contactopt.sos.roa/1", "vars": list(self.vars), "rho": self.rho,
+                "rho_upper": self.rho_upper, "solve_time_s": self.solve_time_s,
+                "solves": self.solves, "k": self.k, "V": w.poly(self.V),
+                "f": [w.poly(fi) for fi in self.f], "multiplier": w.poly(self.multiplier),
+                "certificate": None}
+        if self.certificate is not None:
+            cert = self.certificate.save(path.with_name(path.stem + ".certificate.json"))
+            meta["certificate"] = cert.name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(meta, indent=1) + "\n")
+        np.savez_compressed(path.with_suffix(".npz"), **w.arrays)
+        return path
+
+    @staticmethod
+    def load(path) -> "RoaResult":
+        from .serialize import _Reader
+
+        path = Path(path).with_suffix(".json")
+        try:
+            meta = json.loads(path.read_text())
+            if meta.get("format") != "contactopt.sos.roa/1":
+                raise ModelError(f"{path} is not a saved region-of-attraction result")
+            with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
+                r = _Reader({k: data[k] for k in data.files}, 0)
+            cert = None if meta["certificate"] is None else \
+                SosResult.load(path.with_name(meta["certificate"]))
+            vars = tuple(str(v) for v in meta["vars"])
+            V, f = r.poly(meta["V"]), tuple(r.poly(m) for m in meta["f"])
+            result = RoaResult(vars, f, V, float(meta["rho"]), float(meta["rho_upper"]), cert,
+                               None, vdot_negative_near_origin(vars, f, V),
+                               float(meta["solve_time_s"]), int(meta["solves"]), (),
+                               r.poly(meta["multiplier"]), int(meta["k"]))
+        except (OSError, KeyError, TypeError, ValueError) as err:
+            raise ModelError(f"cannot load {path}: {err}") from err
+        return replace(result, report=result.check())
 
 
 def lie_derivative(V: Poly, f: Sequence[Poly], vars: Sequence[str]) -> Poly:
@@ -177,11 +247,12 @@ def roa_for_v(vars, f, V, options: RoaOptions | None = None) -> RoaResult:
     bis = bisect(feasible, 0.0, hi * (1 + 1e-9), rel_tol=options.rel_tol, check_lo=False,
                  verbose=options.verbose)
     res, lam = bis.payload if bis.payload is not None else (None, None)
-    report = res.check(CheckOptions(require_exact=True)) if res is not None else None
-    return RoaResult(vars, f, V, float(bis.value) if res is not None else 0.0, float(bis.upper),
-                     res, report, vdot_negative_near_origin(vars, f, V),
-                     time.perf_counter() - t0, bis.evaluations, bis.history,
-                     None if res is None else res.value(lam))
+    k = _k_for(V, lie_derivative(V, f, vars), options.multiplier_degree)
+    result = RoaResult(vars, f, V, float(bis.value) if res is not None else 0.0,
+                       float(bis.upper), res, None, vdot_negative_near_origin(vars, f, V),
+                       time.perf_counter() - t0, bis.evaluations, bis.history,
+                       None if res is None else res.value(lam), k)
+    return replace(result, report=result.check())
 
 
 def roa_search_v(vars, f, degree: int, options: RoaOptions | None = None) -> RoaResult:
@@ -225,7 +296,7 @@ def roa_search_v(vars, f, degree: int, options: RoaOptions | None = None) -> Roa
         res = prog.solve(options.solve)
         if res.status not in (SolveStatus.SOLVED, SolveStatus.INACCURATE):
             return StepOutcome(state, np.nan, False, f"V step {res.status.value}")
-        Vn = res.value(V)
+        Vn = res.value(V).chop()        # solver round-off must not break symmetries
         return StepOutcome({**state, **_poly_state(Vn, "V")}, Vn.integrate_ball(radius).scalar_value())
 
     init = _poly_state(V0 * (1.0 / first.rho), "V")
@@ -236,10 +307,8 @@ def roa_search_v(vars, f, degree: int, options: RoaOptions | None = None) -> Roa
                                        checkpoint_dir=options.checkpoint_dir,
                                        verbose=options.verbose))
     final = best["result"]
-    return RoaResult(final.vars, final.f, final.V, final.rho, final.rho_upper,
-                     final.certificate, final.report, final.vdot_negative_near_origin,
-                     time.perf_counter() - t0 + first.solve_time_s, final.solves,
-                     tuple(r.__dict__ for r in alt.history), final.multiplier)
+    return replace(final, solve_time_s=time.perf_counter() - t0 + first.solve_time_s,
+                   history=tuple(r.__dict__ for r in alt.history))
 
 
 def _poly_state(p: Poly, key: str) -> dict:

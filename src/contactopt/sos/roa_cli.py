@@ -2,7 +2,7 @@
 
 Writes the study-style folder of DESIGN.md: ``metrics.json`` with ``rho`` (the largest
 certified sublevel value), ``certificate_valid``, ``solve_time_s``; the certificate
-(``certificate.json`` + ``.npz``); a plot of {V < ρ} over the phase portrait; and
+(``roa.json``, ``roa.certificate.json`` and their ``.npz``); a plot of {V < ρ} over the phase portrait; and
 ``report.html``. Exit status 0 when every check passed, 1 when one failed, 2 for a bad
 spec (the message names the problem).
 """
@@ -90,8 +90,7 @@ def estimate(spec: OdeSpec, run) -> None:
     run.metric("sampled_points_in_region", count)
     run.check("sampled_vdot_negative", count > 0 and worst < 0,
               f"max dV/dt over {count} sampled points of {{V < rho}}: {worst:.3g}")
-    if result.certificate is not None:
-        result.certificate.save(run.out / "certificate.json")
+    result.save(run.out / "roa.json")       # + roa.certificate.json/.npz
     fig = plot_region(spec, result)
     run.figure(fig, "region", f"{{V < {result.rho:.4g}}} over the phase portrait")
 
