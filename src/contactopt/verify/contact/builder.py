@@ -156,8 +156,7 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
                                  "Pieces.fixed")
             claim = Claim(name, V - 1.0 - fixed[name] * (g_O - 1.0), admissible(form),
                           trig_equalities(form))
-            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg,
-                                   boost=pieces.boost if claim.target.degree <= 4 else 0)
+            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg)
     if g_I is not None:
         if isinstance(pieces.G_I, np.ndarray):
             add(Claim("V <= 1 on G_I (Algorithm 6.1)", 1.0 - V,

@@ -147,7 +147,8 @@ def impose(prog: SosProgram, claim: Claim, *, name: str,
                          f"{unknown}; its sets are {labels}")
     top = target.degree + (target.degree % 2)
     if boost:
-        top += 2 * ((boost + 1) // 2)
+        own = claim.target.degree + (claim.target.degree % 2)
+        top = max(top, own + 2 * ((boost + 1) // 2))
     ineqs, sig_deg = [], []
     for label, g in claim.ineqs:
         d = given.get(label, degrees if isinstance(degrees, (int, np.integer)) else None)
