@@ -174,3 +174,24 @@ def test_check_catches_a_tampered_trajectory():
     assert not report.passed
     assert report.dynamics_residual > 1e-3 and report.complementarity_residual > 1e-3
     assert report.resim_max_state_error is None or report.resim_max_state_error > 1e-3
+
+
+@pytest.mark.parametrize("d, mu_effective, strategy", [
+    (4, 0.5 / np.sqrt(2), Relaxation()),
+    (8, 0.5, FischerBurmeister()),   # ε-relaxation stops at a local minimum here (J 39.40)
+])
+def test_diagonal_push_feels_the_polyhedral_cone(d, mu_effective, strategy):
+    # pushed 1 m along 45°: with d = 4 directions (±x, ±y) the cone's face there is at
+    # μ/√2 (4.18); with d = 8 the diagonal is a vertex, so the full μ acts.
+    system = point_mass(mu=0.5, planar=False, actuated=("x", "y"))
+    N = 20
+    prob = ContactImplicitProblem(system, N, duration=1.0, friction_directions=d)
+    goal = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
+    prob.set_initial_state(np.zeros(3), np.zeros(3))
+    prob.set_final_state(goal, np.zeros(3))
+    prob.add_running_cost("effort", ca.sumsqr(prob.symbol("u")))
+    prob.set_initial_guess(q=np.outer(np.linspace(0, 1, N + 1), goal))
+    res = prob.solve({"strategy": strategy})
+    J, _ = pushed_block_optimum(1.0, mu_effective, 9.81, 1.0, 1.0, N)
+    assert res.objective == pytest.approx(J, rel=1e-5)
+    assert res.check().passed
