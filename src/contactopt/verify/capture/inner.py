@@ -60,6 +60,7 @@ class InnerOptions(_FromDict):
     bisection_floor: float = 0.2     # c* is searched in [floor·c, c]
     margin: float = 1e-6             # γ < −margin counts as strictly feasible
     psd_margin: float = 1e-4         # V − ε xᵀx SOS for balancing
+    nonnegative_start: bool = True   # V_N(0, x) ≥ 0 (SOS): ∫V then measures {V < 1}
     init_shrink: float = 0.05        # N ≥ 1 starts from (1 + δ)·V_0 held over [0, T]
     lqr_q: tuple | None = None
     lqr_r: tuple | None = None
@@ -142,6 +143,8 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
             eps = o.psd_margin
             prog.add_sos(V - eps * sum(Poly.monomial(vars, e) for e in 2 * np.eye(len(xs), dtype=int)),
                          name="V_positive")
+        elif o.nonnegative_start:
+            prog.add_sos(V.subs({TIME_VAR: 0.0}).with_vars(xs), name="V_start_nonnegative")
         if bound is not None:
             prog.add_inequality(bound - _objective(st, V), name="volume_bound")
     prog.minimize(gamma)
@@ -362,13 +365,18 @@ def _quadratic(vars, P) -> Poly:
     return on_basis(vars, basis, coeffs)
 
 
-def _linear_switching(vars, P, B) -> list:
-    """S_i = −∂V/∂x g_i(0) = −2 (P B)_i · x."""
-    n = P.shape[0]
-    basis = monomial_basis(n, 1, 1)
-    K = -2.0 * (P @ B)
-    return [on_basis(vars, basis, [K[np.flatnonzero(e)[0], i] for e in basis])
-            for i in range(B.shape[1])]
+def _pointwise_switching(st: "_Setup", V: Poly) -> list:
+    """S_i = −∂V/∂x g_i(x): the input that decreases V most at each state (the thesis's
+    −∂V/∂x g(0) of INITIALIZE, kept state-dependent: with g_i depending on x, e.g. the
+    vertical-acceleration input of (7.11), the constant-column switching destabilizes the
+    capture direction). Monomials outside the switching basis are dropped."""
+    out = []
+    table = {tuple(e) for e in st.sbasis}
+    for col in st.model.g:
+        S = -lie(V, col, st.model.states)
+        keep = [k for k, e in enumerate(S.exps) if tuple(e) in table]
+        out.append(Poly(S.vars, S.exps[keep], S.const[keep]))
+    return out
 
 
 def balancing_inner(model: CaptureModel, options: InnerOptions = InnerOptions()) -> Basin:
@@ -379,7 +387,7 @@ def balancing_inner(model: CaptureModel, options: InnerOptions = InnerOptions())
     st = _Setup(m, xs, monomial_basis(m.n, options.x_degree, 2),
                 monomial_basis(m.n, options.switching_degree, 1), None, options)
     P, B = lqr_barrier(m, options)
-    S0 = _linear_switching(xs, P, B)
+    S0 = _pointwise_switching(st, _quadratic(xs, P))
 
     def feasible(log_level):
         V = _quadratic(xs, P / math.exp(log_level))
@@ -418,8 +426,35 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     linkage = StepLinkage.build(m, previous, options.multiplier_degree)
     st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree),
                 tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
-    # shrunk slightly so that the step condition (7.7) holds strictly at the start
-    V0 = balancing.at_start().with_vars(vars) * (1.0 + options.init_shrink)
-    S0 = [s.with_vars(xs).with_vars(vars) for s in balancing.switching]
-    state, reason, history = _alternation(st, _pack(st, V0, S0))
+    state = _initial_funnel(st, [previous, balancing] if previous.steps > 0 else [balancing])
+    state, reason, history = _alternation(st, state)
     return _certify(st, state, previous.steps + 1, model, t0, reason, history)
+
+
+def _initial_funnel(st: _Setup, candidates: list) -> dict:
+    """The first strictly feasible of: the previous funnel V_{N−1}(t, x), the balancing
+    barrier held over [0, T] (each scaled by 1 + δ so that (7.7) can hold strictly); else
+    the one with the smallest γ of step (A)."""
+    best, best_gamma = None, math.inf
+    for basin in candidates:
+        V = _over(basin.value, st) * (1.0 + st.options.init_shrink)
+        S = [_over(s, st) for s in basin.switching]
+        try:
+            state = _pack(st, V, S)
+        except ValueError:
+            continue
+        _, gamma = _step_a(st, state)
+        if gamma < best_gamma:
+            best, best_gamma = state, gamma
+        if gamma < -st.options.margin:
+            break
+    if best is None:
+        raise ModelError("no initial funnel fits the N-step bases; raise time_degree")
+    return best
+
+
+def _over(p: Poly, st: _Setup) -> Poly:
+    """``p`` (over the states, or states and t) written over (states, t)."""
+    if TIME_VAR not in p.vars:
+        p = p.with_vars(st.model.states)
+    return p.with_vars(st.vars)

@@ -45,8 +45,11 @@ class StageReport:
 
 
 def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: OuterOptions,
-              out: Path | None = None, log=print) -> tuple[list, list]:
-    """Outer and inner basins for N = 0 … ``steps``; saved (and re-loaded) under ``out``."""
+              out: Path | None = None, log=print, inner_steps: int | None = None
+              ) -> tuple[list, list]:
+    """Outer and inner basins for N = 0 … ``steps`` (inner ones up to ``inner_steps``);
+    saved (and re-loaded) under ``out``."""
+    inner_steps = steps if inner_steps is None else inner_steps
     outs, ins = [], []
     for N in range(steps + 1):
         t0 = time.perf_counter()
@@ -54,6 +57,8 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: Outer
         ob = _persist(ob, out, f"outer{N}")
         outs.append(ob)
         log(f"[{model.name}] outer N={N}: {ob.message} ({time.perf_counter() - t0:.1f} s)")
+        if N > inner_steps:
+            continue
         t0 = time.perf_counter()
         opts = replace(inner, frame=inertia_frame(ob))
         if inner.checkpoint_dir:
@@ -84,24 +89,35 @@ def validate(model: CaptureModel, ins: list, outs: list, sl: Slice, rng, samples
     for N, (ib, ob) in enumerate(zip(ins, outs)):
         rep = StageReport(N, ib, ob, inner_verified=all(b.verified for b in ins[:N + 1]),
                           outer_verified=all(b.verified for b in outs[:N + 1]))
-        rep.inner_area = area(basin_rows(ins[:N + 1], sl), sl)
-        rep.outer_area = area(basin_rows(outs[:N + 1], sl), sl)
+        # only verified basins count (the prefix up to the first unverified one: the policy
+        # of basin k steps into basin k − 1): an unverified basin is never reported
+        good_in = []
+        for b in ins[:N + 1]:
+            if not b.verified:
+                break
+            good_in.append(b)
+        good_out = outs[:N + 1] if rep.outer_verified else []
+        if len(good_in) <= N:
+            rep.notes.append(f"inner basins {[b.steps for b in ins[:N + 1] if not b.verified]} "
+                             "are not verified and are left out of the union")
+        rep.inner_area = area(basin_rows(good_in, sl), sl) if good_in else 0.0
+        rep.outer_area = area(basin_rows(good_out, sl), sl) if good_out else float("nan")
         a = rng.uniform(sl.lower[0], sl.upper[0], samples)
         b = rng.uniform(sl.lower[1], sl.upper[1], samples)
         x = sl.points(a, b, model.n)
         z = x / np.asarray(model.scale)[None, :]
         inside = np.zeros(samples, dtype=bool)
-        for k in range(N + 1):
-            inside |= ins[k].contains(x)
+        for b in good_in:
+            inside |= b.contains(x)
         if inside.any():
-            pol = BangBangPolicy(model, ins[:N + 1])
+            pol = BangBangPolicy(model, good_in)
             phase = pol.first_phase(z[inside])
             ok = simulate(model, z[inside], pol.as_sim(), phase, ib.radius, horizon, dt)
             rep.capture_rate_inside_inner = float(ok.mean())
             rep.inside_inner_samples = int(inside.sum())
         outside = np.ones(samples, dtype=bool)
-        for k in range(N + 1):
-            outside &= ~outs[k].contains(x)
+        for b in good_out:
+            outside &= ~b.contains(x)
         rep.outside_outer_samples = int(outside.sum())
         captured = np.zeros(samples, dtype=bool)
         if outside.any():
