@@ -53,3 +53,15 @@ def test_tracking_lqr_round_trip(tmp_path):
     assert np.array_equal(back.S, lqr.S) and np.array_equal(back.K, lqr.K)
     x = np.array([0.1, np.pi + 0.05])
     assert back.policy(0.3, x, np.zeros(2)) == pytest.approx(lqr.policy(0.3, x, np.zeros(2)))
+
+
+def test_nominal_from_a_simulation_has_its_contact_modes():
+    from contactopt.sim import simulate
+    system = build_model("point-mass")
+    res = simulate(system, [0.0, 0.2], [0.5, 0.0], 0.5, h=1e-3)
+    nom = Nominal.from_simulation(res)
+    segs = nom.segments()
+    assert [s.active for s in segs] == [ActiveSet.of(()), ActiveSet.of(["ground"])]
+    assert nom.n_samples == len(res.t) + 1
+    lqr = design_lqr(system, nom, 1.0, 1.0)             # designs through the mode change
+    assert np.all(np.isfinite(lqr.S))

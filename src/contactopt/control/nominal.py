@@ -89,6 +89,24 @@ class Nominal:
                                      f"nominal (transitions at {times.tolist()})")
         return nominal
 
+    @classmethod
+    def from_simulation(cls, result, *, sticking: bool = True) -> "Nominal":
+        """A nominal from a simulation (any simulated trajectory is dynamically
+        consistent): the knots (t, q, v), the step inputs (the last one repeated at the
+        final knot) and the constraints that carried an impulse in each step as the active
+        set (contacts sticking, or ``"/normal"`` with ``sticking=False``). A contact made
+        during a step becomes active at the step's end (a duplicated knot there)."""
+        n = len(result.t)
+        u = np.asarray(result.u, float).reshape(n - 1, -1)
+        u = np.vstack([u, u[-1:]]) if n > 1 else u
+        names = tuple(result.contact_names)
+        act = np.asarray(result.active, bool)
+        suffix = "" if sticking else "/normal"
+        per_step = [tuple(nm if nm.startswith("limit:") else nm + suffix
+                          for nm, a in zip(names, row) if a) for row in act]
+        per_knot = per_step + per_step[-1:] if per_step else [()] * n
+        return cls.build(result.t, result.q, result.v, u, per_knot, system=result.system)
+
     # ------------------------------------------------------------------ structure
     @property
     def n_samples(self) -> int:

@@ -42,6 +42,8 @@ def riccati_sweep(t, A, B, Q, R, S_final, *, substeps: int = 1) -> np.ndarray:
     N = len(t)
     A = np.asarray(A, float)
     n = A.shape[-1]
+    if n == 0:                       # every state direction is constrained: nothing to do
+        return np.zeros((N, 0, 0))
     B = np.asarray(B, float).reshape(N, n, -1)
     Q = _stack(Q, N, (n, n), "Q")
     R = np.atleast_2d(np.asarray(R, float))
