@@ -119,3 +119,31 @@ def test_gradient_and_vectorized_evaluation():
     np.testing.assert_allclose(p.evaluate(pts), [8.0, -3.25])
     np.testing.assert_allclose(p.evaluate_gradient(pts), [[4.0, 4.0], [-1.0, 3.25]])
     np.testing.assert_allclose(p.evaluate({"x": [1.0, 0.5], "y": [2.0, -1.0]}), [8.0, -3.25])
+
+
+@st.composite
+def affine_polys(draw, nd=3):
+    p = draw(polys(max_terms=4, max_exp=2))
+    lin = draw(st.lists(st.lists(st.integers(-2, 2), min_size=nd, max_size=nd),
+                        min_size=p.nterms, max_size=p.nterms))
+    return Poly(VARS, p.exps, p.const, np.array(lin, float).reshape(p.nterms, nd))
+
+
+@FAST
+@given(affine_polys(), affine_polys(), polys(max_terms=3, max_exp=2),
+       st.lists(st.integers(-3, 3), min_size=3, max_size=3), st.sampled_from(VARS))
+def test_affine_coefficients_commute_with_fixing_the_decision(a, b, q, z, v):
+    z = np.array(z, float)
+    before = (a.exps.copy(), a.const.copy(), None if a.lin is None else a.lin.toarray())
+    assert (a + b).at(z) == a.at(z) + b.at(z)
+    assert (a - b).at(z) == a.at(z) - b.at(z)
+    assert (a * q).at(z) == a.at(z) * q
+    assert a.diff(v).at(z) == a.at(z).diff(v)
+    assert a.subs({"x": q}).at(z) == a.at(z).subs({"x": q})
+    assert a.integrate_box([0, 0, 0], [1, 2, 1]).at(z).scalar_value() == pytest.approx(
+        a.at(z).integrate_box([0, 0, 0], [1, 2, 1]).scalar_value()) if a.nterms else True
+    # operations never mutate their operands
+    np.testing.assert_array_equal(a.exps, before[0])
+    np.testing.assert_array_equal(a.const, before[1])
+    if before[2] is not None:
+        np.testing.assert_array_equal(a.lin.toarray(), before[2])

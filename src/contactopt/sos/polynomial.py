@@ -26,10 +26,17 @@ from .monomials import unique_rows
 def _as_csr(lin, rows: int) -> sp.csr_matrix | None:
     if lin is None:
         return None
-    lin = sp.csr_matrix(lin)
+    if not isinstance(lin, sp.csr_matrix):
+        lin = sp.csr_matrix(lin)
     if lin.shape[0] != rows:
         raise DimensionError(f"lin must have {rows} rows, got {lin.shape[0]}")
     return lin
+
+
+def _scale_rows(lin: sp.csr_matrix, scale: np.ndarray) -> sp.csr_matrix:
+    """diag(scale) @ lin without a sparse product."""
+    data = lin.data * np.repeat(scale, np.diff(lin.indptr))
+    return sp.csr_matrix((data, lin.indices.copy(), lin.indptr.copy()), shape=lin.shape)
 
 
 def _pad_cols(lin: sp.csr_matrix | None, rows: int, nd: int) -> sp.csr_matrix:
@@ -202,7 +209,7 @@ class Poly:
         const = a.const[i] * b.const[j]
         lin = None
         if a.lin is not None:
-            lin = sp.diags(b.const[j]) @ a.lin[i]
+            lin = _scale_rows(a.lin[i], b.const[j])
         return Poly(a.vars, exps, const, lin)
 
     __rmul__ = __mul__
@@ -255,7 +262,7 @@ class Poly:
         e = self.exps[:, j]
         exps = self.exps.copy()
         exps[:, j] = np.maximum(e - 1, 0)
-        lin = None if self.lin is None else sp.diags(e.astype(float)) @ self.lin
+        lin = None if self.lin is None else _scale_rows(self.lin, e.astype(float))
         return Poly(self.vars, exps, self.const * e, lin)
 
     def gradient(self, vars: Sequence[str] | None = None) -> list["Poly"]:
@@ -352,14 +359,16 @@ def _canonicalize(exps, const, lin):
     uniq, inverse = unique_rows(exps)
     m = uniq.shape[0]
     if m != exps.shape[0] or not np.all(inverse == np.arange(m)):
-        summ = sp.csr_matrix((np.ones(inverse.size), (inverse, np.arange(inverse.size))),
-                             shape=(m, inverse.size))
-        const = summ @ const
-        lin = None if lin is None else sp.csr_matrix(summ @ lin)
+        const = np.bincount(inverse, weights=const, minlength=m)
+        if lin is not None:       # duplicates are summed by the COO → CSR conversion
+            coo = lin.tocoo()
+            lin = sp.csr_matrix((coo.data, (inverse[coo.row], coo.col)), shape=(m, lin.shape[1]))
         exps = uniq
     keep = const != 0
     if lin is not None:
-        lin.eliminate_zeros()
+        if np.any(lin.data == 0):       # never mutate a matrix another Poly may share
+            lin = lin.copy()
+            lin.eliminate_zeros()
         keep |= np.diff(lin.indptr) > 0
     if not np.all(keep):
         exps, const = exps[keep], const[keep]

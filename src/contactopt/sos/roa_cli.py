@@ -1,9 +1,9 @@
 """``contactopt roa SPEC.yaml --out DIR``: a region of attraction for a user's polynomial ODE.
 
 Writes the study-style folder of DESIGN.md: ``metrics.json`` with ``rho`` (the largest
-certified sublevel value), ``certificate_valid``, ``solve_time_s``; the certificate
-(``roa.json``, ``roa.certificate.json`` and their ``.npz``); a plot of {V < ρ} over the phase portrait; and
-``report.html``. Exit status 0 when every check passed, 1 when one failed, 2 for a bad
+certified sublevel value), ``certificate_valid``, ``solve_time_s``; the result and its
+certificate (``roa.json``, ``roa.certificate.json`` and their ``.npz``); a plot of
+{V < ρ} over the phase portrait; and ``report.html``. Exit status 0 when every check passed, 1 when one failed, 2 for a bad
 spec (the message names the problem).
 """
 from __future__ import annotations
