@@ -10,6 +10,12 @@ From it the program is solved again with the mechanical cost of transport (4.22)
 objective (power slacks, :mod:`contactopt.trajopt.costs`), warm started from the nominal;
 per-step time steps with the pairing (4.20). The thesis went from 0.18 to 0.04.
 
+Measured here: minimizing (4.22) alone finds gaits of cost ~1e-9 that walk on energy the
+backward-Euler contact step creates (normal forces on points moving along curved paths
+within a step do positive work; the metric ``contact_work_J`` shows it). The objective
+therefore also charges that positive contact work like actuator work (chosen here;
+``cost_of_transport`` reports (4.22) alone, ``contact_positive_work_cost`` the rest).
+
 The symmetry uses the torso's height, pitch and velocities rather than the centre of
 mass's (with legs swapped the two are equivalent), and the stride is measured at the
 torso. Checks are independent of the solver: recomputed residuals, re-simulated inputs,
@@ -108,11 +114,11 @@ def solve_nominal(system, n_steps, stride, duration, options):
     return prob.solve(options), q_nom
 
 
-def solve_efficient(system, n_steps, stride, duration, nominal, options):
+def solve_efficient(system, n_steps, stride, duration, nominal, options, contact_work=True):
     """Stage 2: minimize the cost of transport (4.22) from the nominal gait."""
     prob = gait_problem(system, n_steps, stride, duration)
     prob.set_initial_guess(nominal)
-    add_cost_of_transport(prob, "torso_x")
+    add_cost_of_transport(prob, "torso_x", contact_work=contact_work)
     p = prob.program
     p.add_cost("regularization", lambda view: 1e-5 * view.h * ca.sumsqr(view.u),
                knots=range(1, n_steps + 1))
@@ -230,6 +236,8 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("discretization_energy_J", discretization_energy(system, best))
     ctx.metric("initial_discretization_energy_J", discretization_energy(system, nominal))
     ctx.metric("contact_work_J", contact_work(system, best))
+    ctx.metric("contact_positive_work_cost",
+               best.program.costs.get("cost_of_transport:contact_work", 0.0))
     ctx.metric("actuator_work_J", cot * sum(b.mass for b in system.tree.bodies)
                * system.tree.gravity * (best.q[-1, 0] - best.q[0, 0]))
     ctx.metric("complementarity_residual",

@@ -28,12 +28,30 @@ def _coordinate(system, name: str) -> int:
 
 
 def add_cost_of_transport(problem, coordinate: str, *, weight: float = 1.0,
-                          name: str = "cost_of_transport") -> None:
+                          name: str = "cost_of_transport",
+                          contact_work: bool = False) -> None:
     """Add (4.22) with nonnegative power slacks; d is ``q_N[coordinate] − q_0[coordinate]``
-    (keep it positive, e.g. with the minimum travel (4.24))."""
+    (keep it positive, e.g. with the minimum travel (4.24)).
+
+    ``contact_work`` also charges the positive work of the normal forces,
+    ``Σ h_k max(0, λ_N,k ∘ J_N(q_k) v_k)``, as the term ``<name>:contact_work``. A rigid
+    contact does none, but backward Euler (4.2) lets a force on a point that moves along a
+    curved path within a step do positive work (the chord of the step is not the arc):
+    an optimizer of (4.22) alone can walk on that numerical energy.
+    """
     s, p, N = problem.system, problem.program, problem.N
     i = _coordinate(s, coordinate)
     steps = range(1, N + 1)
+    mg = total_mass(s) * s.tree.gravity
+    distance = p.var("q", N)[i] - p.var("q", 0)[i]
+    if contact_work and s.n_contacts:
+        p.add_variables("contact_work_slack", s.n_contacts, steps, lower=0.0)
+        p.add_constraint("contact_work_slack:positive", lambda view: view.contact_work_slack
+                         - view.lambda_n * ca.mtimes(problem.terms(view.knot)[3], view.v),
+                         lower=0.0, upper=np.inf, knots=steps)
+        extra = ca.sum1(ca.vertcat(*[p.var("h", k) * ca.sum1(p.var("contact_work_slack", k))
+                                     for k in steps]))
+        p.add_cost(f"{name}:contact_work", weight * extra / (mg * distance), knots=0)
     p.add_variables("power_slack", s.nu, steps, lower=0.0)
     Bt = ca.DM(s.B.T)
 
@@ -46,8 +64,6 @@ def add_cost_of_transport(problem, coordinate: str, *, weight: float = 1.0,
                      lower=0.0, upper=np.inf, knots=steps)
     work = ca.sum1(ca.vertcat(*[p.var("h", k) * ca.sum1(p.var("power_slack", k))
                                 for k in steps]))
-    distance = p.var("q", N)[i] - p.var("q", 0)[i]
-    mg = total_mass(s) * s.tree.gravity
     p.add_cost(name, weight * work / (mg * distance), knots=0)
 
 
