@@ -10,9 +10,11 @@ from ..verify.capture.pipeline import run_chain, validate
 from ..verify.capture.slices import Slice
 
 
-def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: str = ""):
+def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: str = "",
+              inner_steps=None):
     """Basins for N = 0 … steps (saved in ``ctx.out``), validation, per-N metrics."""
-    ins, outs = run_chain(model, steps, inner, outer, ctx.out, log=ctx.notes.append)
+    ins, outs = run_chain(model, steps, inner, outer, ctx.out, log=ctx.notes.append,
+                          inner_steps=inner_steps)
     reports = validate(model, ins, outs, sl, ctx.rng, samples)
     for rep in reports:
         N = rep.steps
@@ -72,3 +74,37 @@ def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact
     ax.legend(loc="upper right")
     ax.set_title(caption, fontsize=9)
     ctx.figure(fig, name, caption)
+
+
+def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_outer_degree: int,
+                         inner_steps: int = 1, name: str) -> None:
+    """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
+    state at 0 (Figures 7-4, 7-6, 7-8)."""
+    from ..verify.capture.inner import InnerOptions
+    from ..verify.capture.outer import OuterOptions
+
+    steps = 1
+    inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 6)
+    outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5)
+    fixed = {k: 0.0 for k in range(model.n) if k not in (0, model.states.index("xd"))}
+    sl = Slice((0, model.states.index("xd")), slice_box[0], slice_box[1], fixed,
+               rows=200 if ctx.quick else 800)
+    ctx.parameters.update({"model": model.name, **model.parameters, "inner": repr(inner),
+                           "outer": repr(outer)})
+    ins, outs, reports = run_model(ctx, model, steps, inner, outer, sl,
+                                   samples=60 if ctx.quick else 300, inner_steps=inner_steps)
+    if len(ins) < steps + 1:
+        ctx.notes.append(f"inner basins computed for N <= {len(ins) - 1} only: "
+                         + ("program (R) for impacts is not implemented"
+                            if model.has_impacts else "see the log"))
+    for N, ob in enumerate(outs):
+        if N >= len(ins):
+            from ..verify.capture.slices import area, basin_rows
+
+            ctx.metric(f"outer_area_{N}", area(basin_rows(outs[:N + 1], sl), sl))
+            ctx.metric(f"outer_solve_time_s_{N}", ob.solve_time_s)
+            ctx.metric(f"degrees_{N}", {"outer": ob.degrees})
+            ctx.check(f"outer_certificate_{N}", ob.verified, ob.message)
+    record_common(ctx, reports)
+    plot_slices(ctx, model, ins, outs, sl, name,
+                f"{model.name}: inner (solid) and outer (dashed) basins, slice at rest")

@@ -264,7 +264,7 @@ def _step_b(st: _Setup, fixed, bound: float | None):
     return _pack(st, V, S), float(res.value(h["gamma"])), float(res.value(_objective(st, h["V"])))
 
 
-def _alternation(st: _Setup, initial: dict) -> tuple[dict, str, tuple]:
+def _alternation(st: _Setup, initial: dict) -> tuple:
     """Algorithm 7.1's do-while loop on the engine's checkpointed alternation."""
     o = st.options
     memo: dict = {"best": None}
@@ -277,7 +277,7 @@ def _alternation(st: _Setup, initial: dict) -> tuple[dict, str, tuple]:
         V, _ = _unpack(st, state)
         cost = _cost(st, V)
         if gamma < -o.margin:
-            memo["best"] = dict(state)
+            memo["best"], memo["best_fixed"] = dict(state), fixed
         return StepOutcome(state, _merit(gamma, cost, o), True, f"gamma {gamma:.3g}")
 
     def step_b(state):
@@ -300,7 +300,7 @@ def _alternation(st: _Setup, initial: dict) -> tuple[dict, str, tuple]:
             return StepOutcome(state, _merit(memo["gamma_a"], cost, o), True,
                                "no smaller c* is strictly feasible (stalled)")
         new, gamma, c = found.payload
-        memo["best"] = dict(new)
+        memo["best"], memo["best_fixed"] = dict(new), fixed
         return StepOutcome(new, _merit(gamma, c, o), True, f"c* {c:.4g}, gamma {gamma:.3g}")
 
     result = alternate([("A", step_a), ("B", step_b)], initial,
@@ -311,10 +311,10 @@ def _alternation(st: _Setup, initial: dict) -> tuple[dict, str, tuple]:
     best = memo["best"]
     reason = result.reason
     if best is None:
-        return result.state, "never strictly feasible: " + reason, history
+        return result.state, "never strictly feasible: " + reason, history, None
     if not result.converged:
         reason = f"stopped ({reason}); the last strictly feasible iterate is kept"
-    return best, reason, history
+    return best, reason, history, memo.get("best_fixed")
 
 
 def _merit(gamma: float, cost: float, o: InnerOptions) -> float:
@@ -328,13 +328,20 @@ def _cost(st: _Setup, V: Poly) -> float:
 
 # ---- certificate ---------------------------------------------------------------------------
 def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0: float,
-             message: str, history: tuple) -> Basin:
+             message: str, history: tuple, fixed=None) -> Basin:
+    """One program with V and S fixed; every multiplier free — or, when that solve is not
+    strictly feasible (numerics), with q_I, σ_{I,i} fixed as in the step (B) that found V."""
     V, S = _unpack(st, state)
-    prog, h = _program(st, V=V, S=S, name=f"{st.model.name}.inner{kind_steps}.certificate")
-    res = prog.solve(st.options.solve)
-    gamma = float(res.value(h["gamma"]))
-    report = res.check(st.options.check)
-    ok = report.valid and gamma < 0
+    name = f"{st.model.name}.inner{kind_steps}.certificate"
+    attempts = [{}] + ([{"q": fixed[0], "sig": fixed[1]}] if fixed is not None else [])
+    for extra in attempts:
+        prog, h = _program(st, V=V, S=S, name=name, **extra)
+        res = prog.solve(st.options.solve)
+        gamma = float(res.value(h["gamma"]))
+        report = res.check(st.options.check)
+        ok = report.valid and gamma < 0
+        if ok:
+            break
     msg = (f"{message}; certificate {'valid' if ok else 'INVALID'} (gamma {gamma:.3g})")
     if not report.valid:
         msg += ": " + report.summary()
@@ -407,8 +414,8 @@ def balancing_inner(model: CaptureModel, options: InnerOptions = InnerOptions())
     if found is None or found.payload is None:
         raise ModelError(f"{model.name}: no level of the LQR barrier is strictly feasible for "
                          "(A); try other lqr_q / lqr_r or a larger multiplier_degree")
-    state, reason, history = _alternation(st, _pack(st, found.payload, S0))
-    return _certify(st, state, 0, model, t0, reason, history)
+    state, reason, history, fixed = _alternation(st, _pack(st, found.payload, S0))
+    return _certify(st, state, 0, model, t0, reason, history, fixed)
 
 
 # ---- N steps -------------------------------------------------------------------------------
@@ -427,8 +434,8 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree),
                 tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
     state = _initial_funnel(st, [previous, balancing] if previous.steps > 0 else [balancing])
-    state, reason, history = _alternation(st, state)
-    return _certify(st, state, previous.steps + 1, model, t0, reason, history)
+    state, reason, history, fixed = _alternation(st, state)
+    return _certify(st, state, previous.steps + 1, model, t0, reason, history, fixed)
 
 
 def _initial_funnel(st: _Setup, candidates: list) -> dict:

@@ -1,0 +1,22 @@
+"""capture-impacts: 0- and 1-step inner and outer basins of the impact model (thesis
+7.4.3, Figure 7-6) on the (x, ẋ) slice with every other state at rest.
+
+Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |ẋ| ≤ 3),
+``solve_time_s_N``, ``degrees_N``, and ``policy_capture_rate_inside_inner``,
+``captured_outside_outer``. Certificates are saved in the run folder and re-checked.
+"""
+from __future__ import annotations
+
+from ..robots.capture_models import impact_capture
+from .capture_common import run_centroidal_study
+from .contract import Study, StudyRun
+
+
+def run(ctx: StudyRun) -> None:
+    run_centroidal_study(ctx, impact_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
+                         outer_degree=4, quick_outer_degree=2, inner_steps=0,
+                         name="impacts_basins")
+
+
+STUDY = Study(name="capture-impacts", description="impact model capture basins (7.4.3)",
+              run=run)
