@@ -255,3 +255,36 @@ def test_global_lyapunov_search_finds_a_certificate():
     prog.add_sos(-lie_derivative(V, [x, -y], ("x", "y")) - 0.01 * (x ** 2 + y ** 2))
     res = prog.solve()
     assert res.status is SolveStatus.INFEASIBLE and not res.check().valid
+
+
+def test_duals_are_the_moments_of_the_minimizer():
+    # max t s.t. (x − 1)² + (y + 2)² − t SOS: the dual is the moment vector of the point
+    # (1, −2), so the multiplier of monomial x^a y^b is ±1^a·(−2)^b (up to the sign convention)
+    prog = SosProgram("moments")
+    t = prog.new_scalar("t")
+    con = prog.add_sos((x - 1) ** 2 + (y + 2) ** 2 - t, block_diagonalize=False)
+    prog.maximize(t)
+    res = prog.solve()
+    monos, y_dual = res.dual(con)
+    moments = np.prod(np.array([1.0, -2.0]) ** monos, axis=1)
+    scale = y_dual[np.flatnonzero(monos.sum(axis=1) == 0)[0]]
+    np.testing.assert_allclose(y_dual / scale, moments, rtol=1e-4, atol=1e-4)
+    with pytest.raises(ModelError, match="no dual stored"):
+        res.dual("nope")
+
+
+def test_save_load_keeps_duals_and_rejects_garbage(tmp_path):
+    prog = SosProgram("io")
+    t = prog.new_scalar("t")
+    con = prog.add_sos(x ** 2 + y ** 2 + 2 * x - t, name="c")
+    prog.maximize(t)
+    res = prog.solve()
+    loaded = type(res).load(res.save(tmp_path / "r"))
+    m1, d1 = res.dual(con)
+    m2, d2 = loaded.dual("c")
+    np.testing.assert_array_equal(m1, m2)
+    np.testing.assert_allclose(d1, d2)
+    assert loaded.objective == pytest.approx(-1.0, abs=1e-6)
+    (tmp_path / "bad.json").write_text('{"format": "something else"}')
+    with pytest.raises(ModelError, match="not a saved SOS result"):
+        type(res).load(tmp_path / "bad.json")

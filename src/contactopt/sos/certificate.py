@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SolveError
+from ..errors import ModelError, SolveError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, ScalarInequality,
                       SosConstraint)
 from .monomials import gram_pairs, row_lookup, unique_rows
@@ -89,6 +89,8 @@ class SosResult:
     psd_constraints: tuple = ()
     claims: tuple = ()
     duals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    dual_rows: dict = field(default_factory=dict)
+    dual_monomials: dict = field(default_factory=dict)
 
     @staticmethod
     def from_solve(program, conic, raw, build_time_s: float) -> "SosResult":
@@ -98,7 +100,8 @@ class SosResult:
                          x, build_time_s, raw.solve_time_s, raw.iterations,
                          tuple(program.sos_constraints), tuple(program.equalities),
                          tuple(program.inequalities), tuple(program.psd_constraints),
-                         tuple(program.claims), np.asarray(raw.y, dtype=float))
+                         tuple(program.claims), np.asarray(raw.y, dtype=float),
+                         dict(conic.rows), dict(conic.row_monomials))
 
     @property
     def success(self) -> bool:
@@ -118,6 +121,20 @@ class SosResult:
         if p.nvars == 0:
             return float(p.const.sum())
         return p
+
+    def dual(self, handle) -> tuple[np.ndarray, np.ndarray] | float:
+        """The solver's dual of a constraint (Clarabel/SCS sign convention for A z + s = b):
+        for an SOS identity or an equality, (monomial exponents, one multiplier per
+        coefficient: the pseudo-moments); for a scalar inequality, one number."""
+        name = getattr(handle, "name", handle)
+        if name not in self.dual_rows:
+            raise ModelError(f"no dual stored for {name!r} (constraints: "
+                             f"{sorted(self.dual_rows)})")
+        start, stop = self.dual_rows[name]
+        values = self.duals[start:stop]
+        if name in self.dual_monomials:
+            return self.dual_monomials[name], values
+        return float(values[0]) if values.size else 0.0
 
     def gram(self, handle) -> np.ndarray:
         """The Gram matrix of an SOS constraint (block diagonal, in the order of its

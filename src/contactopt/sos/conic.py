@@ -12,7 +12,7 @@ block M^{ij} PSD. Both add auxiliary variables after the program's own.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -37,6 +37,8 @@ class ConicProblem:
     psd_sizes: tuple
     n_program: int          # the first n_program variables are the program's own
     sense_max: bool
+    rows: dict = field(default_factory=dict)   # constraint name -> (first row, stop row)
+    row_monomials: dict = field(default_factory=dict)   # name -> exponents of its rows
 
     @property
     def n(self) -> int:
@@ -88,7 +90,7 @@ def _add_affine_zero(rows: _Rows, expr: Poly) -> None:
     rows.add(lin, -expr.const)
 
 
-def _add_gram_identity(zero: _Rows, con) -> None:
+def _add_gram_identity(zero: _Rows, con) -> np.ndarray:
     """Rows 'coefficients of identity − Σ_blocks m_bᵀ Q_b m_b = 0' (3.25), one per monomial,
     assembled in one pass: a single sort of all monomials, then COO triplets."""
     ident = con.identity()
@@ -100,7 +102,7 @@ def _add_gram_identity(zero: _Rows, con) -> None:
         pair_vals.append(np.where(rows == cols, -1.0, -2.0))
     exps = np.vstack([ident.exps] + pair_exps)
     if exps.shape[0] == 0:
-        return
+        return exps
     monos, inverse = unique_rows(exps)
     m0 = ident.nterms
     row_ident, row_pair = inverse[:m0], inverse[m0:]
@@ -114,6 +116,7 @@ def _add_gram_identity(zero: _Rows, con) -> None:
         v.append(lin.data)
     zero.add_coo(np.concatenate(r), np.concatenate(c).astype(np.int64), np.concatenate(v),
                  monos.shape[0], b)
+    return monos
 
 
 def transcribe(program) -> ConicProblem:
@@ -127,12 +130,19 @@ def transcribe(program) -> ConicProblem:
         n_aux[0] += count
         return idx
 
+    rows, monomials = {}, {}
     for con in program.sos_constraints:
-        _add_gram_identity(zero, con)
+        start = zero.count
+        monomials[con.name] = _add_gram_identity(zero, con)
+        rows[con.name] = (start, zero.count)
     for eq in program.equalities:
+        start = zero.count
         _add_affine_zero(zero, eq.expr)
+        rows[eq.name], monomials[eq.name] = (start, zero.count), eq.expr.exps
+    ineq_rows = {}
     for ineq in program.inequalities:
         e = ineq.expr
+        ineq_rows[ineq.name] = (nonneg.count, nonneg.count + (1 if e.nterms else 0))
         if e.nterms:
             lin = e.lin if e.lin is not None else sp.csr_matrix((1, 0))
             nonneg.add(-lin, e.const)
@@ -164,8 +174,9 @@ def transcribe(program) -> ConicProblem:
         q[: obj.lin.shape[1]] = np.asarray(obj.lin.sum(axis=0)).reshape(-1)
     if program.sense_max:
         q, offset = -q, -offset
+    rows.update({k: (a + zero.count, b_ + zero.count) for k, (a, b_) in ineq_rows.items()})
     return ConicProblem(q, offset, A, b, zero.count, nonneg.count, tuple(psd_sizes),
-                        program.ndecision, program.sense_max)
+                        program.ndecision, program.sense_max, rows, monomials)
 
 
 def _add_psd(psd: _Rows, gram: GramHandle) -> None:

@@ -97,6 +97,11 @@ def result_to_files(result, path: Path) -> Path:
     path = path.with_suffix(".json")
     w = _Writer()
     w.arrays["x"] = result.x
+    w.arrays["duals"] = result.duals
+    dual_monomials = {}
+    for k, (name, monos) in enumerate(result.dual_monomials.items()):
+        w.arrays[f"dm{k}"] = monos
+        dual_monomials[name] = f"dm{k}"
     meta = {
         "format": FORMAT, "program": result.program, "status": result.status.value,
         "solver": result.solver, "solver_status": result.solver_status,
@@ -106,6 +111,8 @@ def result_to_files(result, path: Path) -> Path:
         "equalities": [{"name": e.name, "expr": w.poly(e.expr)} for e in result.equalities],
         "inequalities": [{"name": e.name, "expr": w.poly(e.expr)} for e in result.inequalities],
         "psd": [{"name": p.name, "gram": w.gram(p.gram)} for p in result.psd_constraints],
+        "dual_rows": {k: list(v) for k, v in result.dual_rows.items()},
+        "dual_monomials": dual_monomials,
         "claims": [{"name": c.name, "target": w.poly(c.target),
                     "ineqs": [w.poly(g) for g in c.ineqs], "eqs": [w.poly(h) for h in c.eqs],
                     "sos": None if c.sos is None else _sos_meta(w, c.sos)} for c in result.claims],
@@ -147,6 +154,8 @@ def result_from_files(path: Path):
             tuple(EqualityConstraint(e["name"], r.poly(e["expr"])) for e in meta["equalities"]),
             tuple(ScalarInequality(e["name"], r.poly(e["expr"])) for e in meta["inequalities"]),
             tuple(PsdConstraint(p["name"], r.gram(p["gram"])) for p in meta["psd"]),
-            claims)
+            claims, arrays.get("duals", np.zeros(0)),
+            {str(k): (int(a), int(b)) for k, (a, b) in meta.get("dual_rows", {}).items()},
+            {str(k): r._get(v) for k, v in meta.get("dual_monomials", {}).items()})
     except (KeyError, TypeError, ValueError) as err:
         raise ModelError(f"{path}: malformed SOS result ({err})") from err
