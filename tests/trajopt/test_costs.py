@@ -17,7 +17,7 @@ def test_slack_form_equals_the_absolute_work():
     prob.set_initial_state([0, 0], [0, 0])
     prob.set_final_state(v=[0, 0])
     prob.add_min_travel("x", 1.0)
-    add_cost_of_transport(prob, "x")
+    add_cost_of_transport(prob, "x", contact_work=True)
     guess = np.zeros((21, 2))
     guess[:, 0] = np.linspace(0, 1, 21)
     prob.set_initial_guess(q=guess)
@@ -28,6 +28,8 @@ def test_slack_form_equals_the_absolute_work():
     # the work is at least the friction's μ m g d, and μ m g d is reachable in the
     # continuous limit (push off, cruise against friction, coast to rest): CoT → μ
     assert 0.5 - 1e-6 <= cot < 0.55
+    # on flat ground the normal force of a sliding block does no work
+    assert abs(res.program.costs["cost_of_transport:contact_work"]) < 1e-7
 
 
 def test_symmetry_map_swaps_and_rejects_unknown_names():
