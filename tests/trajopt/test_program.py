@@ -1,6 +1,8 @@
 """The transcription core: programs, placeholders, strategies, results, errors."""
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -106,6 +108,16 @@ def test_warm_start_from_an_earlier_result_converges_at_once():
     assert warm.iterations <= 2
     with pytest.raises(DimensionError, match="warm start: block 'u' needs shape"):
         again.pack({"u": np.zeros((3, 1))})
+
+
+def test_check_recomputes_residuals_and_catches_tampering():
+    p = double_integrator()
+    res = solve_program(p)
+    passed, residuals = res.check(p)
+    assert passed and set(residuals) == {"dynamics", "bounds"}
+    bad = dict(res.values, u=res.values["u"] + 0.1)
+    passed, residuals = dataclasses.replace(res, values=bad).check(p)
+    assert not passed and residuals["dynamics"] > 1e-3
 
 
 def test_result_round_trips(tmp_path):

@@ -83,6 +83,13 @@ class ProgramResult:
     message: str = ""
     metadata: dict = field(default_factory=dict)
 
+    def check(self, program, tol: float = 1e-6) -> tuple[bool, dict]:
+        """Residuals of every constraint group and the bounds recomputed from
+        ``program``'s expressions at these values: (passed, residuals by group)."""
+        from .solve import check_program
+
+        return check_program(program, self, tol)
+
     @property
     def costs(self) -> dict:
         """The value of every named cost term at the answer."""

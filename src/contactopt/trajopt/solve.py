@@ -291,6 +291,35 @@ def _run_stage(solver, nlp: _Assembled, x0, lam, value: float, ubx):
     return xk, lam, st, report
 
 
+def check_program(program: TrajectoryProgram, result: ProgramResult,
+                  tol: float = 1e-6) -> tuple[bool, dict[str, float]]:
+    """Recompute every group's residual and the bounds at ``result``'s values from the
+    program's own expressions (no solver, no reformulation slacks): (passed, residuals)."""
+    x, lbx, ubx, _ = program.decision_vector()
+    flat = []
+    for b in program.blocks.values():
+        if b.name not in result.values:
+            raise ModelError(f"check: the result has no values for block {b.name!r}")
+        arr = np.asarray(result.values[b.name], float)
+        if arr.shape != (b.copies, b.size):
+            raise ModelError(f"check: block {b.name!r} has shape {arr.shape}, the program "
+                             f"needs {(b.copies, b.size)}")
+        flat.append(arr.ravel())
+    xv = np.concatenate(flat) if flat else np.zeros(0)
+    res = {}
+    for g in program.groups.values():
+        h = g.handle
+        if h.kind is ConstraintKind.COMPLEMENTARITY:
+            G, H = (ca.Function("e", [x], [e])(xv).full().ravel() for e in (g.expr, g.other))
+            res[h.name] = natural_residual(G, H)
+        else:
+            v = ca.Function("e", [x], [g.expr])(xv).full().ravel()
+            res[h.name] = float(np.max(np.maximum(np.maximum(g.lower - v, v - g.upper), 0.0),
+                                       initial=0.0))
+    res["bounds"] = float(np.max(np.maximum(np.maximum(lbx - xv, xv - ubx), 0.0), initial=0.0))
+    return max(res.values(), default=0.0) <= tol, res
+
+
 def _comp_names(nlp):
     return {n for n, k, *_ in nlp.group_layout if k is ConstraintKind.COMPLEMENTARITY}
 
