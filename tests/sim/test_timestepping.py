@@ -209,7 +209,7 @@ def test_failed_lcp_falls_back_or_raises_with_the_partial_result(block):
     ref = TimeStepper(block, h=1e-3).simulate(*args)
     fb = TimeStepper(block, h=1e-3, lcp_max_pivots=1).simulate(*args)
     assert fb.fallback.all()
-    np.testing.assert_allclose(fb.v, ref.v, atol=1e-6)
+    np.testing.assert_allclose(fb.v, ref.v, atol=1e-5)     # to the fallback tolerance
     with pytest.raises(SolveError, match="time step 0") as err:
         TimeStepper(block, h=1e-3, lcp_max_pivots=1, fallback=False).simulate(*args)
     partial = err.value.last_iterate
@@ -263,3 +263,23 @@ def test_every_model_of_the_zoo_time_steps_and_passes_its_residual_check(name):
     report = r.check(system)
     assert report["passed"], report
     assert report["min_gap"] > -1e-6 and not r.fallback.any()
+
+
+def test_native_run_loop_matches_the_step_by_step_loop():
+    system = build_model("five-link-biped")
+    q0 = system.nominal_q.copy()
+    q0[1] += 0.05
+    v0 = np.zeros(system.nv)
+    v0[0] = 0.5
+    stepper = TimeStepper(system, h=1e-3)
+    fast = stepper.simulate(q0, v0, 0.6)                       # one native call per run
+    zero = np.zeros(system.nu)
+    slow = stepper.simulate(q0, v0, 0.6, controller=lambda t, q, v: zero)   # per step
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
+    np.testing.assert_allclose(fast.lambda_n, slow.lambda_n, atol=1e-12)
+    np.testing.assert_array_equal(fast.lcp_iterations, slow.lcp_iterations)
+    assert fast.active.any()
+    # a failed LCP mid-run hands the step to the Python path (and its fallback)
+    fb = TimeStepper(system, h=1e-3, lcp_max_pivots=4).simulate(q0, v0, 0.6)
+    assert 0 < fb.fallback.sum() < fb.n_steps and not fb.fallback[:10].any()
+    np.testing.assert_allclose(fb.q, fast.q, atol=1e-4)

@@ -60,7 +60,8 @@ def _library(f: ca.Function) -> tuple[Path, str] | None:
 class NativeStep:
     """ctypes handle on ``co_step`` with its buffers preallocated (one per simulator)."""
 
-    def __init__(self, lib: Path, name: str, n: int, nc: int, nv: int, n_out: int):
+    def __init__(self, lib: Path, name: str, n: int, nc: int, nv: int, n_out: int,
+                 m: int, d: int):
         handle = ctypes.CDLL(str(lib))
         sizes = [ctypes.c_longlong() for _ in range(4)]
         getattr(handle, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
@@ -70,7 +71,7 @@ class NativeStep:
                                     "native driver has; use the CasADi path")
         self._fn = handle.co_step
         self._fn.restype = ctypes.c_int
-        self.n, self.nc, self.nv = n, nc, nv
+        self.n, self.nc, self.nv, self.m, self.d = n, nc, nv, m, d
         self.buf = np.zeros(n_out)
         self.z, self.w = np.zeros(max(n, 1)), np.zeros(max(n, 1))
         self.vnext = np.zeros(nv)
@@ -83,22 +84,43 @@ class NativeStep:
         self._d = np.ones(max(n, 1))
         p = ctypes.c_void_p
         ci = ctypes.c_int
-        self._fn.argtypes = [p, p, ci, ci, ci, p, p, p, p, p, ci, ctypes.c_double, p, p,
-                             p, p, p]
+        self._fn.argtypes = [p, p, ci, ci, ci, ci, ci, p, p, p, p, p, ci, ctypes.c_double,
+                             p, p, p, p, p]
+        self._run = handle.co_run
+        self._run.restype = ctypes.c_int
+        self._run.argtypes = [p, ci, ci, ci, ci, ci, p, ci, ci, ci, ci, p, p, p, p, p, ci,
+                              ctypes.c_double, ctypes.c_double, p, p, p, p, p, p, p, p]
         self._ptrs = [a.ctypes.data for a in (self.buf,)]
         self._tail = (self._d.ctypes.data, self.z.ctypes.data, self.w.ctypes.data,
                       self._T.ctypes.data, self._basis.ctypes.data)
         self._tail2 = (self._iters.ctypes.data, self._res.ctypes.data, self._iw.ctypes.data,
                        self._work.ctypes.data, self.vnext.ctypes.data)
 
+    def run(self, x: np.ndarray, nq: int, nu: int, k0: int, N: int, Q: np.ndarray,
+            V: np.ndarray, Z: np.ndarray, iters: np.ndarray, max_iter: int, tol: float,
+            accept: float) -> tuple[int, int]:
+        """Steps k0..N−1 in native code (fixed u and p in x, nq = nv); fills Q, V, Z,
+        iters in place. Returns (status, first step not taken)."""
+        for a, dtype in ((Q, np.float64), (V, np.float64), (Z, np.float64), (iters, np.intc)):
+            if a.dtype != dtype or not a.flags.c_contiguous:
+                raise TypeError("native run buffers must be C-contiguous float64 / intc")
+        stopped = ctypes.c_int(0)
+        code = self._run(x.ctypes.data, nq, self.nv, nu, k0, N, self._ptrs[0], self.n,
+                         self.nc, self.m, self.d, *self._tail, max_iter, tol, accept,
+                         self._tail2[2],
+                         self._tail2[3], self._tail2[4], Q.ctypes.data, V.ctypes.data,
+                         Z.ctypes.data, iters.ctypes.data, ctypes.byref(stopped))
+        return code, stopped.value
+
     def __call__(self, x: np.ndarray, max_iter: int, tol: float) -> tuple[int, int, float]:
         """Run one step on input x; results in ``z``, ``w``, ``vnext``, ``buf``."""
-        code = self._fn(x.ctypes.data, self._ptrs[0], self.n, self.nc, self.nv, *self._tail,
-                        max_iter, tol, *self._tail2)
+        code = self._fn(x.ctypes.data, self._ptrs[0], self.n, self.nc, self.nv, self.m,
+                        self.d, *self._tail, max_iter, tol, *self._tail2)
         return code, int(self._iters[0]), float(self._res[0])
 
 
-def build_native_step(f: ca.Function, n: int, nc: int, nv: int) -> NativeStep | None:
+def build_native_step(f: ca.Function, n: int, nc: int, nv: int, m: int,
+                      d: int) -> NativeStep | None:
     """A :class:`NativeStep` for the fused step function ``f``, or None (no compiler)."""
     if os.environ.get("CONTACTOPT_NATIVE_LCP", "1") == "0":
         return None
@@ -106,4 +128,4 @@ def build_native_step(f: ca.Function, n: int, nc: int, nv: int) -> NativeStep | 
     if found is None:
         return None
     n_out = int(f.size1_out(0))
-    return NativeStep(found[0], found[1], n, nc, nv, n_out)
+    return NativeStep(found[0], found[1], n, nc, nv, n_out, m, d)

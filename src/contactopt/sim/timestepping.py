@@ -13,9 +13,9 @@ stabilization; springs and dampers are in C. ``q̄`` is ``q_k`` (``linearization
 "current"``, the default) or ``q_k + h v_k`` (``"predicted"``, the thesis's example).
 
 The step is compiled: the fused CasADi function and Lemke's method run in one native
-call (:mod:`contactopt.sim.native`). If Lemke fails, projected Gauss–Seidel on the
-contact impulses (:mod:`contactopt.sim.fallback`) takes the step and the result marks
-it; if that fails too, a SolveError carries the partial result as ``last_iterate``.
+call (:mod:`contactopt.sim.native`). If Lemke fails, block projected Gauss–Seidel over
+the contacts (:mod:`contactopt.sim.fallback`) takes the step and the result marks it;
+if that fails too, a SolveError carries the partial result as ``last_iterate``.
 
 The scheme is first order: a block sliding to rest stops within O(h) of the exact time,
 and contact constraints hold at velocity level, so gaps drift by O(h²) per step of
@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import DimensionError, SolveError, check_vector
 from ..model import ContactSystem
 from .contact_lcp import StepFunction
-from .fallback import pgs_contact
+from .fallback import block_gauss_seidel
 from .lcp import LCPStatus, Lemke
 from .native import build_native_step
 from .result import SimStatus, SimulationResult
@@ -48,7 +48,7 @@ class TimeSteppingOptions:
     friction_directions : d of the polyhedral cone in 3D (planar models use ±J_T)
     linearization : "current" (q̄ = q_k) or "predicted" (q̄ = q_k + h v_k)
     native : compile the step to C when a compiler exists
-    fallback : take a step by projected Gauss–Seidel when Lemke fails
+    fallback : take a step by block projected Gauss–Seidel when Lemke fails
     lcp_accept : largest complementarity residual accepted from Lemke
     lcp_max_pivots : Lemke's pivot limit (default 10 × the LCP size, at least 50)
     saturate : clip controller outputs to the actuators' effort limits
@@ -101,10 +101,12 @@ class TimeStepper:
             self.options = TimeSteppingOptions(**{**asdict(options), **changes})
         self.step_function = StepFunction(system, self.options.friction_directions)
         L = self.layout = self.step_function.layout
-        self._native = (build_native_step(self.step_function.function, L.n, L.nc, system.nv)
+        self._native = (build_native_step(self.step_function.function, L.n, L.nc,
+                                          system.nv, L.m, L.d if L.nf else 0)
                         if self.options.native else None)
         self._max_iter = self.options.lcp_max_pivots or max(50, 10 * L.n)
         self._lemke = Lemke(accept=self.options.lcp_accept, max_iter=self._max_iter)
+        self._local = Lemke()      # the fallback's per-contact solves (small, default limits)
         self._mu = system.mu
         self._effort = np.asarray(system.effort_limits, float)
         self._quaternion = system.has_quaternion
@@ -141,8 +143,7 @@ class TimeStepper:
         if sol.status is LCPStatus.SOLVED:
             z, iters = sol.z, sol.iterations
         elif self.options.fallback:
-            imp = pgs_contact(M, b, self.layout, self._mu)
-            z = np.concatenate([imp, np.zeros(self.layout.nf)])
+            z = block_gauss_seidel(M, b, self.layout, solver=self._local)
             iters, fell_back = sol.iterations, True
         else:
             raise SolveError(f"Lemke's method failed on the step LCP ({sol.status.value}, "
@@ -184,7 +185,15 @@ class TimeStepper:
         Q[0], V[0] = check_vector("q0", q0, s.nq), check_vector("v0", v0, s.nv)
         pushes = _schedule(disturbances, t0, h, N, s.nv)
         u0 = np.zeros(s.nu)
-        for k in range(N):
+        native_run = (controller is None and self._native is not None and not self._quaternion
+                      and self.options.linearization == "current")
+        k = 0
+        while k < N:
+            if native_run and k not in pushes:
+                k = self._native_run(k, min([N] + [j for j in pushes if j > k]), Q, V, Z,
+                                     iters, u0)
+                if k >= N:
+                    break
             q, v = Q[k], V[k]
             u = u0 if controller is None else self._control(controller, t[k], q, v)
             try:
@@ -204,7 +213,17 @@ class TimeStepper:
                 raise SolveError(f"time step {k}: the velocity became non-finite (is the "
                                  "mass matrix singular or h too large for the springs?)",
                                  status="nonfinite", last_iterate=partial)
+            k += 1
         return self._result(t, Q, V, U, Z, iters, fb, SimStatus.COMPLETED, "", pushes)
+
+    def _native_run(self, k0, k1, Q, V, Z, iters, u):
+        """Steps k0..k1−1 in one native call (no controller, no push); returns the first
+        step it did not take (k1, or a step the Python path must take: a failed LCP)."""
+        sf = self.step_function
+        x = sf.pack(Q[k0], Q[k0], V[k0], u, self.options.h, 1.0 / self.options.h, None)
+        _, stopped = self._native.run(x, self.system.nq, self.system.nu, k0, k1, Q, V, Z,
+                                      iters, self._max_iter, 1e-12, self.options.lcp_accept)
+        return stopped
 
     def _result(self, t, Q, V, U, Z, iters, fb, status, message, pushes
                 ) -> SimulationResult:
