@@ -8,7 +8,10 @@ hence its name. The gait (5.1.2) is a symmetric half-gait: one left-stance mode 
 state the mirror image of the initial one moved by one step (0.3 m); |u| ≤ 150 N·m, torso
 pitch within ±0.05 rad, 3 cm swing clearance mid-step, cost ∫ 10 uᵀu + vᵀv dt (MODELS.md).
 The tracked nominal chains four half-gaits (mirrored, shifted), sampled every 5 ms from
-DIRCON's cubic interpolation, with the impacts as duplicated knots. The LQR uses 5.4.1's
+DIRCON's cubic interpolation, with the impacts as duplicated knots. Push trials as in
+5.4.3: a 1.5 N·s impulse in a random direction of the sagittal plane at the torso,
+mid-stance of the second step; the LQR cost-to-go x̃ᵀS x̃ is read right after the push and
+one half-gait later. The LQR uses 5.4.1's
 weights (Q = 100 on q, 1 on v, R = 0.01). Executed in the time-stepping simulator (h =
 0.5 ms) with the controller at 2 kHz (at h = 1 ms and 1 kHz the executed cost of transport
 was 6% above nominal, at 0.5 ms / 2 kHz 2%). ``--quick`` tracks two steps. Cost of transport (5.4.1): ∫ Σ|u_j q̇_j| dt / (M g d).
@@ -21,12 +24,14 @@ import numpy as np
 from ..control import (Nominal, QPController, cost_of_transport, design_lqr,
                        run_closed_loop, state_weight, touch_down)
 from ..robots import build_model
+from ..sim import Disturbance
 from ..trajopt.dircon import DirconProblem, Mode
 from .contract import Study, StudyRun
 
 MIRROR = [0, 1, 2, 5, 6, 3, 4]       # (x, z, pitch, l_hip, l_knee, r_hip, r_knee) swapped
 STEP, KNOTS, DT = 0.3, 12, 0.005
 H, RATE = 5e-4, 2000.0
+PUSH = 1.5                            # N·s
 FEET = ("left_foot", "right_foot")
 
 
@@ -117,6 +122,39 @@ def _plot(ctx, system, nominal, res):
                "Figure 5-4): nominal dashed, executed solid, impacts as vertical lines.")
 
 
+def push_trials(ctx, system, lqr, nominal, trials: int, period: float) -> None:
+    """5.4.3's robustness measure: cost-to-go after a push and after one step."""
+    rng = ctx.rng
+    t_push = 1.5 * period
+    after, later, reduced, lowest = [], [], [], []
+    for _ in range(trials):
+        angle = rng.uniform(0, 2 * np.pi)
+        impulse = np.zeros(system.nv)
+        impulse[:2] = PUSH * np.array([np.cos(angle), np.sin(angle)])
+        ctrl = QPController(system, lqr)
+        res = run_closed_loop(system, ctrl, nominal, control_rate=RATE, h=H,
+                              duration=t_push + period + 0.01,
+                              disturbances=[Disturbance(t_push, impulse)])
+        k1 = int(round(t_push / H)) + 1
+        k2 = min(int(round((t_push + period) / H)), len(res.t) - 1)
+        c1 = lqr.cost_to_go(res.t[k1], res.sim.q[k1], res.sim.v[k1])
+        c2 = lqr.cost_to_go(res.t[k2], res.sim.q[k2], res.sim.v[k2])
+        after.append(c1)
+        later.append(c2)
+        reduced.append(c2 < c1)
+        lowest.append(float(res.sim.q[:, 1].min()))
+    ctx.metric("push_trials", trials)
+    ctx.metric("push_cost_to_go_after_median", float(np.median(after)))
+    ctx.metric("push_cost_to_go_after_one_step_median", float(np.median(later)))
+    ctx.metric("push_cost_to_go_reduced_fraction", float(np.mean(reduced)))
+    ctx.metric("push_lowest_torso_height_m", min(lowest))
+    # measured, not claimed: across the next impact the time-indexed cost-to-go mostly
+    # grows for fore-aft pushes (footfall timing, 5.5); the check is that nothing falls
+    ctx.check("no_fall_after_pushes", min(lowest) > 0.5,
+              f"lowest torso height {min(lowest):.3f} m over {trials} pushes; cost-to-go "
+              f"reduced after one step in {int(np.sum(reduced))} of {trials}")
+
+
 def run(ctx: StudyRun) -> None:
     system = build_model("five-link-biped", jit=True)
     gait = solve_gait(system)
@@ -175,6 +213,8 @@ def run(ctx: StudyRun) -> None:
               abs(cot_exe / cot_nom - 1) <= tol,
               f"nominal {cot_nom:.4f}, executed {cot_exe:.4f} (+{100 * (cot_exe / cot_nom - 1):.2f}%)")
     ctx.check("qp_median_under_0.5ms", np.median(st) <= 5e-4)
+    push_trials(ctx, system, lqr, nominal, 2 if ctx.quick else 12,
+                float(gait.t[KNOTS - 1] - gait.t[0]))
 
 
 STUDY = Study(name="five-link-walk-tracked",
