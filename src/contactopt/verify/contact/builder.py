@@ -178,14 +178,16 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
 
 
 def positivity_norm(form: PolynomialForm) -> Poly:
-    """ψ of the class-K bound V ≥ ε ψ (6.22): ‖v‖² + Σ_i φ_i + the squares of the position
-    coordinates no gap depends on. Gravity makes energy grow linearly in the gaps, so a
+    """ψ of the class-K bound V ≥ ε ψ (6.22): ‖v‖² + Σ φ_i over the contacts active at the
+    equilibrium + the squares of the position coordinates none of those gaps depends on. Gravity makes energy grow linearly in the gaps, so a
     bound quadratic in every coordinate would refuse energy; ψ is positive definite on A
     near the origin when the gaps fix the remaining coordinates (every example here)."""
     total = sum((form.var(v) ** 2 for v in form.vel_vars), Poly.constant(0.0, form.vars))
-    total = total + sum(form.phi, Poly.constant(0.0, form.vars))
+    x0 = form.origin()[None]
+    active = [p for p in form.phi if abs(p.with_vars(form.vars).evaluate(x0)[0]) < 1e-9]
+    total = total + sum(active, Poly.constant(0.0, form.vars))
     xi = form.coordinates()
-    used = {v for p in form.phi for v in p.vars if p.degree_in(v) > 0}
+    used = {v for p in active for v in p.vars if p.degree_in(v) > 0}
     trig = {s: c for _, s, c in form.trig}
     for k, v in enumerate(form.pos_vars):
         if v in used or v in trig.values() and any(s in used for s, c in trig.items()

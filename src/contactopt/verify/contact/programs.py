@@ -37,6 +37,7 @@ class VerifyOptions(_FromDict):
     boost: int = 2
     solve: SolveOptions = field(default_factory=lambda: SolveOptions(raise_on_failure=False))
     check: CheckOptions = field(default_factory=CheckOptions)
+    final_margin: float = 1e-2
     max_iters: int = 10
     rel_tol: float = 1e-2
     checkpoint_dir: str | None = None
@@ -131,14 +132,12 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
                                 message="INITIALIZE is infeasible: choose a smaller G_I0 "
                                         "or a different G_O0")
         V0 = res.value(built.V)
-    last = {}
 
     def step_a(state):
         V = _unpack("V", state)
         built, res, check, _ = _solve(form, Pieces(V=V, G_O=state["G_O"], G_I=DECISION,
                                                    **common), options, "step A (6.25)")
         ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE) and check.verified
-        last["A"] = (built, res, check)
         new = dict(state)
         if ok:
             new.update(_multiplier_state(built, res))
@@ -167,14 +166,18 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
                                        checkpoint_dir=options.checkpoint_dir,
                                        verbose=options.verbose))
     history += [r.__dict__ for r in alt.history]
-    final = step_a(alt.state)          # the certificate of the final V, G_O
-    built, res, check = last["A"]
+    # the certificate: a feasibility program (no objective pushing to the cone's boundary)
+    # for the final V and G_O, with G_I shrunk by options.final_margin
     V = _unpack("V", alt.state)
-    G_I = res.gram(built.G_I) if final.ok else None
-    return Verification("regional (6.25)", form.name, V, check, G_I=G_I,
-                        G_O=np.asarray(alt.state["G_O"]), size=program_size(built.prog),
-                        solve_time_s=res.solve_time_s, history=tuple(history),
-                        message=alt.reason)
+    G_O = np.asarray(alt.state["G_O"])
+    G_I = np.asarray(alt.state.get("G_I", G_I0)) * (1.0 + options.final_margin)
+    built, res, check, build_s = _solve(form, Pieces(V=V, G_O=G_O, G_I=G_I, **common),
+                                        options, "certificate (6.25)")
+    history.append({"step": "certificate", "status": res.status.value,
+                    "solve_time_s": res.solve_time_s, "verified": check.verified})
+    return Verification("regional (6.25)", form.name, V, check, G_I=G_I, G_O=G_O,
+                        size=program_size(built.prog), solve_time_s=res.solve_time_s,
+                        build_time_s=build_s, history=tuple(history), message=alt.reason)
 
 
 def verify_region_bisection(form: PolynomialForm, *, degree: int, shape: np.ndarray,
