@@ -99,5 +99,7 @@ def test_phase_reset_at_early_and_late_touchdowns():
     held = late.clock(T_IMPACT + 0.005, air_q, air_v, system.phi(air_q))
     assert held < T_IMPACT and held == pytest.approx(T_IMPACT, abs=1e-8)
     assert late.lqr.nominal.active_at(held) == late.lqr.nominal.active[0]
+    released = late.clock(T_IMPACT + 0.03, air_q, air_v, system.phi(air_q))
+    assert released > T_IMPACT                               # held for the window only
     off = QPController(system, lqr)                          # default: no phase reset
     assert off.clock(t, landed_q, landed_v, system.phi(landed_q)) == pytest.approx(t)

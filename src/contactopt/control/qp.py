@@ -119,6 +119,7 @@ class QPController:
         self._last_u = None
         self._offset = 0.0
         self._accepted: set = set()
+        self._holding: dict = {}
         self._impacts = self._impact_schedule()
         n = system.nv
         if lqr.S.shape[-1] != 2 * n:
@@ -158,6 +159,10 @@ class QPController:
                     self._offset += ti - tau
                     tau = ti
             elif tau >= ti:                         # late: hold the pre-impact reference
+                started = self._holding.setdefault(i, t)
+                if t - started > w:                 # … for at most the window
+                    self._accepted.add(i)
+                    break
                 hold = ti - 1e-9
                 self._offset += hold - tau
                 tau = hold
@@ -303,3 +308,4 @@ class QPController:
         self._last_u = None
         self._offset = 0.0
         self._accepted = set()
+        self._holding = {}
