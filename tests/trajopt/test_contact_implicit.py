@@ -147,6 +147,10 @@ def test_bad_input_is_refused_before_solving():
         prob.set_initial_state(q=[0, 0, 0])
     with pytest.raises(ModelError, match="no coordinate 'y'"):
         prob.add_min_travel("y", 1.0)
+    with pytest.raises(DimensionError, match="contact forces live on knots 1…10, not 0"):
+        prob.bound_normal_force("ground", 0.0, knots=0)
+    with pytest.raises(ModelError, match="has no contact 'heel'"):
+        prob.bound_normal_force("heel", 0.0)
     with pytest.raises(ModelError, match="time_steps must be one of"):
         ContactImplicitProblem(system, 10, time_steps="adaptive")
 

@@ -20,10 +20,12 @@ constraint (4.24), the half-gait symmetry (4.23) and the mechanical cost of tran
 """
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
-from ..errors import DimensionError, ModelError
+from ..errors import DimensionError, ModelError, SolveError
 from ..model import ContactSystem
 from .program import KnotSpec, Term, TrajectoryProgram
 from .solve import SolverOptions, solve_program
@@ -192,8 +194,10 @@ class ContactImplicitProblem:
         """λ_N of contact ``name`` at most ``upper`` (0 forbids the contact)."""
         i = self.contact_index(name)
         ks = self.program.knots(range(1, self.N + 1) if knots is None else knots)
+        b = self.program.block("lambda_n")
         for k in ks:
-            b = self.program.block("lambda_n")
+            if not b.has(k):
+                raise DimensionError(f"contact forces live on knots 1…{self.N}, not {k}")
             b.upper[b.row(k), i] = upper
 
     # ------------------------------------------------------------------ states
@@ -265,11 +269,9 @@ class ContactImplicitProblem:
     def solve(self, options: SolverOptions | dict | None = None) -> ContactImplicitResult:
         """Solve over the complementarity strategy's schedule (relaxation ε → 0 default)."""
         options = SolverOptions.from_dict(options)
-        raw = solve_program(self.program, SolverOptions(**{**options.__dict__,
-                                                           "raise_on_failure": False}))
+        raw = solve_program(self.program, dataclasses.replace(options, raise_on_failure=False))
         result = ContactImplicitResult.from_program(raw, self.system, self.layout, self.N)
         if not result.success and options.raise_on_failure:
-            from ..errors import SolveError
             raise SolveError(f"contact-implicit solve of {self.system.name!r} failed: "
                              f"{raw.message}", status=raw.status, last_iterate=result,
                              problem=self)
