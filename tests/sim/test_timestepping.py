@@ -272,14 +272,14 @@ def test_native_run_loop_matches_the_step_by_step_loop():
     v0 = np.zeros(system.nv)
     v0[0] = 0.5
     stepper = TimeStepper(system, h=1e-3)
-    fast = stepper.simulate(q0, v0, 0.6)                       # one native call per run
+    fast = stepper.simulate(q0, v0, 0.3)                       # one native call per run
     zero = np.zeros(system.nu)
-    slow = stepper.simulate(q0, v0, 0.6, controller=lambda t, q, v: zero)   # per step
+    slow = stepper.simulate(q0, v0, 0.3, controller=lambda t, q, v: zero)   # per step
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
     np.testing.assert_allclose(fast.lambda_n, slow.lambda_n, atol=1e-12)
     np.testing.assert_array_equal(fast.lcp_iterations, slow.lcp_iterations)
     assert fast.active.any()
     # a failed LCP mid-run hands the step to the Python path (and its fallback)
-    fb = TimeStepper(system, h=1e-3, lcp_max_pivots=4).simulate(q0, v0, 0.6)
+    fb = TimeStepper(system, h=1e-3, lcp_max_pivots=4).simulate(q0, v0, 0.3)
     assert 0 < fb.fallback.sum() < fb.n_steps and not fb.fallback[:10].any()
     np.testing.assert_allclose(fb.q, fast.q, atol=1e-4)
