@@ -131,7 +131,8 @@ def ours_roa(opts):
         prog.minimize(gamma)
         build = time.perf_counter() - t0
         rec = _solve_ours(prog, opts, build, require_exact=True)
-        ok = rec["status"] in ("solved", "inaccurate") and rec["objective"] < 0 and rec["valid"]
+        rec["claimed"] = rec["status"] in ("solved", "inaccurate") and rec["objective"] < 0
+        ok = rec["claimed"] and rec["valid"]
         rec["rho"], rec["feasible"] = rho, ok
         lo, hi = (rho, hi) if ok else (lo, rho)
         out.append(rec)
@@ -166,6 +167,7 @@ def _solve_ours(prog, opts, build, require_exact=False):
     return {"build_s": build, "solve_s": raw.solve_time_s, "check_s": check,
             "status": res.status.value, "objective": res.objective, "valid": report.valid,
             "reported_solved": res.status is SolveStatus.SOLVED,
+            "claimed": res.status is SolveStatus.SOLVED,
             "size": [conic.n, conic.m]}
 
 
@@ -321,8 +323,16 @@ def summarize(runs: list[list[dict]]) -> dict:
             "objective": last[-1]["objective"], "rho_certified": last[-1].get("rho_certified"),
             "status": [r["status"] for r in last],
             "valid": [r["valid"] for r in last],
-            "valid_but_check_fails": sum(1 for run in runs for r in run
-                                         if r["reported_solved"] and r["valid"] is False),
+            # certificates the solver's answer claims (solved; for ROA probes also γ < 0)
+            # that the independent check() rejects: they are never reported valid
+            "claimed_but_check_fails": sum(1 for run in runs for r in run
+                                           if r.get("claimed") and r["valid"] is False),
+            "certified": sum(1 for run in runs[-1:] for r in run if r["valid"]),
+            # what the pipeline reports as certified (ROA: the bisection's accepted levels;
+            # otherwise a solved status) must pass check(): this count must be 0
+            "reported_valid_but_check_fails": sum(
+                1 for run in runs for r in run
+                if r.get("feasible", r.get("claimed")) and r["valid"] is False),
             "solves": len(last)}
 
 
@@ -334,8 +344,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     reps = 1 if args.quick else args.reps
     try:
-        import pydrake
-        drake_version = getattr(pydrake, "__version__", "unknown")
+        import importlib.metadata
+
+        import pydrake  # noqa: F401
+        drake_version = importlib.metadata.version("drake")
     except ImportError:
         drake_version = None
     variants = {"ours_faer": SolveOptions(raise_on_failure=False),
@@ -359,7 +371,12 @@ def main(argv=None) -> int:
                                                      / row["ours_qdldl"]["end_to_end_s"])
         results[name] = row
         print_row(name, row)
-    meta = {"reps": reps, "gram6_reps": 1, "python": platform.python_version(), "drake": drake_version,
+    goals = {name: {"assembly_le_20pct": row["ours_faer"]["assembly_fraction"] <= 0.2,
+                    "speedup_ge_2x": row.get("speedup_vs_drake", 0.0) >= 2.0,
+                    "no_invalid_certificate_reported":
+                        row["ours_faer"]["reported_valid_but_check_fails"] == 0}
+             for name, row in results.items()}
+    meta = {"reps": reps, "gram6_reps": 1, "goals": goals, "python": platform.python_version(), "drake": drake_version,
             "machine": platform.machine(), "results": results}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(meta, indent=1, default=float) + "\n")
@@ -377,6 +394,9 @@ def print_row(name: str, row: dict) -> None:
             print(f"  {label:12s} {r['end_to_end_s']:10.3f}s {r['build_s']:8.3f}s "
                   f"{r['solve_s']:8.3f}s {r['assembly_fraction']:10.1%} {r['objective']:12.6g}  "
                   f"{sorted(set(r['status']))}")
+    r = row["ours_faer"]
+    print(f"  ours: {r['certified']} certificates pass check(); {r['claimed_but_check_fails']} "
+          "solver answers rejected by check() (reported not certified)")
     if "speedup_vs_drake" in row:
         print(f"  speed-up vs Drake: {row['speedup_vs_drake']:.2f}x "
               f"(same Clarabel settings: {row['speedup_vs_drake_same_settings']:.2f}x)")

@@ -124,6 +124,16 @@ def test_roa_command_writes_metrics_and_plot(tmp_path, capsys):
     assert loaded.certificate_valid and loaded.rho == metrics["rho"]
 
 
+def test_roa_command_with_an_sos_search_of_v(tmp_path):
+    spec = tmp_path / "ode.yaml"
+    spec.write_text(SPEC.replace("lyapunov: lyapunov", "lyapunov: {degree: 4}"))
+    out = tmp_path / "out"
+    assert main(["roa", str(spec), "--out", str(out), "--quick"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["certificate_valid"] is True and metrics["rho"] > 0
+    assert (out / "alternation" / "checkpoint.json").exists()
+
+
 @pytest.mark.parametrize("text, message", [
     ('states: [x]\ndynamics:\n  x: "-x + z"\n', "unknown symbol 'z'"),
     ('states: [x]\ndynamics:\n  x: "-x + sin(x)"\n', "sin() is not polynomial"),

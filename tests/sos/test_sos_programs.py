@@ -1,6 +1,7 @@
 """SOS programs with known answers, infeasibility, certificates that must fail, and the
 errors users see."""
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -22,7 +23,9 @@ def lower_bound(p, **solve):
     t = prog.new_scalar("t")
     prog.add_sos(p - t, name="p - t")
     prog.maximize(t)
-    return prog.solve(SolveOptions(**solve))
+    with warnings.catch_warnings():     # an inaccurate status warns; check() decides below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return prog.solve(SolveOptions(**solve))
 
 
 def test_goldstein_price_global_minimum_is_three():

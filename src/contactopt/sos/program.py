@@ -13,6 +13,7 @@ Gram bases default to the Newton-polytope reduction of :mod:`.monomials`.
 from __future__ import annotations
 
 import time
+import warnings
 from typing import Sequence
 
 import numpy as np
@@ -22,6 +23,7 @@ from ..errors import DimensionError, ModelError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, PsdConstraint,
                       ScalarInequality, SosConstraint, SosKind)
 from .monomials import gram_pairs, monomial_basis, newton_basis, sign_symmetry_classes
+from .options import SolveStatus
 from .polynomial import Poly, as_poly
 
 
@@ -243,6 +245,10 @@ class SosProgram:
             print(f"[sos] {self.name}: {result.status.value} in {raw.solve_time_s:.3f} s "
                   f"(build {build_time:.3f} s, {conic.n} variables, {conic.m} rows)")
         result.raise_if_failed(options)
+        if result.status is SolveStatus.INACCURATE:
+            warnings.warn(f"SOS program {self.name!r}: {raw.solver} reports {raw.solver_status!r} "
+                          "(inaccurate); use result.check() before trusting the certificate",
+                          RuntimeWarning, stacklevel=2)
         return result
 
 
