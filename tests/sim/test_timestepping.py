@@ -274,9 +274,11 @@ def test_native_run_loop_matches_the_step_by_step_loop():
     stepper = TimeStepper(system, h=1e-3)
     fast = stepper.simulate(q0, v0, 0.3)                       # one native call per run
     zero = np.zeros(system.nu)
-    slow = stepper.simulate(q0, v0, 0.3, controller=lambda t, q, v: zero)   # per step
-    np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
-    np.testing.assert_allclose(fast.lambda_n, slow.lambda_n, atol=1e-12)
+    single = stepper.simulate(q0, v0, 0.3, controller=lambda t, q, v: zero)  # one per step
+    slow = TimeStepper(system, h=1e-3, native=False).simulate(q0, v0, 0.3)  # CasADi + Lemke
+    np.testing.assert_array_equal(fast.q, single.q)
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-10)
+    np.testing.assert_allclose(fast.lambda_n, slow.lambda_n, atol=1e-10)
     np.testing.assert_array_equal(fast.lcp_iterations, slow.lcp_iterations)
     assert fast.active.any()
     # a failed LCP mid-run hands the step to the Python path (and its fallback)

@@ -138,6 +138,10 @@ class TimeStepper:
             M, b, vf, A = sf.split(self._native.buf)
         else:
             M, b, vf, A = sf.split(np.asarray(sf.function(x)).ravel())
+            z = self._separated(b)
+            if z is not None:
+                v_next = vf + A @ z[:self.layout.nc]
+                return StepOutcome(self._advance(q, v_next), v_next, z, 0, False)
         # retry with another covering vector, then fall back
         sol = self._lemke.solve(M, b, 1.0 + np.arange(len(b)) / max(len(b), 1), check=False)
         if sol.status is LCPStatus.SOLVED:
@@ -151,6 +155,16 @@ class TimeStepper:
                              status=sol.status, last_iterate=sol.z, problem=(M.copy(), b.copy()))
         v_next = vf + A @ z[:self.layout.nc]
         return StepOutcome(self._advance(q, v_next), v_next, z, iters, fell_back)
+
+    def _separated(self, b):
+        """z = [0, 0, γ] when no normal row closes (b_N ≥ 0), as the native step does."""
+        L = self.layout
+        if np.any(b[:L.m] < 0):
+            return None
+        z = np.zeros(L.n)
+        if L.nf:
+            z[L.m + L.nd:] = np.maximum(-b[L.m:L.m + L.nd].reshape(L.nf, L.d).max(axis=1), 0)
+        return z
 
     def _advance(self, q, v_next):
         if self._quaternion:
@@ -185,17 +199,21 @@ class TimeStepper:
         Q[0], V[0] = check_vector("q0", q0, s.nq), check_vector("v0", v0, s.nv)
         pushes = _schedule(disturbances, t0, h, N, s.nv)
         u0 = np.zeros(s.nu)
-        native_run = (controller is None and self._native is not None and not self._quaternion
+        native_run = (self._native is not None and not self._quaternion
                       and self.options.linearization == "current")
         k = 0
         while k < N:
-            if native_run and k not in pushes:
-                k = self._native_run(k, min([N] + [j for j in pushes if j > k]), Q, V, Z,
-                                     iters, u0)
-                if k >= N:
-                    break
             q, v = Q[k], V[k]
             u = u0 if controller is None else self._control(controller, t[k], q, v)
+            if native_run and k not in pushes:
+                # uncontrolled: up to the next push in one call; controlled: one step
+                stop = k + 1 if controller is not None else min([N] + [j for j in pushes
+                                                                       if j > k])
+                U[k] = u
+                taken = self._native_run(k, stop, Q, V, Z, iters, u)
+                if taken > k:
+                    k = taken
+                    continue
             try:
                 out = self._step(q, v, u, pushes.get(k))
             except SolveError as err:
@@ -217,7 +235,7 @@ class TimeStepper:
         return self._result(t, Q, V, U, Z, iters, fb, SimStatus.COMPLETED, "", pushes)
 
     def _native_run(self, k0, k1, Q, V, Z, iters, u):
-        """Steps k0..k1−1 in one native call (no controller, no push); returns the first
+        """Steps k0..k1−1 in one native call with input u and no push; returns the first
         step it did not take (k1, or a step the Python path must take: a failed LCP)."""
         sf = self.step_function
         x = sf.pack(Q[k0], Q[k0], V[k0], u, self.options.h, 1.0 / self.options.h, None)
