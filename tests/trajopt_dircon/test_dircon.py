@@ -169,3 +169,17 @@ def test_bad_options_are_refused():
         DirconProblem(system, [Mode("m", (), 3, (2.0, 1.0))])
     with pytest.raises(ModelError, match="no active row 'ground:z'"):
         DirconProblem(system, [Mode("m", ("ground",), 3, relative=("ground:z",))])
+
+
+def test_check_fails_on_a_tampered_trajectory():
+    """The independent check can fail: nudge one knot and the recomputed residuals and
+    the one-step re-integration both notice."""
+    import dataclasses
+
+    _, prob = bean_bag()
+    r = prob.solve()
+    q = r.q.copy()
+    q[2, 1] += 1e-3
+    bad = dataclasses.replace(r, q=q).check()
+    assert not bad.passed
+    assert bad.residuals["collocation:q"] > 1e-4 and bad.integration_error > 1e-4

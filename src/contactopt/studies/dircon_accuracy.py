@@ -167,7 +167,7 @@ def _count(system, q0, n) -> tuple[int, int]:
 def run(ctx: StudyRun) -> None:
     import matplotlib.pyplot as plt
 
-    intervals = [8, 16, 32] if ctx.quick else [8, 16, 32, 64, 128]
+    intervals = [8, 16] if ctx.quick else [8, 16, 32, 64, 128]
     pp, fp = PendulumParams(), FourBarParams()
     theta0 = np.pi / 3
     pend, fourbar = build_model("pendulum-maximal"), build_model("four-bar")

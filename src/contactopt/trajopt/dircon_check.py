@@ -75,7 +75,9 @@ def constrained_acceleration(system, a: ActiveSet, q, v, u):
 def check_result(result, system, *, tol: float = 1e-6, integrate: bool = True) -> DirconCheck:
     from .dircon import DirconProblem
 
-    problem = DirconProblem(system, result.modes, projection=result.projection)
+    problem = DirconProblem(system, result.modes, projection=result.projection,
+                            friction=result.friction, guards=result.guards,
+                            friction_directions=result.friction_directions)
     res: dict[str, float] = {}
 
     def put(key, value):
@@ -139,12 +141,21 @@ def _interval(result, system, problem, j, piece, i, k, c, put) -> float:
 
 
 def _cone_violation(problem, a: ActiveSet, lam) -> float:
+    """λ_N ≥ 0 and the friction model of the problem: ‖λ_T‖ ≤ μ λ_N (the cone, and the
+    planar polyhedral cone, which is exact) or the inscribed pyramid's rows in 3D."""
     worst = 0.0
     for _, i, t, mu in a.unilateral_contacts():
         worst = max(worst, -lam[i])
-        if t and problem.friction != "none":
-            worst = max(worst, float(np.linalg.norm(lam[t]) - mu * lam[i]) * (
-                1.0 if problem.friction == "cone" else 0.0))
+        if not t or problem.friction == "none":
+            continue
+        if problem.friction == "cone" or len(t) == 1:
+            worst = max(worst, float(np.linalg.norm(lam[t]) - mu * lam[i]))
+        else:
+            d = problem.friction_directions
+            th = 2 * np.pi * np.arange(d) / d
+            rows = np.cos(th) * lam[t[0]] + np.sin(th) * lam[t[1]] \
+                - mu * np.cos(np.pi / d) * lam[i]
+            worst = max(worst, float(np.max(rows)))
     return max(worst, 0.0)
 
 

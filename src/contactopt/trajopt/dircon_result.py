@@ -50,6 +50,9 @@ class DirconResult:
     impulses: tuple           # Λ_j per transition
     program: ProgramResult
     system: object = field(default=None, compare=False, repr=False)
+    friction: str = "cone"
+    guards: bool = True
+    friction_directions: int = 4
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -68,7 +71,8 @@ class DirconResult:
         s = problem.system
         return cls(s.name, tuple(s.q_names), problem.projection, tuple(problem.modes),
                    np.concatenate(t), val["q"], val["v"], val["u"], val["vdot"],
-                   tuple(pieces), imp, raw, s)
+                   tuple(pieces), imp, raw, s, problem.friction, problem.guards,
+                   problem.friction_directions)
 
     @property
     def status(self):
@@ -148,6 +152,8 @@ class DirconResult:
         """``path.json`` + ``path.npz``; works for a failed solve (the last iterate)."""
         meta = {"kind": "dircon", "system_name": self.system_name,
                 "q_names": list(self.q_names), "projection": self.projection,
+                "friction": self.friction, "guards": self.guards,
+                "friction_directions": self.friction_directions,
                 "modes": [{"name": m.name, "active": list(m.active), "knots": m.knots,
                            "duration": m.duration if np.isscalar(m.duration)
                            else list(m.duration),
@@ -175,7 +181,10 @@ class DirconResult:
                      for m in meta["modes"]]
         except (KeyError, TypeError, ValueError) as err:
             raise ModelError(f"{path}: malformed mode list: {err!r}") from None
-        problem = DirconProblem(system, modes, projection=str(meta["projection"]))
+        problem = DirconProblem(system, modes, projection=str(meta["projection"]),
+                                friction=str(meta.get("friction", "cone")),
+                                guards=bool(meta.get("guards", True)),
+                                friction_directions=int(meta.get("friction_directions", 4)))
         raw = ProgramResult.from_json(meta["program"], arrays)
         for name, b in problem.program.blocks.items():
             if name not in raw.values or raw.values[name].shape != (b.copies, b.size):
