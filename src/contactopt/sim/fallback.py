@@ -51,4 +51,5 @@ def block_gauss_seidel(M: np.ndarray, b: np.ndarray, layout: ContactLayout, *,
             return z
     raise SolveError(f"the block Gauss–Seidel fallback did not converge in {max_sweeps} "
                      f"sweeps (complementarity residual {res:.2e})",
-                     status="gauss_seidel_iteration_limit", last_iterate=z, problem=(M, b))
+                     status="gauss_seidel_iteration_limit", last_iterate=z,
+                     problem=(M.copy(), b.copy()))
