@@ -133,7 +133,7 @@ def test_rank_deficient_double_support_solves():
     J = ActiveSet(system, DOUBLE).jacobian_num(q0)
     assert J.shape[0] == 8 and np.linalg.matrix_rank(J) == 6
     errors = []
-    for knots in (6, 11):
+    for knots in (5, 9):
         chk = crouch(system, q0, knots).check()
         assert chk.passed and chk.manifold_violation < 1e-8
         assert chk.integrated_drift < 1e-8
