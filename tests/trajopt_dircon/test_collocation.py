@@ -111,3 +111,16 @@ def test_mode_naming_a_missing_constraint_is_refused():
     system = build_model("five-link-biped")
     with pytest.raises(ModelError, match="'left_toe'.*left_foot, right_foot"):
         DirconProblem(system, [Mode("stance", ("left_toe",), 5)])
+
+
+def test_placeholder_costs_match_callables():
+    """Costs written in placeholders (the contact-implicit API) equal callable ones."""
+    costs = []
+    for style in ("callable", "placeholder"):
+        system, prob = swing_up(11)
+        if style == "callable":
+            prob.add_running_cost("extra", lambda v: ca.sumsqr(v.v))
+        else:
+            prob.add_running_cost("extra", ca.sumsqr(prob.symbol("v")))
+        costs.append(prob.solve().objective)
+    assert costs[0] == pytest.approx(costs[1], rel=1e-9)

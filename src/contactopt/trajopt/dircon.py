@@ -374,6 +374,8 @@ class DirconProblem:
             raise ModelError(f"quadrature must be 'simpson' or 'trapezoid', got "
                              f"{quadrature!r}")
         p = self.program
+        if not callable(term) or isinstance(term, (ca.SX, ca.MX, ca.DM)):
+            term = self._placeholder_term(ca.SX(term))
         for j, m in enumerate(self.modes):
             ks = self.knots(j)
             ends = (ks[0], ks[-1])
@@ -386,6 +388,26 @@ class DirconProblem:
                 p.add_cost(f"{name}:{m.name}:midpoints",
                            lambda view, j=j: (2 / 3) * p.var(f"h:{j}")
                            * term(self._interval(view.knot)["view"]), knots=ks[:-1])
+
+    def _placeholder_term(self, expr: ca.SX):
+        """A term written in placeholders (``symbol("u")``) as a callable of a view."""
+        names = ("q", "v", "u", "vdot")
+        syms = [self.program.symbol(n) for n in names]
+        other = [k for k, sym in self.program._placeholders.items()
+                 if k[0] not in names or k[1] != 0]
+        if any(ca.depends_on(expr, self.program._placeholders[k]) for k in other):
+            raise ModelError("a running cost may use only q, v, u, vdot at the current "
+                             "knot; write a callable of the knot view for anything else")
+        return lambda view: ca.substitute([expr], syms, [view[n] for n in names])[0]
+
+    def symbol(self, block: str, offset: int = 0) -> ca.SX:
+        """Placeholder of ``q``, ``v``, ``u``, ``vdot``, … at the current knot."""
+        return self.program.symbol(block, offset)
+
+    def set_initial_guess(self, **blocks) -> None:
+        """Guesses per block, e.g. ``q=(n_knots × nq)``; shapes are checked."""
+        for name, arr in blocks.items():
+            self.program.set_guess(name, arr)
 
     def add_final_cost(self, name: str, term) -> None:
         self.program.add_cost(name, term, knots=self.n_knots - 1)
