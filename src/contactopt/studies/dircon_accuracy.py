@@ -233,16 +233,19 @@ def run(ctx: StudyRun) -> None:
 
 def _plot(ctx, results, plt) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for label, rows in results.items():
+    for (label, rows), color in zip(results.items(), ("tab:blue", "tab:red")):
         h = np.asarray(rows["h"])
-        axes[0].loglog(h, rows["dircon_error"], "o-", label=f"{label}: DIRCON")
-        axes[0].loglog(h, rows["accel_error"], "s--", label=f"{label}: α only")
-        axes[1].loglog(h, rows["accel_drift"], "s--", label=f"{label}: α only")
-        axes[1].loglog(h, np.maximum(rows["dircon_drift"], 1e-17), "o-",
-                       label=f"{label}: DIRCON (knots)")
+        axes[0].loglog(h, rows["dircon_error"], "o-", color=color, label=f"{label}: DIRCON")
+        axes[0].loglog(h, rows["accel_error"], "s--", color=color, mfc="none",
+                       label=f"{label}: α only")
+        axes[1].loglog(h, rows["accel_drift"], "s--", color=color, mfc="none",
+                       label=f"{label}: α only")
+        axes[1].loglog(h, np.maximum(rows["dircon_drift"], 1e-17), "o-", color=color,
+                       label=f"{label}: DIRCON")
     h = np.asarray(next(iter(results.values()))["h"])
     e0 = next(iter(results.values()))["dircon_error"][0]
     axes[0].loglog(h, e0 * (h / h[0]) ** 3, "k:", label="slope 3")
+    axes[0].loglog(h, e0 * (h / h[0]) ** 4, "k-.", lw=0.8, label="slope 4")
     axes[0].set(xlabel="h (s)", ylabel="end-point error ‖x(1) − x_ref(1)‖∞",
                 title="integration error")
     axes[1].set(xlabel="h (s)", ylabel="max |φ(q_k)| at knots", title="drift off the manifold")
