@@ -30,6 +30,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -238,7 +239,11 @@ def _unpack(st: _Setup, state: dict) -> tuple[Poly, list]:
 
 
 def _solve(prog: SosProgram, st: _Setup):
-    res = prog.solve(st.options.solve)
+    """An intermediate solve of the alternation: an inaccurate iterate is acceptable here
+    (only the final certificate is trusted, after its check), so its warning is muted."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*inaccurate.*", category=RuntimeWarning)
+        res = prog.solve(st.options.solve)
     ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE)
     return res, ok
 
