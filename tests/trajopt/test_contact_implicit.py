@@ -199,3 +199,18 @@ def test_diagonal_push_feels_the_polyhedral_cone(d, mu_effective, strategy):
     J, _ = pushed_block_optimum(1.0, mu_effective, 9.81, 1.0, 1.0, N)
     assert res.objective == pytest.approx(J, rel=1e-5)
     assert res.check().passed
+
+
+def test_warm_start_across_time_step_layouts():
+    system, prob = pushed_block(N=10)
+    fixed = prob.solve()
+    free = ContactImplicitProblem(system, 10, duration=(0.5, 2.0), time_steps="per_step")
+    free.set_initial_state([0, 0], [0, 0])
+    free.set_final_state([1, 0], [0, 0])
+    free.add_running_cost("effort", ca.sumsqr(free.symbol("u")))
+    free.add_final_cost("time", 10.0 * ca.sum1(ca.vertcat(*[free.program.var("h", k)
+                                                             for k in range(1, 11)])))
+    free.set_initial_guess(fixed)              # one global h → h_k per step
+    res = free.solve()
+    assert res.success and 0.5 - 1e-9 <= np.sum(res.h) <= 2.0 + 1e-9
+    assert res.check().passed

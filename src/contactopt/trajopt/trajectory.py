@@ -125,27 +125,21 @@ class ContactImplicitResult:
         return self.program.residuals
 
     def resampled(self, N: int) -> dict:
-        """The trajectory's blocks on N steps (linear in normalized time): a warm start."""
+        """The trajectory's blocks on N steps (linear in normalized time): a warm start.
+        ``h`` comes back per step (uniform T/N when N changes)."""
+        blocks = {"q": self.q, "v": self.v, "u": self.u, "lambda_n": self.lambda_n,
+                  "lambda_d": self.lambda_d, "gamma": self.gamma, "lambda_eq": self.lambda_eq}
         if N == self.N:
-            h = self.h[:, None]
-            return {"q": self.q, "v": self.v, "u": self.u, "lambda_n": self.lambda_n,
-                    "lambda_d": self.lambda_d, "gamma": self.gamma,
-                    "lambda_eq": self.lambda_eq, "h": h if self.program.values["h"].shape[0]
-                    > 1 else self.h[:1, None]}
+            return {**blocks, "h": self.h[:, None]}
         s_old, s_new = np.linspace(0, 1, self.N + 1), np.linspace(0, 1, N + 1)
-        m_old, m_new = s_old[1:], s_new[1:]
-
-        def interp(arr, src, dst):
-            return np.column_stack([np.interp(dst, src, arr[:, j]) for j in range(arr.shape[1])]
-                                   ) if arr.shape[1] else np.zeros((len(dst), 0))
-        T = float(np.sum(self.h))
-        hs = np.full((N, 1), T / N) if self.program.values["h"].shape[0] > 1 else \
-            np.array([[T / N]])
-        return {"q": interp(self.q, s_old, s_new), "v": interp(self.v, s_old, s_new),
-                "u": interp(self.u, m_old, m_new), "lambda_n": interp(self.lambda_n, m_old, m_new),
-                "lambda_d": interp(self.lambda_d, m_old, m_new),
-                "gamma": interp(self.gamma, m_old, m_new),
-                "lambda_eq": interp(self.lambda_eq, m_old, m_new), "h": hs}
+        out = {}
+        for name, arr in blocks.items():
+            src, dst = (s_old, s_new) if name in ("q", "v") else (s_old[1:], s_new[1:])
+            out[name] = (np.column_stack([np.interp(dst, src, arr[:, j])
+                                          for j in range(arr.shape[1])])
+                         if arr.shape[1] else np.zeros((len(dst), 0)))
+        out["h"] = np.full((N, 1), float(np.sum(self.h)) / N)
+        return out
 
     # ------------------------------------------------------------------ modes
     def modes(self, force_tol: float = 1e-6, speed_tol: float = 1e-6) -> list[tuple[str, ...]]:
