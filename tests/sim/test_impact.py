@@ -2,11 +2,14 @@
 simultaneous impacts (3.2.2)."""
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from contactopt.errors import ModelError
 from contactopt.model import ContactSystem, KinematicTree, PointContact
 from contactopt.sim.impact import (inelastic_impact, lcp_impact, routh_impact,
                                    simultaneous_impact)
+from contactopt.sim.routh import routh_path
 
 M_ROD, I_ROD = 1.0, 0.1
 
@@ -162,3 +165,23 @@ def test_bad_contact_names_and_3d_are_refused():
     ball = ContactSystem(tree, [PointContact("g", "b", (0, 0, -0.1))])
     with pytest.raises(ModelError, match="planar"):
         routh_impact(ball, np.array([0, 0, 0.1, 0, 0, 0, 1.0]), np.zeros(6), "g")
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=st.floats(0.2, 5), b=st.floats(-0.95, 0.95), c=st.floats(0.2, 5),
+       cn=st.floats(-3, 0.0), ct=st.floats(-3, 3), mu=st.floats(0, 3))
+def test_routh_paths_are_consistent_dissipative_and_inside_the_cone(a, b, c, cn, ct, mu):
+    W = np.array([[a, b * np.sqrt(a * c)], [b * np.sqrt(a * c), c]])   # SPD Delassus
+    c0 = np.array([cn, ct])
+    path = routh_path(W, c0, np.array([mu]))
+    lam_n, lam_t = path.impulse
+    end = c0 + W @ path.impulse
+    np.testing.assert_allclose(path.velocity, end, atol=1e-9)
+    assert lam_n >= -1e-12 and abs(lam_t) <= mu * lam_n + 1e-9        # Coulomb
+    assert end[0] >= -1e-9                                             # no approach
+    if cn < -1e-9:
+        assert abs(end[0]) <= 1e-9 * (1 + abs(cn))                     # inelastic
+    Wi = np.linalg.inv(W)
+    assert end @ Wi @ end <= c0 @ Wi @ c0 + 1e-9                       # dissipative
+    for k in range(1, len(path.P)):                                    # Λ_N increases
+        assert path.P[k, 0] >= path.P[k - 1, 0] - 1e-12
