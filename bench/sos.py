@@ -56,8 +56,10 @@ def couplings(n: int, seed: int) -> np.ndarray:
 
 
 def dynamics(n: int, sign: float, seed: int) -> tuple[tuple, list[Poly], Poly]:
-    """ẋ = −x + sign·|x|² x + S(x) x (odd in x). V = |x|² gives V̇ = −2|x|² + 2 sign |x|⁴:
-    globally stable for sign = −1, and for sign = +1 the best level of V = |x|²/2 is 1/2."""
+    """ẋ = −x + sign·|x|² x + S(x) x (odd in x).
+
+    V = |x|² gives V̇ = −2|x|² + 2 sign |x|⁴: globally stable for sign = −1, and for
+    sign = +1 the best level of V = |x|²/2 is 1/2."""
     names = tuple(f"x{i}" for i in range(n))
     x = variables(names)
     c = couplings(n, seed)
@@ -366,7 +368,8 @@ def main(argv=None) -> int:
             if n_rep > 1:
                 drake(None)
             row["drake"] = summarize([drake(None) for _ in range(n_rep)])
-            row["speedup_vs_drake"] = row["drake"]["end_to_end_s"] / row["ours_faer"]["end_to_end_s"]
+            row["speedup_vs_drake"] = (row["drake"]["end_to_end_s"]
+                                       / row["ours_faer"]["end_to_end_s"])
             row["speedup_vs_drake_same_settings"] = (row["drake"]["end_to_end_s"]
                                                      / row["ours_qdldl"]["end_to_end_s"])
         results[name] = row
@@ -376,7 +379,8 @@ def main(argv=None) -> int:
                     "no_invalid_certificate_reported":
                         row["ours_faer"]["reported_valid_but_check_fails"] == 0}
              for name, row in results.items()}
-    meta = {"reps": reps, "gram6_reps": 1, "goals": goals, "python": platform.python_version(), "drake": drake_version,
+    meta = {"reps": reps, "gram6_reps": 1, "goals": goals,
+            "python": platform.python_version(), "drake": drake_version,
             "machine": platform.machine(), "results": results}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(meta, indent=1, default=float) + "\n")

@@ -262,7 +262,7 @@ def test_global_lyapunov_search_finds_a_certificate():
 
 def test_duals_are_the_moments_of_the_minimizer():
     # max t s.t. (x − 1)² + (y + 2)² − t SOS: the dual is the moment vector of the point
-    # (1, −2), so the multiplier of monomial x^a y^b is ±1^a·(−2)^b (up to the sign convention)
+    # (1, −2): the multiplier of x^a y^b is 1^a·(−2)^b (up to the solver's sign convention)
     prog = SosProgram("moments")
     t = prog.new_scalar("t")
     con = prog.add_sos((x - 1) ** 2 + (y + 2) ** 2 - t, block_diagonalize=False)
@@ -291,3 +291,24 @@ def test_save_load_keeps_duals_and_rejects_garbage(tmp_path):
     (tmp_path / "bad.json").write_text('{"format": "something else"}')
     with pytest.raises(ModelError, match="not a saved SOS result"):
         type(res).load(tmp_path / "bad.json")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_basis_reductions_never_lose_a_true_sos(seed):
+    # p = Σ q_i² of sparse random q_i is SOS: the Newton-polytope basis and the sign-symmetry
+    # blocks must keep it feasible (both reductions are exact)
+    from contactopt.sos.polynomial import Poly
+
+    rng = np.random.default_rng(seed)
+    names = ("x", "y", "z")
+    p = Poly.constant(0.0, names)
+    for _ in range(3):
+        exps = rng.integers(0, 3, size=(3, 3))
+        p = p + Poly(names, exps, rng.normal(size=3)) ** 2
+    prog = SosProgram(f"true sos {seed}")
+    con = prog.add_sos(p)
+    with warnings.catch_warnings():   # a rank-3 Gram matrix has no interior: may be inaccurate
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = prog.solve()
+    assert res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE), con.basis.tolist()
+    assert res.check().valid

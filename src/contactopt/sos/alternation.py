@@ -119,8 +119,9 @@ def alternate(steps: Sequence[tuple[str, Callable[[dict], StepOutcome]]], initia
                                        time.perf_counter() - t0, out.message)
             history.append(record)
             if options.verbose:
+                state_word = "ok" if out.ok else "FAILED"
                 print(f"[alternation] iteration {iteration} step {name}: objective "
-                      f"{out.objective:.6g} ({'ok' if out.ok else 'FAILED'}) in {record.time_s:.2f} s")
+                      f"{out.objective:.6g} ({state_word}) in {record.time_s:.2f} s")
             if not out.ok:
                 return AlternationResult(state, previous, iteration, False,
                                          f"step {name} failed at iteration {iteration}: "

@@ -156,7 +156,8 @@ class Poly:
             return self
         missing = [v for v in self.vars if v not in vars and self.degree_in(v) > 0]
         if missing:
-            raise ModelError(f"cannot drop indeterminates {missing}: the polynomial depends on them")
+            raise ModelError(f"cannot drop indeterminates {missing}: the polynomial depends "
+                             "on them")
         exps = np.zeros((self.nterms, len(vars)), dtype=np.int64)
         for j, v in enumerate(self.vars):
             if v in vars:
@@ -385,7 +386,9 @@ def _points_array(points, vars) -> np.ndarray:
             raise DimensionError(f"values missing for indeterminates {missing}")
         cols = [np.asarray(points[v], dtype=float).reshape(-1) for v in vars]
         n = max((c.size for c in cols), default=1)
-        return np.stack([np.broadcast_to(c, (n,)) for c in cols], axis=1) if cols else np.zeros((1, 0))
+        if not cols:
+            return np.zeros((1, 0))
+        return np.stack([np.broadcast_to(c, (n,)) for c in cols], axis=1)
     x = np.asarray(points, dtype=float)
     if x.ndim == 1:
         x = x.reshape(1, -1)

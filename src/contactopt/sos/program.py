@@ -109,7 +109,8 @@ class SosProgram:
         """An SOS polynomial m(x)ᵀ Q m(x), Q ⪰ 0 (3.25)–(3.26), of even ``degree``."""
         if degree % 2:
             raise ModelError(f"an SOS polynomial has even degree; got degree {degree} for "
-                             f"{name or 'the new SOS polynomial'}: use {degree - 1} or {degree + 1}")
+                             f"{name or 'the new SOS polynomial'}: use {degree - 1} or "
+                             f"{degree + 1}")
         vars = tuple(vars)
         name = self._name(name, "sigma")
         half_lo = (min_degree + 1) // 2
@@ -203,8 +204,9 @@ class SosProgram:
             qs.append(q)
             expr = expr - q * h
         if expr.nterms and expr.degree % 2:
-            raise ModelError(f"{name!r}: p − Σσ_i g_i − Σq_j h_j has odd degree {expr.degree}, "
-                             f"so it can never be SOS: {_balance_hint(expr, ineqs, sig_deg)}")
+            raise ModelError(f"{name!r}: p − Σσ_i g_i − Σq_j h_j has odd degree "
+                             f"{expr.degree}, so it can never be SOS: "
+                             f"{_balance_hint(expr, ineqs, sig_deg)}")
         sos = self.add_sos(expr, kind=kind, slack=slack, name=f"{name}.sos")
         handle = NonnegativeOn(name, p, tuple(ineqs), tuple(eqs), tuple(sigmas), tuple(grams),
                                tuple(qs), sos)

@@ -297,7 +297,8 @@ def roa_search_v(vars, f, degree: int, options: RoaOptions | None = None) -> Roa
         if res.status not in (SolveStatus.SOLVED, SolveStatus.INACCURATE):
             return StepOutcome(state, np.nan, False, f"V step {res.status.value}")
         Vn = res.value(V).chop()        # solver round-off must not break symmetries
-        return StepOutcome({**state, **_poly_state(Vn, "V")}, Vn.integrate_ball(radius).scalar_value())
+        return StepOutcome({**state, **_poly_state(Vn, "V")},
+                           Vn.integrate_ball(radius).scalar_value())
 
     init = _poly_state(V0 * (1.0 / first.rho), "V")
     init.update(_poly_state(Poly.constant(0.0, vars), "lam"))

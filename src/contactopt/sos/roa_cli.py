@@ -3,8 +3,8 @@
 Writes the study-style folder of DESIGN.md: ``metrics.json`` with ``rho`` (the largest
 certified sublevel value), ``certificate_valid``, ``solve_time_s``; the result and its
 certificate (``roa.json``, ``roa.certificate.json`` and their ``.npz``); a plot of
-{V < ρ} over the phase portrait; and ``report.html``. Exit status 0 when every check passed, 1 when one failed, 2 for a bad
-spec (the message names the problem).
+{V < ρ} over the phase portrait; and ``report.html``. Exit status 0 when every check
+passed, 1 when one failed, 2 for a bad spec (the message names the problem).
 """
 from __future__ import annotations
 
