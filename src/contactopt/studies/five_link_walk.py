@@ -16,6 +16,7 @@ Robustness (5.5): every solve starts from the constant nominal pose and white-no
 """
 from __future__ import annotations
 
+import os
 import time
 
 import casadi as ca
@@ -89,9 +90,9 @@ def step_length(result) -> float:
 def solve_gait(system, rng, *, knots: int = KNOTS, options=None):
     prob = build_gait(system, knots=knots)
     seed_gait(prob, rng)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
-    return result, time.perf_counter() - t0
+    return result, (time.perf_counter() - t0, time.process_time() - c0)
 
 
 def run(ctx: StudyRun) -> None:
@@ -108,6 +109,7 @@ def run(ctx: StudyRun) -> None:
         results.append((r, wall))
         ctx.metric(f"seed_{seed}_status", r.status.value)
         ctx.metric(f"seed_{seed}_cost", r.objective)
+        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
     converged = [(r, w) for r, w in results if r.success]
     ctx.metric("seeds_converged", len(converged))
     ctx.metric("seeds_tried", n_seeds)
@@ -121,7 +123,9 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("step_length", step_length(best))
     ctx.metric("duration_s", best.duration)
     ctx.metric("solve_time_s", best.program.solve_time_s)
-    ctx.metric("solve_wall_time_s", wall)
+    ctx.metric("solve_wall_time_s", wall[0])
+    ctx.metric("build_and_solve_cpu_s", wall[1])
+    ctx.metric("load_average", list(os.getloadavg()))
     ctx.metric("build_time_s", best.program.build_time_s)
     ctx.metric("iterations", best.program.iterations)
     ctx.metric("dynamics_residual", chk.dynamics_residual)
