@@ -147,3 +147,23 @@ def test_affine_coefficients_commute_with_fixing_the_decision(a, b, q, z, v):
     np.testing.assert_array_equal(a.const, before[1])
     if before[2] is not None:
         np.testing.assert_array_equal(a.lin.toarray(), before[2])
+
+
+@FAST
+@given(st.integers(0, 2**31 - 1), st.integers(1, 3), st.integers(0, 2))
+def test_gram_map_matches_the_quadratic_form(seed, n, degree):
+    # the coefficients of m(x)ᵀ Q m(x) from the Gram map (3.25) equal the quadratic form
+    from contactopt.sos.monomials import gram_pairs, monomial_basis
+    from contactopt.sos.polynomial import monomial_values
+
+    rng = np.random.default_rng(seed)
+    basis = monomial_basis(n, degree)
+    a = rng.normal(size=(basis.shape[0], basis.shape[0]))
+    q = a + a.T
+    gm = gram_pairs(basis)
+    coef = np.bincount(gm.target, weights=q[gm.rows, gm.cols] * gm.weights,
+                       minlength=gm.monomials.shape[0])
+    pts = rng.normal(size=(5, n))
+    m = monomial_values(pts, basis)
+    np.testing.assert_allclose(monomial_values(pts, gm.monomials) @ coef,
+                               np.einsum("ki,ij,kj->k", m, q, m), rtol=1e-9, atol=1e-9)

@@ -134,6 +134,23 @@ def test_roa_command_with_an_sos_search_of_v(tmp_path):
     assert (out / "alternation" / "checkpoint.json").exists()
 
 
+@pytest.mark.parametrize("text, rho", [
+    # ẋ = −x + x³: V = x²/2 from the Lyapunov equation, exact region |x| < 1, so ρ → 1/2
+    ('states: [x]\ndynamics:\n  x: "-x + x^3"\n', 0.5),
+    # three states, a cubic coupling: any certified level will do, the plot is a slice
+    ('states: [x, y, z]\ndynamics:\n  x: "-x + y*z"\n  y: "-2*y + x^3"\n  z: "-z"\n', None),
+])
+def test_roa_command_in_one_and_three_dimensions(tmp_path, text, rho):
+    spec = tmp_path / "ode.yaml"
+    spec.write_text(text)
+    out = tmp_path / "out"
+    assert main(["roa", str(spec), "--out", str(out), "--quick"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["certificate_valid"] is True and (out / "region.png").exists()
+    if rho is not None:
+        assert metrics["rho"] == pytest.approx(rho, abs=2e-3) and metrics["rho"] <= rho
+
+
 @pytest.mark.parametrize("text, message", [
     ('states: [x]\ndynamics:\n  x: "-x + z"\n', "unknown symbol 'z'"),
     ('states: [x]\ndynamics:\n  x: "-x + sin(x)"\n', "sin() is not polynomial"),

@@ -161,6 +161,8 @@ def test_exact_certificate_after_projection():
     item = pert.check(CheckOptions(require_exact=True)).items[0]
     assert item.residual == pytest.approx(1e-9, rel=1e-3)
     assert item.exact and item.passed
+    tight = pert.tightened().check(CheckOptions(require_exact=True)).items[0]
+    assert tight.residual < 1e-14 and tight.exact
 
 
 def test_errors_in_the_users_terms():

@@ -17,7 +17,7 @@ Results are saved as JSON (metadata, human-readable) plus NPZ (arrays), loaded w
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import ModelError, SolveError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, ScalarInequality,
                       SosConstraint)
-from .monomials import gram_pairs, row_lookup, unique_rows
+from .monomials import gram_pairs, row_lookup, triu_indices_colmajor, unique_rows
 from .options import CheckOptions, SolveStatus
 from .polynomial import Poly
 
@@ -156,6 +156,20 @@ class SosResult:
         items += [_check_claim(c, self.x, options, rng) for c in self.claims]
         return CertificateReport(tuple(items), self.status)
 
+    def tightened(self) -> "SosResult":
+        """A copy whose Gram matrices absorb their identities' residuals (the projection of
+        the module docstring): the identities then hold to rounding, and the certificate is
+        exact wherever the projected matrices stay PSD (``check().exact``)."""
+        x = self.x.copy()
+        for con in self.sos_constraints:
+            if con.size == 0:
+                continue
+            _, corrections, _, _ = _projection(con.identity().at(self.x), con.grams, self.x, 0.0)
+            for gram, e in zip(con.grams, corrections):
+                rows, cols = triu_indices_colmajor(gram.size)
+                x[gram.start:gram.start + rows.size] += e[rows, cols]
+        return replace(self, x=x)
+
     # ---- persistence --------------------------------------------------------------------
     def save(self, path) -> Path:
         """Write ``path`` (JSON metadata) and ``path`` with suffix ``.npz`` (arrays)."""
@@ -185,6 +199,37 @@ def _sampled_min(p: Poly, options: CheckOptions, rng) -> tuple[float, float]:
     return float(vals.min()), options.residual_tol * (1.0 + float(np.abs(vals).max()))
 
 
+def _projection(ident: Poly, grams, x: np.ndarray, shift: float):
+    """Residual of ident − Σ m_bᵀ (Q_b − shift·I) m_b and its minimum-norm correction.
+
+    Returns the blocks [(Q_b − shift·I, GramMap)], the corrections E_b (each residual
+    coefficient spread evenly over the entries producing its monomial), the largest
+    residual, and the largest residual on monomials no Gram entry produces."""
+    blocks = [(g.matrix(x) - shift * np.eye(g.size), gram_pairs(g.basis)) for g in grams]
+    monos, inverse = unique_rows(np.vstack([gm.monomials for _, gm in blocks]))
+    offsets = np.cumsum([0] + [gm.monomials.shape[0] for _, gm in blocks])
+    targets = [inverse[offsets[b] + gm.target] for b, (_, gm) in enumerate(blocks)]
+    gvals = np.zeros(monos.shape[0])
+    counts = np.zeros(monos.shape[0])
+    for (q, gm), t in zip(blocks, targets):
+        np.add.at(gvals, t, q[gm.rows, gm.cols] * gm.weights)
+        np.add.at(counts, t, gm.weights)
+    pos = row_lookup(monos, ident.exps)
+    r = -gvals
+    inside = pos >= 0
+    np.add.at(r, pos[inside], ident.const[inside])
+    outside = float(np.abs(ident.const[~inside]).max()) if np.any(~inside) else 0.0
+    res = max(float(np.abs(r).max()), outside)
+    corrections = []
+    for (q, gm), t in zip(blocks, targets):
+        e = np.zeros_like(q)
+        per_entry = (r / counts)[t]
+        e[gm.rows, gm.cols] = per_entry
+        e[gm.cols, gm.rows] = per_entry
+        corrections.append(e)
+    return blocks, corrections, res, outside
+
+
 def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions, rng) -> CheckItem:
     """Check "expr is SOS". With a slack γ ≤ 0 the Gram matrix of expr itself is Q − γI
     (strictly inside the cone when γ < 0); γ > 0 certifies nothing about expr."""
@@ -199,29 +244,9 @@ def _check_sos(con: SosConstraint, x: np.ndarray, options: CheckOptions, rng) ->
         ok = res <= options.residual_tol * scale
         return CheckItem(con.name, "sos", ok, res, exact=res == 0.0,
                          detail="" if ok else f"empty Gram basis but residual {res:.3g}")
-    blocks = [(g.matrix(x) - min(gamma, 0.0) * np.eye(g.size), gram_pairs(g.basis))
-              for g in con.grams]
-    monos, inverse = unique_rows(np.vstack([gm.monomials for _, gm in blocks]))
-    offsets = np.cumsum([0] + [gm.monomials.shape[0] for _, gm in blocks])
-    targets = [inverse[offsets[b] + gm.target] for b, (_, gm) in enumerate(blocks)]
-    gvals = np.zeros(monos.shape[0])
-    counts = np.zeros(monos.shape[0])
-    for (q, gm), t in zip(blocks, targets):
-        np.add.at(gvals, t, q[gm.rows, gm.cols] * gm.weights)
-        np.add.at(counts, t, gm.weights)
-    # residual on the Gram's monomials and on the identity's other monomials
-    pos = row_lookup(monos, ident.exps)
-    r = -gvals
-    inside = pos >= 0
-    np.add.at(r, pos[inside], ident.const[inside])
-    outside = float(np.abs(ident.const[~inside]).max()) if np.any(~inside) else 0.0
-    res = max(float(np.abs(r).max()), outside)
+    blocks, corrections, res, outside = _projection(ident, con.grams, x, min(gamma, 0.0))
     eigs, proj, top = [], [], 1.0
-    for (q, gm), t in zip(blocks, targets):
-        e = np.zeros_like(q)
-        per_entry = (r / counts)[t]
-        e[gm.rows, gm.cols] = per_entry
-        e[gm.cols, gm.rows] = per_entry
+    for (q, _), e in zip(blocks, corrections):
         w = np.linalg.eigvalsh(q)
         eigs.append(w)
         proj.append(float(np.linalg.eigvalsh(q + e)[0]))
