@@ -9,13 +9,12 @@ import pytest
 from contactopt.errors import ModelError
 from contactopt.sos import (CheckOptions, SolveOptions, Solver, SolveStatus, SosKind,
                             SosProgram, variables)
+from contactopt.sos.examples import all_problems, goldstein_price, motzkin
 from contactopt.sos.monomials import newton_basis
 
 x, y = variables("x y")
-MOTZKIN = x ** 4 * y ** 2 + x ** 2 * y ** 4 - 3 * x ** 2 * y ** 2 + 1
-GOLDSTEIN_PRICE = (1 + (x + y + 1) ** 2 * (19 - 14 * x + 3 * x ** 2 - 14 * y + 6 * x * y
-                                           + 3 * y ** 2)) * \
-    (30 + (2 * x - 3 * y) ** 2 * (18 - 32 * x + 12 * x ** 2 + 48 * y - 36 * x * y + 27 * y ** 2))
+MOTZKIN = motzkin()
+GOLDSTEIN_PRICE = goldstein_price()
 
 
 def lower_bound(p, **solve):
@@ -28,54 +27,26 @@ def lower_bound(p, **solve):
         return prog.solve(SolveOptions(**solve))
 
 
-def test_goldstein_price_global_minimum_is_three():
-    res = lower_bound(GOLDSTEIN_PRICE)
-    assert res.objective == pytest.approx(3.0, rel=1e-4)
-    assert res.check().valid
+@pytest.mark.parametrize("problem, solver", [
+    (p, s) for p in all_problems().values() for s in p.solvers])
+def test_canonical_problems_on_every_backend(problem, solver):
+    with warnings.catch_warnings():     # an inaccurate status warns; the check decides
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = problem.build().solve(SolveOptions(solver=solver, tol=1e-8))
+    assert problem.check(res), (problem.description, res.status, res.objective)
+
+
+def test_motzkin_newton_basis():
+    assert sorted(newton_basis(MOTZKIN.exps).tolist()) == [[0, 0], [1, 1], [1, 2], [2, 1]]
     assert GOLDSTEIN_PRICE.evaluate(np.array([[0.0, -1.0]]))[0] == pytest.approx(3.0)
 
 
-def test_known_lower_bound_of_a_quartic():
-    # x⁴ − 3x² + y² + 2 has minimum 2 − 9/4 at x² = 3/2, y = 0
-    res = lower_bound(x ** 4 - 3 * x ** 2 + y ** 2 + 2)
-    assert res.objective == pytest.approx(-0.25, abs=1e-6)
-
-
-def test_motzkin_is_not_sos_but_is_after_multiplying():
-    assert sorted(newton_basis(MOTZKIN.exps).tolist()) == [[0, 0], [1, 1], [1, 2], [2, 1]]
-    prog = SosProgram("motzkin")
-    prog.add_sos(MOTZKIN)
-    res = prog.solve()
-    assert res.status is SolveStatus.INFEASIBLE
-    assert not res.check().valid
-    prog = SosProgram("motzkin*(x2+y2+1)")
-    prog.add_sos(MOTZKIN * (x ** 2 + y ** 2 + 1))
-    res = prog.solve()
-    assert res.status is SolveStatus.SOLVED
-    report = res.check()
-    assert report.valid, report.summary()
-
-
-def test_infeasible_program_is_reported_infeasible_never_verified():
-    prog = SosProgram("x^2 - 1 is SOS")
-    con = prog.add_sos(x ** 2 - 1)
-    res = prog.solve()
-    assert res.status is SolveStatus.INFEASIBLE
-    report = res.check()
-    assert not report.valid and not report.exact
-    assert con.size == 2
-
-
-def test_equality_constrained_minimum_on_the_circle():
-    # min x + y on x² + y² = 1 is −√2
-    prog = SosProgram("circle")
-    t = prog.new_scalar("t")
-    claim = prog.add_nonnegative_on(x + y - t, eqs=[x ** 2 + y ** 2 - 1], eq_multiplier_degree=0)
-    prog.maximize(t)
+def test_equality_multiplier_of_the_circle_problem():
+    # min x + y on x² + y² = 1 is −√2 at x = y = −1/√2; the multiplier q = −1/√2 (KKT)
+    prog = all_problems()["circle"].build()
     res = prog.solve()
     assert res.objective == pytest.approx(-math.sqrt(2), abs=1e-6)
-    assert res.check().valid
-    sig, q = claim.multipliers(res)
+    sig, q = prog.claims[0].multipliers(res)
     assert q[0].scalar_value() == pytest.approx(-1 / math.sqrt(2), abs=1e-5)
 
 
@@ -123,11 +94,6 @@ def test_inner_approximations_are_ordered(kind):
         assert res.objective <= lam + 1e-7
     if kind is SosKind.DSOS:  # diagonal dominance: max t with 1.1 − t ≥ 2 and 4 − t ≥ 2
         assert res.objective == pytest.approx(-0.9, abs=1e-6)
-
-
-def test_scs_backend_agrees_with_clarabel():
-    res = lower_bound(x ** 4 - 3 * x ** 2 + y ** 2 + 2, solver=Solver.SCS, tol=1e-7)
-    assert res.objective == pytest.approx(-0.25, abs=1e-3)
 
 
 def test_tampered_certificate_is_invalid(tmp_path):
@@ -205,24 +171,6 @@ def test_sign_symmetry_blocks_are_exact():
     assert values[0] == pytest.approx(values[1], abs=1e-7)
     # p is positive definite with p(0) = 0: the bound is 0
     assert values[0] == pytest.approx(0.0, abs=1e-6)
-
-
-@pytest.mark.parametrize("solver", [Solver.CLARABEL, Solver.SCS])
-def test_psd_cone_ordering_gives_the_smallest_eigenvalue(solver):
-    # max t s.t. M − tI ⪰ 0 has the answer λ_min(M); a wrong triangle order would not
-    rng = np.random.default_rng(3)
-    a = rng.normal(size=(4, 4))
-    M = a + a.T
-    prog = SosProgram("eig")
-    t = prog.new_scalar("t")
-    P = prog.new_psd_matrix(4, name="P")
-    for i in range(4):
-        for j in range(i, 4):
-            prog.add_equality(prog.psd_entry(P, i, j), M[i, j] - (t if i == j else 0.0))
-    prog.maximize(t)
-    res = prog.solve(SolveOptions(solver=solver, tol=1e-7))
-    assert res.objective == pytest.approx(np.linalg.eigvalsh(M)[0], abs=1e-4)
-    assert res.check(CheckOptions(psd_tol=1e-5, residual_tol=1e-5)).valid
 
 
 def test_mosek_without_licence_is_a_clear_error():
