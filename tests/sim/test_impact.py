@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from contactopt.errors import ModelError
+from contactopt.errors import ModelError, SolveError
 from contactopt.model import ContactSystem, KinematicTree, PointContact
 from contactopt.sim.impact import (inelastic_impact, lcp_impact, routh_impact,
                                    simultaneous_impact)
@@ -185,3 +185,31 @@ def test_routh_paths_are_consistent_dissipative_and_inside_the_cone(a, b, c, cn,
     assert end @ Wi @ end <= c0 @ Wi @ c0 + 1e-9                       # dissipative
     for k in range(1, len(path.P)):                                    # Λ_N increases
         assert path.P[k, 0] >= path.P[k - 1, 0] - 1e-12
+
+
+def test_simultaneous_routh_paths_are_consistent_or_refused():
+    """Random 2–3 contact impacts with random weights: every returned outcome leaves no
+    contact approaching, obeys Coulomb at each contact and dissipates; the rare
+    configurations without a consistent impulse direction raise a SolveError."""
+    rng = np.random.default_rng(11)
+    refused = 0
+    for _ in range(600):
+        k = int(rng.integers(2, 4))
+        A = rng.normal(size=(2 * k, 2 * k))
+        W = A @ A.T + 0.05 * np.eye(2 * k)
+        c0 = np.concatenate([-2 * rng.random(k), rng.normal(size=k)])
+        if rng.random() < 0.3:
+            c0[rng.integers(k)] = 0.0
+        mu = 1.5 * rng.random(k)
+        try:
+            path = routh_path(W, c0, mu, weights=rng.random(k))
+        except SolveError as err:
+            assert err.status in ("inconsistent", "unbounded_impulse")
+            refused += 1
+            continue
+        P, end = path.impulse, c0 + W @ path.impulse
+        assert (end[:k] >= -1e-8).all() and (P[:k] >= -1e-10).all()
+        assert (np.abs(P[k:]) <= mu * P[:k] + 1e-8).all()
+        Wi = np.linalg.inv(W)
+        assert end @ Wi @ end <= c0 @ Wi @ c0 + 1e-8
+    assert refused <= 12

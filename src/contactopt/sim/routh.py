@@ -76,13 +76,34 @@ def routh_path(W: np.ndarray, c0: np.ndarray, mu: np.ndarray, *, allowed=None,
         if not impacting.any():
             return RouthPath(np.array(knots_P), np.array(knots_c), tuple(phases))
         held = np.zeros(k, bool)
-        for _ in range(k + 1):
+        for _ in range(2 * k + 2):
             dP, label = _phase(W, c, mu, impacting, held, weights, tol)
+            pulling = held & (dP[:k] < -1e-12)
+            if pulling.any():
+                # holding it would need a pulling impulse: it impacts with the others
+                held &= ~pulling
+                impacting |= pulling
+                continue
             dc = W @ dP
+            # an impacting contact at c_N = 0 that this phase would lift needs no impulse
+            lifting = impacting & zero & (dc[:k] > 1e-12 * scale)
+            if lifting.any() and (impacting & ~lifting).any():
+                impacting &= ~lifting
+                continue
             push = zero & ~impacting & ~held & (dc[:k] < -1e-12 * scale)
             if not push.any():
                 break
             held |= push
+        dP, label = _phase(W, c, mu, impacting, held, weights, tol)   # the final sets
+        dc = W @ dP
+        lifted = (impacting | held) & (c[:k] >= -tol) & (dc[:k] > 1e-9 * scale)
+        lifted |= held & (dP[:k] < -1e-12)
+        if lifted.any():
+            raise SolveError("Routh's method: no consistent impulse direction — contacts "
+                             f"{np.flatnonzero(lifted).tolist()} would take impulse while "
+                             "separating (a simultaneous Painlevé configuration); try other "
+                             "weights or sequential resolution", status="inconsistent",
+                             last_iterate=P.copy(), problem=(W, c0, mu))
         s, i = _next_event(c, dc, impacting, held, allowed, mu, tol)
         if not np.isfinite(s):
             raise SolveError("Routh's method cannot terminate: the impulse grows without "
@@ -144,10 +165,6 @@ def _phase(W, c, mu, impacting, held, weights, tol):
         worst = int(np.argmax(excess))
         i = stick.pop(worst)
         slip[i] = -np.sign(t[worst])     # friction saturates against the impulse it needs
-    if any(dP[i] < -1e-12 for i in hold):
-        raise SolveError("Routh's method: holding a contact at zero normal velocity needs a "
-                         "pulling impulse (an inconsistent simultaneous impact)",
-                         status="inconsistent", last_iterate=dP, problem=(W, c, mu))
     return dP, ",".join(_label(i, stick, slip, held) for i in involved)
 
 
