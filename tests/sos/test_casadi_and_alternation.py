@@ -97,3 +97,26 @@ def test_alternation_stops_on_a_failed_step():
 def test_ball_polynomial():
     b = ball(("x", "y"), 2.0)
     assert b.evaluate(np.array([[1.0, 1.0]]))[0] == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("radius, certified", [(0.5, True), (2.0, False)])
+def test_strict_feasibility_slack_with_a_ball(radius, certified):
+    # 7.3.1.1: 1 − x² − y² ≥ 0 on x² + y² ≤ R² in slack form (p − σ·(R² − |x|²) + γ m'm SOS,
+    # minimize γ): γ < 0 proves it strictly for R = 0.5; for R = 2 the claim is false, γ > 0
+    # and check() refuses to call it certified
+    from contactopt.sos import SosProgram, variables
+
+    x, y = variables("x y")
+    prog = SosProgram("ball")
+    gamma = prog.new_scalar("gamma")
+    prog.add_inequality(gamma + 1.0)
+    claim = prog.add_nonnegative_on(1 - x ** 2 - y ** 2, ineqs=[ball(("x", "y"), radius)],
+                                    multiplier_degree=0, slack=gamma)
+    prog.minimize(gamma)
+    res = prog.solve()
+    assert (res.value(gamma) < 0) is certified
+    assert res.check().valid is certified
+    if not certified:
+        assert "not certified" in res.check().summary()
+    sigma, _ = claim.multipliers(res)
+    assert sigma[0].scalar_value() >= -1e-8
