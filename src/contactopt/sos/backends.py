@@ -52,7 +52,7 @@ def _clarabel(conic: ConicProblem, options: SolveOptions) -> RawSolution:
     except ImportError as err:  # pragma: no cover - a package dependency
         raise SolverUnavailable("Clarabel is not installed: pip install clarabel") from err
     settings = clarabel.DefaultSettings()
-    settings.verbose = options.verbose
+    settings.verbose = options.solver_log
     settings.max_iter = options.max_iter
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = options.tol
     if options.time_limit_s is not None:
@@ -110,7 +110,7 @@ def _scs(conic: ConicProblem, options: SolveOptions) -> RawSolution:
     perm = _psd_permutation(conic)
     data = {"A": sp.csc_matrix(conic.A[perm]), "b": conic.b[perm], "c": conic.q}
     cone = {"z": conic.n_zero, "l": conic.n_nonneg, "s": list(conic.psd_sizes)}
-    kwargs = dict(verbose=options.verbose, max_iters=max(options.max_iter, 20000),
+    kwargs = dict(verbose=options.solver_log, max_iters=max(options.max_iter, 20000),
                   eps_abs=max(options.tol, 1e-6), eps_rel=max(options.tol, 1e-6))
     if options.time_limit_s is not None:
         kwargs["time_limit_secs"] = options.time_limit_s

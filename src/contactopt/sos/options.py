@@ -48,7 +48,8 @@ class SolveOptions(_FromDict):
     tol: float = 1e-8
     max_iter: int = 500
     time_limit_s: float | None = None
-    verbose: bool = False
+    verbose: bool = False                  # one progress line per solve
+    solver_log: bool = False               # the solver's own iteration log
     raise_on_failure: bool = True
     direct_solve_method: str = "faer"      # Clarabel's KKT solver ("qdldl" is its default)
 
