@@ -137,3 +137,23 @@ def test_osqp_backend_gives_the_same_input(biped, rng):
     from contactopt.errors import SolverUnavailable
     with pytest.raises(SolverUnavailable, match="unknown QP solver"):
         QPController(system, lqr, solver="proxsuite")
+
+
+def test_tracking_a_simulated_swing_of_the_cart_pole():
+    """Any simulated trajectory is a consistent nominal: track one from a perturbed start
+    and compare with the same start left open loop."""
+    from contactopt.control import Nominal
+    from contactopt.sim import simulate
+    system = cart_pole()
+    force = lambda t, q, v: np.array([3.0 * np.sin(4 * t)])   # noqa: E731
+    sim = simulate(system, [0.0, 0.4], [0.0, 0.0], 2.0, h=2e-3, controller=force)
+    nominal = Nominal.from_simulation(sim)
+    lqr = design_lqr(system, nominal, np.diag([100.0, 100.0, 1.0, 1.0]), 1e-3)
+    q0 = np.array([0.05, 0.5])
+    closed = run_closed_loop(system, QPController(system, lqr), nominal, h=2e-3,
+                             control_rate=None, q0=q0)
+    opened = run_closed_loop(system, lambda t, q, v: nominal.sample(t)[2], nominal,
+                             h=2e-3, control_rate=None, q0=q0)
+    e_closed = np.abs(closed.position_error()[-1]).max()
+    e_open = np.abs(opened.position_error()[-1]).max()
+    assert e_closed < 0.05 * e_open and e_closed < 5e-3, (e_closed, e_open)
