@@ -18,11 +18,14 @@ Numeric evaluation (``dynamics``, ``step``) is vectorized over rows of states.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ...errors import DimensionError, ModelError
 from ...sos import Poly, as_poly, variable
+from ...sos.monomials import unique_rows
+from ...sos.polynomial import monomial_values
 
 STEP_VAR = "s"
 IMPULSE_VAR = "lam"
@@ -124,21 +127,38 @@ class CaptureModel:
                                  f"got {x.shape[1]}")
         return x
 
+    @cached_property
+    def _fg_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(exponents, coefficients) of f and every g_ij at once: one monomial evaluation
+        serves all of them (simulation calls this thousands of times)."""
+        polys = list(self.f) + [p for col in self.g for p in col]
+        exps, inverse = unique_rows(np.vstack([p.exps for p in polys]))
+        C = np.zeros((exps.shape[0], len(polys)))
+        start = 0
+        for k, p in enumerate(polys):
+            C[inverse[start:start + p.nterms], k] += p.const
+            start += p.nterms
+        return exps, C
+
+    def _fg(self, x) -> tuple[np.ndarray, np.ndarray]:
+        exps, C = self._fg_table
+        vals = monomial_values(x, exps) @ C
+        n = self.n
+        return vals[:, :n], vals[:, n:].reshape(x.shape[0], self.m, n).transpose(0, 2, 1)
+
     def drift(self, x) -> np.ndarray:
-        x = self._rows(x)
-        return np.stack([p.evaluate(x) for p in self.f], axis=1)
+        return self._fg(self._rows(x))[0]
 
     def input_matrix(self, x) -> np.ndarray:
         """g(x) for every row: an N × n × m array."""
-        x = self._rows(x)
-        return np.stack([np.stack([p.evaluate(x) for p in col], axis=1) for col in self.g],
-                        axis=2)
+        return self._fg(self._rows(x))[1]
 
     def dynamics(self, x, u) -> np.ndarray:
         """ẋ = f(x) + g(x) u for rows of states and inputs (inputs clipped to [−1, 1])."""
         x = self._rows(x)
         u = np.clip(np.asarray(u, dtype=float).reshape(x.shape[0], self.m), -1.0, 1.0)
-        return self.drift(x) + np.einsum("kij,kj->ki", self.input_matrix(x), u)
+        f, g = self._fg(x)
+        return f + np.einsum("kij,kj->ki", g, u)
 
     def impulse_value(self, x, s) -> np.ndarray:
         """Λ solving h(x⁻, s, Λ) = 0 (7.1): the real root of smallest magnitude per row."""
