@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from contactopt.errors import DimensionError, ModelError, SolveError
 from contactopt.robots import (PendulumParams, all_models, ball, build_model,
                               pendulum_maximal, pendulum_state)
+from contactopt.sim.lcp import residual
 from contactopt.sim import (Disturbance, SimStatus, SimulationResult, TimeStepper,
                             TimeSteppingOptions, simulate)
 
@@ -285,3 +286,14 @@ def test_native_run_loop_matches_the_step_by_step_loop():
     fb = TimeStepper(system, h=1e-3, lcp_max_pivots=4).simulate(q0, v0, 0.3)
     assert 0 < fb.fallback.sum() < fb.n_steps and not fb.fallback[:10].any()
     np.testing.assert_allclose(fb.q, fast.q, atol=1e-4)
+
+
+def test_single_steps_agree_between_paths_including_the_slack(block):
+    native, vm = TimeStepper(block, h=1e-3), TimeStepper(block, h=1e-3, native=False)
+    for q, v in (([0, 0.3, 0.1], [1.0, -0.5, 2.0]),     # airborne: no pivoting, γ = |J_T v|
+                 ([0, 0.1, 0.0], [1.5, 0.0, 0.0])):     # sliding on two corners
+        a, b = native.step(q, v), vm.step(q, v)
+        np.testing.assert_allclose(a.z, b.z, atol=1e-12)
+        np.testing.assert_allclose(a.v, b.v, atol=1e-12)
+        M, rhs, _, _ = vm.step_function(q, q, v, None, 1e-3, 1e3)
+        assert residual(M, rhs, a.z) < 1e-10       # z, γ included, solves the LCP

@@ -119,7 +119,7 @@ class TimeStepper:
 
     def step(self, q, v, u=None, impulse=None) -> StepOutcome:
         """One step of (3.7)–(3.13) from (q, v) with input u and an optional impulse."""
-        s, h = self.system, self.options.h
+        s = self.system
         q, v = check_vector("q", q, s.nq), check_vector("v", v, s.nv)
         u = np.zeros(s.nu) if u is None else check_vector("u", u, s.nu)
         p = None if impulse is None else check_vector("impulse", impulse, s.nv)
@@ -163,7 +163,8 @@ class TimeStepper:
             return None
         z = np.zeros(L.n)
         if L.nf:
-            z[L.m + L.nd:] = np.maximum(-b[L.m:L.m + L.nd].reshape(L.nf, L.d).max(axis=1), 0)
+            z[L.m + L.nd:] = np.maximum((-b[L.m:L.m + L.nd]).reshape(L.nf, L.d).max(axis=1),
+                                        0.0)
         return z
 
     def _advance(self, q, v_next):
