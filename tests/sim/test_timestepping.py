@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from contactopt.errors import DimensionError, ModelError, SolveError
 from contactopt.robots import (PendulumParams, all_models, ball, build_model,
                               pendulum_maximal, pendulum_state)
-from contactopt.sim.lcp import residual
 from contactopt.sim import (Disturbance, SimStatus, SimulationResult, TimeStepper,
                             TimeSteppingOptions, simulate)
+from contactopt.sim.lcp import residual
 
 from .sim_systems import ball_3d, cube_3d, limited_pendulum, planar_block, slider
 
