@@ -113,3 +113,19 @@ def test_a_block_landing_flat_impacts_on_both_corners_at_once():
     assert np.count_nonzero(impacts[0]["impulse_n"]) == 2
     assert impacts[0]["t"] == pytest.approx(np.sqrt(2 * 0.2 / G), abs=1e-9)
     assert np.abs(r.v[-1]).max() < 1e-9 and np.abs(r.q[:, 2]).max() < 1e-9
+
+
+def test_the_five_link_biped_collapses_passively_without_gaining_energy():
+    from contactopt.robots import build_model
+
+    system = build_model("five-link-biped")
+    q0 = system.nominal_q.copy()
+    q0[1] += 0.02
+    v0 = np.zeros(system.nv)
+    v0[0] = 0.3
+    r = simulate_hybrid(system, q0, v0, 0.3, max_events=200)
+    kinds = {(e["kind"], e["contact"]) for e in r.events}
+    assert ("impact", "left_foot") in kinds and ("impact", "right_foot") in kinds
+    assert any(c.startswith("limit:") for _, c in kinds)      # the knees hit their limits
+    assert min(system.phi(q).min() for q in r.q) > -1e-9
+    assert np.diff(r.energy(system)).max() <= 1e-8
