@@ -1,0 +1,48 @@
+"""The variable-height and impact models through (O1)/(O2); the limits said in words."""
+import numpy as np
+import pytest
+
+from contactopt.errors import ModelError
+from contactopt.robots.capture_models import (impact_capture, lipm_capture,
+                                              variable_height_capture)
+from contactopt.verify.capture.inner import InnerOptions, balancing_inner, stepping_inner
+from contactopt.verify.capture.outer import OuterOptions, balancing_outer, stepping_outer
+from contactopt.verify.capture.slices import Slice, area, basin_rows
+
+SL = Slice((0, 2), (-1.0, -3.0), (1.0, 3.0), {1: 0.0, 3: 0.0}, rows=200)
+
+
+@pytest.fixture(scope="module")
+def vh_outer0():
+    return balancing_outer(variable_height_capture(), OuterOptions(degree=2))
+
+
+def test_variable_height_outer_is_certified_and_not_smaller_than_the_lipm_strip(vh_outer0):
+    assert vh_outer0.verified, vh_outer0.message
+    lipm_exact_0 = 0.5998           # the LIPM's exact 0-step area in the same box
+    assert area(basin_rows([vh_outer0], SL), SL) >= lipm_exact_0 * 0.99
+
+
+def test_impact_outer_one_step_uses_the_implicit_impulse(vh_outer0):
+    model = impact_capture()
+    o0 = balancing_outer(model, OuterOptions(degree=2))
+    o1 = stepping_outer(model, o0, OuterOptions(degree=2))
+    assert o1.verified, o1.message
+    claim = [c for c in o1.certificate.claims if c.name == "step_linkage"][0]
+    assert len(claim.eqs) == 1      # h(x, s, Λ) = 0 enters as an equality (7.8)
+    assert area(basin_rows([o0, o1], SL), SL) >= area(basin_rows([o0], SL), SL)
+
+
+def test_impact_inner_stepping_says_program_R_is_missing():
+    model = impact_capture()
+    fake = balancing_outer(lipm_capture(), OuterOptions(degree=2))
+    with pytest.raises(ModelError, match="program \\(R\\)"):
+        stepping_inner(model, fake.__class__(**{**fake.__dict__, "kind": "inner"}),
+                       fake.__class__(**{**fake.__dict__, "kind": "inner"}))
+
+
+def test_alternation_stopped_early_keeps_the_last_feasible_iterate_and_says_so():
+    b = balancing_inner(lipm_capture(), InnerOptions(radius=6.0, max_iters=1))
+    assert b.verified
+    assert "iteration limit" in b.message and "kept" in b.message
+    assert b.history and b.history[-1][1] == "B"
