@@ -32,13 +32,15 @@ def test_dropped_ball_impacts_at_the_exact_time_and_rests(law):
     r = simulate_hybrid(system, system.nominal_q, [0.3, 0.0], 1.0, law=law)
     impact = r.events[0]
     assert impact["kind"] == "impact"
-    assert abs(impact["t"] - np.sqrt(2 / G)) < 1e-9
+    drop = system.phi(system.nominal_q)[0]
+    assert abs(impact["t"] - np.sqrt(2 * drop / G)) < 1e-9
     assert min(system.phi(q)[0] for q in r.q) > -1e-9
     assert abs(r.v[-1, 1]) < 1e-9
     assert abs(r.v[-1, 0]) < 1e-9
     if isinstance(law, InelasticLaw):   # a frictionless impact keeps v_x; it then slides
         stick = [e["t"] for e in r.events if e["kind"] == "stick"]
-        assert stick == [pytest.approx(impact["t"] + 0.3 / (0.5 * G), abs=1e-9)]
+        mu = system.contacts[0].mu
+        assert stick == [pytest.approx(impact["t"] + 0.3 / (mu * G), abs=1e-9)]
     else:                               # the frictional impulse μ Λ_N stops it at once
         assert len(r.events) == 1
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from contactopt.cli import main
-from contactopt.robots import RimlessWheelParams
+from contactopt.robots import BlockParams, RimlessWheelParams
 
 G = 9.81
 
@@ -21,7 +21,7 @@ def _run(name, tmp_path):
 
 def test_sim_block_study(tmp_path):
     m, out = _run("sim-block", tmp_path)
-    v0, mu, h = 2.0, 0.5, 1e-3
+    v0, mu, h = 2.0, BlockParams().mu, 1e-3
     assert m["block_stop_time_closed_form_s"] == pytest.approx(v0 / (mu * G))
     assert m["block_stop_distance_closed_form"] == pytest.approx(v0 ** 2 / (2 * mu * G))
     assert abs(m["block_stop_time_s"] - v0 / (mu * G)) <= h

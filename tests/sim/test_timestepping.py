@@ -41,11 +41,12 @@ def test_sliding_block_stops_within_first_order_error(block, h):
 
 def test_dropped_ball_impact_time_penetration_and_rest():
     system = ball()                                  # radius 0.05, 1 m above the ground
+    drop = system.phi(system.nominal_q)[0]
     h = 1e-3
     r = simulate(system, system.nominal_q, [0.0, 0.0], 1.0, h=h)
     phi = np.array([system.phi(q)[0] for q in r.q])
     k = int(np.argmax(r.active[:, 0]))
-    assert abs(r.t[k] - np.sqrt(2 * 1.0 / G)) <= 2 * h
+    assert abs(r.t[k] - np.sqrt(2 * drop / G)) <= 2 * h
     assert phi.min() >= -1e-9                        # never penetrates
     assert np.abs(r.v[k + 2:]).max() < 1e-9          # rests after the (inelastic) impact
     assert np.abs(phi[k + 2:]).max() < 1e-9
