@@ -77,13 +77,16 @@ def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact
 
 
 def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_outer_degree: int,
-                         inner_steps: int = 1, name: str) -> None:
+                         inner_steps: int = 1, quick_inner_steps: int | None = None,
+                         name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8)."""
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 
     steps = 1
+    if ctx.quick and quick_inner_steps is not None:
+        inner_steps = quick_inner_steps
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 6)
     outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5)
     fixed = {k: 0.0 for k in range(model.n) if k not in (0, model.states.index("xd"))}

@@ -1,5 +1,5 @@
-"""capture-height-inertia: 0- and 1-step inner and outer basins of the height_inertia model (thesis
-7.4.4, Figure 7-8) on the (x, ẋ) slice with every other state at rest.
+"""capture-height-inertia: 0- and 1-step inner and outer basins of the variable-height and
+rotational-inertia model (thesis 7.4.4, Figure 7-8) on the (x, ẋ) slice with every other state at rest.
 
 Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |ẋ| ≤ 3),
 ``solve_time_s_N``, ``degrees_N``, and ``policy_capture_rate_inside_inner``,
@@ -15,8 +15,10 @@ from .contract import Study, StudyRun
 def run(ctx: StudyRun) -> None:
     run_centroidal_study(ctx, height_inertia_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
                          outer_degree=4, quick_outer_degree=2, inner_steps=1,
+                         quick_inner_steps=0,
                          name="height_inertia_basins")
 
 
-STUDY = Study(name="capture-height-inertia", description="height_inertia model capture basins (7.4.4)",
-              run=run)
+STUDY = Study(
+    name="capture-height-inertia", description="capture basins: variable height and rotational inertia (7.4.4)",
+    run=run)

@@ -1,5 +1,5 @@
-"""capture-impacts: 0- and 1-step inner and outer basins of the impact model (thesis
-7.4.3, Figure 7-6) on the (x, ẋ) slice with every other state at rest.
+"""capture-impacts: 0- and 1-step inner and outer basins of the variable-height model
+with impacts (thesis 7.4.3, Figure 7-6) on the (x, ẋ) slice with every other state at rest.
 
 Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |ẋ| ≤ 3),
 ``solve_time_s_N``, ``degrees_N``, and ``policy_capture_rate_inside_inner``,
@@ -18,5 +18,6 @@ def run(ctx: StudyRun) -> None:
                          name="impacts_basins")
 
 
-STUDY = Study(name="capture-impacts", description="impact model capture basins (7.4.3)",
-              run=run)
+STUDY = Study(
+    name="capture-impacts", description="capture basins: variable height with impacts (7.4.3)",
+    run=run)

@@ -1,5 +1,5 @@
-"""capture-variable-height: 0- and 1-step inner and outer basins of the variable_height model (thesis
-7.4.2, Figure 7-4) on the (x, ẋ) slice with every other state at rest.
+"""capture-variable-height: 0- and 1-step inner and outer basins of the variable-height model
+(thesis 7.4.2, Figure 7-4) on the (x, ẋ) slice with every other state at rest.
 
 Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |ẋ| ≤ 3),
 ``solve_time_s_N``, ``degrees_N``, and ``policy_capture_rate_inside_inner``,
@@ -18,5 +18,6 @@ def run(ctx: StudyRun) -> None:
                          name="variable_height_basins")
 
 
-STUDY = Study(name="capture-variable-height", description="variable_height model capture basins (7.4.2)",
-              run=run)
+STUDY = Study(
+    name="capture-variable-height", description="capture basins: variable-height model (7.4.2)",
+    run=run)
