@@ -14,6 +14,7 @@ basis monomials must have a zero row in Q and is dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations_with_replacement
 
 import numpy as np
@@ -22,16 +23,19 @@ from scipy.optimize import linprog
 from ..errors import DimensionError
 
 
+@lru_cache(maxsize=256)
 def monomials_of_degree(n: int, degree: int) -> np.ndarray:
-    """All exponent rows in ``n`` variables of total degree exactly ``degree``."""
-    if n == 0:
-        return np.zeros((1 if degree == 0 else 0, 0), dtype=np.int64)
-    rows = []
-    for combo in combinations_with_replacement(range(n), degree):
-        row = np.zeros(n, dtype=np.int64)
-        np.add.at(row, list(combo), 1)
-        rows.append(row)
-    return np.array(rows, dtype=np.int64).reshape(-1, n)
+    """All exponent rows in ``n`` variables of total degree exactly ``degree`` (cached,
+    read-only)."""
+    if n == 0 or degree == 0:
+        out = np.zeros((1 if degree == 0 else 0, n), dtype=np.int64)
+    else:
+        combos = np.array(list(combinations_with_replacement(range(n), degree)),
+                          dtype=np.int64).reshape(-1, degree)
+        out = np.zeros((combos.shape[0], n), dtype=np.int64)
+        np.add.at(out, (np.repeat(np.arange(combos.shape[0]), degree), combos.ravel()), 1)
+    out.setflags(write=False)
+    return out
 
 
 def monomial_basis(n: int, max_degree: int, min_degree: int = 0) -> np.ndarray:

@@ -14,7 +14,8 @@ strict-feasibility form of 7.3.1.1 (minimize γ with (*) + γ m(x)ᵀm(x) SOS; f
 V comes from the linearization (AᵀP + PA = −I, V = xᵀPx) or from a bilinear alternation
 (3.4.3) over V of a given degree: step A bisects ρ with V fixed; step B fixes λ, sets
 ρ = 1 and minimizes ∫_{B_R} V (the volume proxy of 7.3.1) subject to (*) and
-V − ε xᵀx SOS.
+V − ε(xᵀx + (xᵀx)^{d/2}) SOS, both with a fixed margin −ε·m(x)ᵀm(x) so that the next
+step starts from an interior point (7.3.1.1).
 """
 from __future__ import annotations
 
@@ -37,8 +38,9 @@ from .program import SosProgram
 
 @dataclass(frozen=True)
 class RoaOptions(_FromDict):
-    multiplier_degree: int = 2
-    lyapunov_degree: int | None = None      # None: the quadratic from the linearization
+    """Degrees, tolerances and sampling of the region-of-attraction estimate."""
+
+    multiplier_degree: int = 2              # degree of λ in (*)
     rel_tol: float = 1e-3                   # bisection tolerance on ρ (relative)
     rho_max: float = 1e3
     ball_radius: float | None = None        # volume proxy radius for the V search
