@@ -145,6 +145,15 @@ class StepFunction:
         edges = np.concatenate([[0], np.cumsum(sizes)])
         return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
+    @property
+    def x(self) -> np.ndarray:
+        """The input buffer that :meth:`pack` fills (native runs read it in place)."""
+        return self._x
+
+    def input_slice(self, name: str) -> slice:
+        """Where ``name`` (q_bar, q, v, u, h, phi_weight, p) sits in the input vector."""
+        return self._slices[("q_bar", "q", "v", "u", "h", "phi_weight", "p").index(name)]
+
     def pack(self, q_bar, q, v, u, h: float, phi_weight: float, p=None) -> np.ndarray:
         """The input vector x (a reused buffer)."""
         x, sl = self._x, self._slices

@@ -96,21 +96,27 @@ class NativeStep:
         self._tail2 = (self._iters.ctypes.data, self._res.ctypes.data, self._iw.ctypes.data,
                        self._work.ctypes.data, self.vnext.ctypes.data)
 
-    def run(self, x: np.ndarray, nq: int, nu: int, k0: int, N: int, Q: np.ndarray,
-            V: np.ndarray, Z: np.ndarray, iters: np.ndarray, max_iter: int, tol: float,
-            accept: float) -> tuple[int, int]:
-        """Steps k0..N−1 in native code (fixed u and p in x, nq = nv); fills Q, V, Z,
-        iters in place. Returns (status, first step not taken)."""
-        for a, dtype in ((Q, np.float64), (V, np.float64), (Z, np.float64), (iters, np.intc)):
+    def bind(self, x: np.ndarray, nq: int, nu: int, Q: np.ndarray, V: np.ndarray,
+             Z: np.ndarray, iters: np.ndarray, max_iter: int, tol: float, accept: float):
+        """A function ``run(k0, k1) -> (status, first step not taken)`` taking steps
+        k0..k1−1 in native code with the u and p held in x (nq = nv), writing Q, V, Z and
+        iters in place. The buffers are checked here, once, not per call."""
+        for a, dtype in ((x, np.float64), (Q, np.float64), (V, np.float64), (Z, np.float64),
+                         (iters, np.intc)):
             if a.dtype != dtype or not a.flags.c_contiguous:
                 raise TypeError("native run buffers must be C-contiguous float64 / intc")
         stopped = ctypes.c_int(0)
-        code = self._run(x.ctypes.data, nq, self.nv, nu, k0, N, self._ptrs[0], self.n,
-                         self.nc, self.m, self.d, *self._tail, max_iter, tol, accept,
-                         self._tail2[2],
-                         self._tail2[3], self._tail2[4], Q.ctypes.data, V.ctypes.data,
-                         Z.ctypes.data, iters.ctypes.data, ctypes.byref(stopped))
-        return code, stopped.value
+        head = (x.ctypes.data, nq, self.nv, nu)
+        tail = (self._ptrs[0], self.n, self.nc, self.m, self.d, *self._tail, max_iter, tol,
+                accept, self._tail2[2], self._tail2[3], self._tail2[4], Q.ctypes.data,
+                V.ctypes.data, Z.ctypes.data, iters.ctypes.data, ctypes.byref(stopped))
+        fn = self._run
+
+        def run(k0: int, k1: int) -> tuple[int, int]:
+            code = fn(*head, k0, k1, *tail)
+            return code, stopped.value
+
+        return run
 
     def __call__(self, x: np.ndarray, max_iter: int, tol: float) -> tuple[int, int, float]:
         """Run one step on input x; results in ``z``, ``w``, ``vnext``, ``buf``."""

@@ -200,18 +200,21 @@ class TimeStepper:
         Q[0], V[0] = check_vector("q0", q0, s.nq), check_vector("v0", v0, s.nv)
         pushes = _schedule(disturbances, t0, h, N, s.nv)
         u0 = np.zeros(s.nu)
-        native_run = (self._native is not None and not self._quaternion
-                      and self.options.linearization == "current")
+        run = self._bind_native(Q, V, Z, iters, u0)
+        x_u = self.step_function.input_slice("u")
         k = 0
         while k < N:
             q, v = Q[k], V[k]
             u = u0 if controller is None else self._control(controller, t[k], q, v)
-            if native_run and k not in pushes:
+            if run is not None and k not in pushes:
                 # uncontrolled: up to the next push in one call; controlled: one step
-                stop = k + 1 if controller is not None else min([N] + [j for j in pushes
-                                                                       if j > k])
-                U[k] = u
-                taken = self._native_run(k, stop, Q, V, Z, iters, u)
+                if controller is None:
+                    stop = min([N] + [j for j in pushes if j > k])
+                else:
+                    stop = k + 1
+                    U[k] = u
+                    self.step_function.x[x_u] = u
+                taken = run(k, stop)[1]
                 if taken > k:
                     k = taken
                     continue
@@ -225,6 +228,9 @@ class TimeStepper:
                                  problem=err.problem) from err
             U[k], Z[k], iters[k], fb[k] = u, out.z, out.iterations, out.fallback
             Q[k + 1], V[k + 1] = out.q, out.v
+            if run is not None:      # the Python step repacked x: restore u = u0, p = 0
+                self.step_function.pack(Q[k + 1], Q[k + 1], V[k + 1], u0,
+                                        self.options.h, 1.0 / self.options.h, None)
             if not np.isfinite(out.v.sum()):
                 partial = self._result(t[:k + 2], Q[:k + 2], V[:k + 2], U[:k + 1],
                                        Z[:k + 1], iters[:k + 1], fb[:k + 1],
@@ -235,14 +241,16 @@ class TimeStepper:
             k += 1
         return self._result(t, Q, V, U, Z, iters, fb, SimStatus.COMPLETED, "", pushes)
 
-    def _native_run(self, k0, k1, Q, V, Z, iters, u):
-        """Steps k0..k1−1 in one native call with input u and no push; returns the first
-        step it did not take (k1, or a step the Python path must take: a failed LCP)."""
-        sf = self.step_function
-        x = sf.pack(Q[k0], Q[k0], V[k0], u, self.options.h, 1.0 / self.options.h, None)
-        _, stopped = self._native.run(x, self.system.nq, self.system.nu, k0, k1, Q, V, Z,
-                                      iters, self._max_iter, 1e-12, self.options.lcp_accept)
-        return stopped
+    def _bind_native(self, Q, V, Z, iters, u0):
+        """``run(k0, k1)`` taking steps natively (see NativeStep.bind), or None when the
+        step must go through Python (no compiler, quaternion base, predicted q̄)."""
+        if (self._native is None or self._quaternion
+                or self.options.linearization != "current"):
+            return None
+        x = self.step_function.pack(Q[0], Q[0], V[0], u0, self.options.h,
+                                    1.0 / self.options.h, None)
+        return self._native.bind(x, self.system.nq, self.system.nu, Q, V, Z, iters,
+                                 self._max_iter, 1e-12, self.options.lcp_accept)
 
     def _result(self, t, Q, V, U, Z, iters, fb, status, message, pushes
                 ) -> SimulationResult:
