@@ -135,7 +135,11 @@ def run(ctx: StudyRun) -> None:
                           mu=p.mu, alternations=iters, G_O0=np.diag(G_O0).tolist(),
                           G_I0=np.diag(G_I0).tolist(), energy_level=energy_level(p))
     results, times = {}, {}
-    for name, degree in (("quadratic", 2), ("quartic", 4)):
+    stages = (("quadratic", 2),) if ctx.quick else (("quadratic", 2), ("quartic", 4))
+    if ctx.quick:
+        ctx.notes.append("--quick runs the quadratic V only: the quartic programs need about "
+                         "10 GB and minutes per step with Clarabel on this machine")
+    for name, degree in stages:
         t0 = time.perf_counter()
         res = verify_region(form, degree=degree, G_I0=G_I0, G_O0=G_O0, options=options)
         times[name] = time.perf_counter() - t0
@@ -150,8 +154,9 @@ def run(ctx: StudyRun) -> None:
         ctx.metric(f"{name}_alternation_time_s",
                    sum(h["time_s"] for h in steps) / n_alt if steps else math.nan)
         ctx.metric(f"{name}_sdp", res.size)
-    ctx.metric("alternation_time_s", ctx.metrics.get("quartic_alternation_time_s"))
-    quad, quart = results["quadratic"], results["quartic"]
+    ctx.metric("alternation_time_s", ctx.metrics.get("quartic_alternation_time_s",
+                                                     ctx.metrics.get("quadratic_alternation_time_s")))
+    quad, quart = results["quadratic"], results.get("quartic")
     if quad.V is not None:
         k, misfit = _energy_fit(form, quad.V)
         ctx.metric("quadratic_energy_scale", k)
@@ -183,8 +188,11 @@ def run(ctx: StudyRun) -> None:
 def _validate(ctx, system, form, results, p):
     n = 8 if ctx.quick else 60
     rng = ctx.rng
-    q, v = _box_samples(rng, 4 * n, p)
-    v *= 0.6
+    a = p.half_angle
+    m = 20000
+    q = np.column_stack([np.zeros(m), p.spoke_length * math.cos(a) + rng.uniform(0, 0.15, m),
+                         rng.uniform(-a, a, m)])
+    v = rng.uniform(-1.2, 1.2, (m, 3))
     total_failed = 0
     for name, res in results.items():
         if res.V is None:
@@ -194,7 +202,7 @@ def _validate(ctx, system, form, results, p):
         pick = np.concatenate([np.flatnonzero(inside)[: n // 2 + n % 2],
                                np.flatnonzero(~inside)[: n // 2]])
         val = validate_by_simulation(system, form, res.V, q[pick], v[pick], g_O=g_O,
-                                     duration=2.0 if ctx.quick else 4.0, tol=2e-2,
+                                     duration=3.0 if ctx.quick else 5.0, tol=2e-2,
                                      converge_tol=0.1)
         val.save(ctx.out / f"simulation_{name}")
         total_failed += val.inside_that_failed
