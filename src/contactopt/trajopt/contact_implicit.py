@@ -260,7 +260,8 @@ class ContactImplicitProblem:
             arr = np.asarray(arr, float)
             if arr.ndim == 1 and b.size == 1:
                 arr = arr[:, None]
-            if name == "h" and isinstance(guess, ContactImplicitResult):
+            if (name == "h" and isinstance(guess, ContactImplicitResult)
+                    and arr.shape != (b.copies, 1)):
                 arr = np.full((b.copies, 1), float(np.mean(arr)))  # uniform ↔ per step
             if arr.shape != (b.copies, b.size):
                 raise DimensionError(f"initial guess for {name!r} must have shape "

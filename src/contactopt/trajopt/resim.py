@@ -110,7 +110,7 @@ class ImplicitStepper:
         return max(float(np.max(p, initial=0.0)) for p in parts)
 
     def _newton(self, q, v, u, h, x, z=None, gamma=None, *, max_iter: int = 100,
-                tol: float = 1e-12, accept: float = 1e-7):
+                tol: float = 1e-12, accept: float = 1e-6):
         s, L = self.system, self.layout
         m, nd, nf = s.n_contacts, L.n_directions, len(L.friction)
         z = np.zeros(m + nd) if z is None else np.asarray(z, float)
