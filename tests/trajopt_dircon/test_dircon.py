@@ -73,6 +73,7 @@ def test_hybrid_touchdown_known_answer():
     assert r.pieces[1].offset[0] == pytest.approx(vx * t_fall, abs=1e-8)
     chk = r.check()
     assert chk.passed and chk.integration_error < 1e-8
+    assert chk.residuals["guard:touchdown"] < 1e-9
 
 
 def test_impulse_outside_the_friction_cone_is_infeasible_and_honest(tmp_path):

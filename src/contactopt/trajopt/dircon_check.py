@@ -3,7 +3,7 @@
 - Residuals recomputed from the model's numeric functions: the manipulator equations at
   knots (3.1), the projected collocation defect (5.3) (or the plain defect (3.16) when a
   mode holds nothing), φ = ψ = α = 0 at knots (5.4), friction cones (5.1.1), guards,
-  jumps (5.10)–(5.11).
+  jumps (5.10)–(5.11), touchdown (the next mode's new contacts closed at a mode's end).
 - Drift off the manifold: max |φ| at the knots, and separately along the cubic splines
   (DIRCON holds the knots exactly; between them the spline is O(h⁴) off, (5.5)).
 - True integration error: DOP853 (rtol 1e-11) under the constrained dynamics
@@ -113,6 +113,10 @@ def check_result(result, system, *, tol: float = 1e-6, integrate: bool = True) -
         put("jump:v", _amax(system.mass_matrix(result.q[k]) @ (result.v[k + 1] - result.v[k])
                             - (J.T @ imp if nxt.size else 0.0)))
         put("friction", _cone_violation(problem, nxt, imp))
+        new = [c.index for c in system.contacts
+               if c.name in nxt.active and c.name not in problem.sets[j].active]
+        if new:  # touchdown: the contacts the next mode makes are closed at this knot
+            put("guard:touchdown", _amax(system.phi(result.q[k])[new]))
     local = err = idrift = final = None
     if integrate:
         local, err, idrift, final = _integrate(result, system, problem)
