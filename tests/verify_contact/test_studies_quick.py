@@ -16,3 +16,20 @@ def test_bean_bag_quick(tmp_path):
     code, m = _run("bean-bag", tmp_path)
     assert code == 0 and m["success"]
     assert m["energy_certified"] and m["quartic_certified"]
+
+
+@pytest.mark.slow
+def test_rimless_wheel_quick(tmp_path):
+    code, m = _run("rimless-wheel-lyapunov", tmp_path)
+    assert m["quadratic_certificate" and "checks"]["quadratic_certificate"]
+    assert m["sampled_states_inside_that_failed"] == 0
+    assert abs(m["quadratic_energy_misfit"]) < 0.15
+    assert code == 0 and m["success"]
+
+
+@pytest.mark.slow
+def test_contact_scaling_quick(tmp_path):
+    code, m = _run("contact-scaling", tmp_path)
+    assert code == 0 and m["success"]
+    assert m["m2_psd_blocks"] < m["m3_psd_blocks"] < m["m4_psd_blocks"]
+    assert m["psd_blocks_exponent"] <= 2.5

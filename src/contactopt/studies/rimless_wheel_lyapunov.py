@@ -202,7 +202,7 @@ def _validate(ctx, system, form, results, p):
         pick = np.concatenate([np.flatnonzero(inside)[: n // 2 + n % 2],
                                np.flatnonzero(~inside)[: n // 2]])
         val = validate_by_simulation(system, form, res.V, q[pick], v[pick], g_O=g_O,
-                                     duration=3.0 if ctx.quick else 5.0, tol=2e-2,
+                                     duration=8.0, tol=2e-2,
                                      converge_tol=0.1)
         val.save(ctx.out / f"simulation_{name}")
         total_failed += val.inside_that_failed

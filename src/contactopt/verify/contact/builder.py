@@ -5,7 +5,8 @@ Each piece is either *fixed* (a number or a numeric polynomial) or a *decision* 
 program; a product of two decisions is bilinear, so :func:`build` asks for the multiplier
 of such a product to be given (held fixed, 3.4.3):
 
-- V: a numeric Poly, or an int (a decision polynomial of that degree, V(0) = 0);
+- V: a numeric Poly, an int (a decision polynomial of that degree, V(0) = 0), or a
+  tuple of polynomials whose span V ranges over (e.g. (E, 1): an energy level set);
 - g_O = ξᵀG_Oξ: None (no outer set: G_O = ℝ²ⁿ), a matrix, or ``DECISION``;
 - g_I = ξᵀG_Iξ: None, a matrix (then "V ≤ 1 on A ∩ G_I", Algorithm 6.1 line 12), or
   ``DECISION`` (then "g_I ≥ 1 on A \\ Ω_1" and min Trace(G_I), (6.25));
@@ -51,6 +52,7 @@ class Pieces:
     degrees: object = None
     boost: int = 0
     v_basis_vars: tuple | None = None
+    trace_bound: float | None = None     # G_I a decision: Trace(G_I) ≤ bound, no objective
 
 
 @dataclass
@@ -64,6 +66,7 @@ class Built:
     G_I: object
     u: tuple | None
     xi: list
+    trivial: tuple = ()       # conditions whose polynomial is identically zero
 
 
 def quadratic(G, xi: Sequence[Poly], prog: SosProgram | None = None):
@@ -102,13 +105,22 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
     prog = SosProgram(name)
     xi = form.coordinates()
     imposed: dict[str, Imposed] = {}
+    trivial: list[str] = []
     fixed = dict(pieces.fixed)
-    if isinstance(pieces.V, (int, np.integer)):
+    if isinstance(pieces.V, tuple):
+        # V in the span of given polynomials (e.g. (energy, 1): V = a E + b)
+        coefs = prog.new_scalars(len(pieces.V), name="V")
+        V = sum((z * p.with_vars(tuple(dict.fromkeys(form.vars + p.vars)))
+                 for z, p in zip(coefs, pieces.V)), Poly.constant(0.0, form.vars))
+    elif isinstance(pieces.V, (int, np.integer)):
         V = prog.new_free_poly(form.vars, int(pieces.V),
                                basis=lyapunov_basis(form, int(pieces.V), pieces.v_basis_vars),
                                name="V")
         if pieces.positivity is not None:
             prog.add_equality(_origin_value(form, V), name="V(0) = 0")
+            # V ≥ 0 with V(0) = 0 and the origin interior in v: ∂V/∂v(0) = 0
+            for v in form.vel_vars:
+                prog.add_equality(_origin_value(form, V.diff(v)), name=f"dV/d{v}(0) = 0")
     else:
         V = pieces.V.with_vars(tuple(dict.fromkeys(form.vars + pieces.V.vars)))
     V_decision = V.lin is not None
@@ -119,6 +131,9 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
     deg = pieces.degrees
 
     def add(claim: Claim, bilinear_label: str | None = None, g: Poly | None = None):
+        if bilinear_label is None and claim.target.lin is None and claim.target.is_zero(0.0):
+            trivial.append(claim.name)     # 0 ≥ 0: holds exactly (energy in free flight)
+            return
         pairs = []
         if bilinear_label is not None:
             if claim.name not in fixed:
@@ -170,11 +185,15 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
                     OUTSIDE, V - 1.0)
             else:
                 add(claim)
-            prog.minimize(_trace(prog, G_I, len(xi)))
+            if pieces.trace_bound is None:
+                prog.minimize(_trace(prog, G_I, len(xi)))
+            else:
+                prog.add_inequality(pieces.trace_bound - _trace(prog, G_I, len(xi)),
+                                    name="Trace(G_I) bound")
     for k, sets in enumerate(pieces.unsafe):
         add(Claim(f"V > 1 on the unsafe set {k} (6.26)", V - 1.0 - pieces.unsafe_margin,
                   admissible(form) + tuple(sets), trig_equalities(form)))
-    return Built(prog, imposed, V, g_O, g_I, G_O, G_I, u, xi)
+    return Built(prog, imposed, V, g_O, g_I, G_O, G_I, u, xi, tuple(trivial))
 
 
 def positivity_norm(form: PolynomialForm) -> Poly:

@@ -99,7 +99,8 @@ def project_psd(result) -> tuple[np.ndarray, float]:
     return x, worst
 
 
-def certify(result, imposed: dict, options: CheckOptions | None = None) -> CertificateCheck:
+def certify(result, imposed: dict, options: CheckOptions | None = None,
+            trivial: tuple = ()) -> CertificateCheck:
     """Check ``result`` (an SosResult) condition by condition; ``imposed`` maps a
     condition's name to its :class:`~.conditions.Imposed`. The Gram matrices are first
     projected onto the PSD cone (:func:`project_psd`); the check then recomputes every
@@ -133,6 +134,8 @@ def certify(result, imposed: dict, options: CheckOptions | None = None) -> Certi
         residual = max((i.residual for i in items), default=0.0)
         out.append(ConditionCheck(name, bool(passed), min(eigs) if eigs else 0.0,
                                   float(residual), "; ".join(details)))
+    out += [ConditionCheck(name, True, float("inf"), 0.0, "identically zero: holds exactly")
+            for name in trivial]
     rest = [i for k, i in by_name.items() if k not in used]
     for item in rest:
         margin = item.min_eig if np.isfinite(item.min_eig) else -item.residual

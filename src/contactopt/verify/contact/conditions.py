@@ -146,6 +146,8 @@ def impose(prog: SosProgram, claim: Claim, *, name: str,
         raise ModelError(f"{claim.name}: multiplier degrees given for unknown sets "
                          f"{unknown}; its sets are {labels}")
     top = target.degree + (target.degree % 2)
+    for _, g in claim.ineqs:          # every set gets at least a constant multiplier
+        top = max(top, g.degree + g.degree % 2)
     if boost:
         own = claim.target.degree + (claim.target.degree % 2)
         top = max(top, own + 2 * ((boost + 1) // 2))

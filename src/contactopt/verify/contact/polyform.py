@@ -161,6 +161,31 @@ def polynomial_form(system, options: FormOptions | None = None) -> PolynomialFor
     return builder(system, options, q0, keep).build()
 
 
+def polynomial_of(system, expr_fn, what: str, options: FormOptions | None = None) -> Poly:
+    """Another quantity of ``system`` (``expr_fn(q, v)`` → a CasADi scalar, e.g. a nose
+    gap or a centre of mass) in the same polynomial form (trig mode): the same
+    substitution, shift and variables as :func:`polynomial_form` with ``options``."""
+    options = FormOptions() if options is None else options
+    q0 = np.asarray(system.nominal_q if options.q0 is None else options.q0, float)
+    if options.mode == "taylor":
+        ex = _Quantities(system, [])
+        kept = [k for k, name in enumerate(system.q_names) if name not in options.drop]
+        names = tuple(_pos_name(system.q_names[k]) for k in kept) + tuple(
+            _vel_name(n) for n in system.q_names)
+        x = ca.vertcat(*[ex.q[k] for k in kept], ex.v)
+        x0 = np.concatenate([q0[kept], np.zeros(system.nv)])
+        sub = ca.vertcat(*[ex.q[k] if k in kept else q0[k] for k in range(system.nq)])
+        expr = ca.substitute(ca.densify(ca.vec(expr_fn(ex.q, ex.v))), ex.q, sub)
+        return clean(truncate(taylor_polys(expr, x, x0, options.degree, names, what)[0],
+                              options.degree))
+    b = _TrigBuilder(system, options, q0, _contact_rows(system, options.contacts))
+    ex = b.ex
+    b._names(b._detect(ca.vertcat(ca.vec(ex.H), ex.C, ex.phi, ca.vec(ex.Jn), ca.vec(ex.Jt),
+                                  ex.energy)))
+    expr = ca.densify(ca.vec(expr_fn(ex.q, ex.v)))
+    return clean(b.convert(what, expr)[0])
+
+
 def _contact_rows(system, names) -> list:
     if names is None:
         return list(system.contacts)
@@ -232,6 +257,9 @@ class _TrigBuilder:
             det = Poly.constant(1.0)
         else:
             det, minv = adjugate(H, self.pairs)
+            scale = float(det.evaluate(origin)[0])        # D(0) = 1: better conditioned
+            det = clean(det * (1.0 / scale))
+            minv = np.array([[m * (1.0 / scale) for m in row] for row in minv], dtype=object)
         return self.assemble(minv, det, C, phi, Jn, Jt, energy)
 
     def _detect(self, expr) -> dict:
@@ -421,4 +449,4 @@ def _top_terms(p: Poly, count: int = 3) -> str:
     return "highest terms " + " + ".join(parts)
 
 
-__all__ = ["FormOptions", "PolynomialForm", "polynomial_form"]
+__all__ = ["FormOptions", "PolynomialForm", "polynomial_form", "polynomial_of"]

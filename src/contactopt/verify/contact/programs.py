@@ -49,7 +49,7 @@ def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
     built = build(form, pieces, name=name)
     build_s = time.perf_counter() - t0
     res = built.prog.solve(options.solve)
-    check = certify(res, built.imposed, options.check)
+    check = certify(res, built.imposed, options.check, built.trivial)
     if check.x is not None:
         res = replace(res, x=check.x)      # values from the PSD-projected certificate
     return built, res, check, build_s
@@ -142,6 +142,7 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
         if ok:
             new.update(_multiplier_state(built, res))
             new["G_I"] = res.gram(built.G_I)
+            best.update(built=built, res=res, check=check, V=V, G_O=state["G_O"])
         return StepOutcome(new, float(np.trace(new.get("G_I", np.full((1, 1), np.nan)))),
                            ok, "" if ok else check.summary())
 
@@ -159,6 +160,7 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
         return StepOutcome(new, float(np.trace(new["G_I"])) if ok else math.nan, ok,
                            "" if ok else check.summary())
 
+    best: dict = {}
     state = {"G_O": np.asarray(G_O0, float)}
     _pack("V", V0, state)
     alt = alternate([("A", step_a), ("B", step_b)], state,
@@ -167,20 +169,29 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
                                        verbose=options.verbose))
     history += [r.__dict__ for r in alt.history]
     # the certificate: a feasibility program (no objective pushing to the cone's boundary)
-    # for the final V and G_O, with G_I shrunk by options.final_margin
-    V = _unpack("V", alt.state)
+    # for the final V and G_O, with Trace(G_I) at most (1 + final_margin) times the best
+    # V is scaled up by the same margin: the conditions that are not homogeneous in V
+    # (V ≥ 1 on ∂G_O, G_I inside Ω_1) get room; the others are unchanged by scaling
+    V = _unpack("V", alt.state) * (1.0 + options.final_margin)
     G_O = np.asarray(alt.state["G_O"])
-    G_I = np.asarray(alt.state.get("G_I", G_I0)) * (1.0 + options.final_margin)
-    built, res, check, build_s = _solve(form, Pieces(V=V, G_O=G_O, G_I=G_I, **common),
+    bound = float(np.trace(alt.state.get("G_I", G_I0))) * (1.0 + options.final_margin) ** 2
+    built, res, check, build_s = _solve(form, Pieces(V=V, G_O=G_O, G_I=DECISION,
+                                                     trace_bound=bound, **common),
                                         options, "certificate (6.25)")
     history.append({"step": "certificate", "status": res.status.value,
                     "solve_time_s": res.solve_time_s, "verified": check.verified})
+    G_I = res.gram(built.G_I)
+    if not check.verified and best:
+        # fall back to the last step A that passed the check: it is a certificate too
+        built, res, check = best["built"], best["res"], best["check"]
+        V, G_O, G_I = best["V"], np.asarray(best["G_O"]), res.gram(best["built"].G_I)
+        history.append({"step": "certificate", "status": "fallback to the last step A"})
     return Verification("regional (6.25)", form.name, V, check, G_I=G_I, G_O=G_O,
                         size=program_size(built.prog), solve_time_s=res.solve_time_s,
                         build_time_s=build_s, history=tuple(history), message=alt.reason)
 
 
-def verify_region_bisection(form: PolynomialForm, *, degree: int, shape: np.ndarray,
+def verify_region_bisection(form: PolynomialForm, *, degree, shape: np.ndarray,
                             G_O: np.ndarray | None, lo: float, hi: float,
                             options: VerifyOptions | None = None, unsafe=(),
                             positivity: str | None = "region", rel_tol: float = 1e-2,
@@ -215,12 +226,13 @@ def verify_region_bisection(form: PolynomialForm, *, degree: int, shape: np.ndar
                                 f"{out.upper:.4g})")
 
 
-def verify_safety(form: PolynomialForm, *, degree: int, shape: np.ndarray, unsafe,
+def verify_safety(form: PolynomialForm, *, degree, shape: np.ndarray, unsafe,
                   lo: float, hi: float, G_O: np.ndarray | None = None,
                   options: VerifyOptions | None = None, rel_tol: float = 1e-2
                   ) -> Verification:
     """Safety (6.26): the largest G_I(ρ) = {ξᵀ shape ξ < ρ} from which no trajectory
-    reaches the unsafe sets, by bisection on ρ (6.4.3). V need not be positive definite."""
+    reaches the unsafe sets, by bisection on ρ (6.4.3). V need not be positive definite.
+    ``degree`` is V's degree, or a tuple of polynomials V ranges over (e.g. (E, 1))."""
     return verify_region_bisection(form, degree=degree, shape=shape, G_O=G_O, lo=lo, hi=hi,
                                    options=options, unsafe=unsafe, positivity=None,
                                    rel_tol=rel_tol, kind="safety (6.26)")
