@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from .finger import FingerParams, finger_ellipse
+from .glider import GliderParams, perching_glider
 from .linkages import (FourBarParams, PendulumParams, four_bar, four_bar_configuration,
                        pendulum_maximal, pendulum_state)
 from .simple import (AcrobotParams, BlockParams, CartPoleParams, PointMassParams, acrobot,
@@ -37,7 +38,26 @@ _MODELS = {
     "rimless-wheel": ModelEntry(rimless_wheel, "8-spoke rimless wheel on a 0.08 rad slope"),
     "balancing-robot": ModelEntry(balancing_robot, "two fixed legs and an actuated torso"),
     "finger-ellipse": ModelEntry(finger_ellipse, "two-link finger and a free ellipse (4.2.1)"),
+    "perching-glider": ModelEntry(perching_glider,
+                                  "glider pinned to a wall by its foot after perching (6.4.3)"),
 }
+
+# Chapter 7's centroidal walking models are polynomial capture models, not ContactSystems
+_CAPTURE_MODELS = {
+    "lipm": ("lipm_capture", "linear inverted pendulum with stepping (7.9)-(7.10)"),
+    "variable-height": ("variable_height_capture", "LIPM with height variation (7.11)-(7.12)"),
+    "impacts": ("impact_capture", "variable height with massless-leg impacts (7.13)-(7.14)"),
+    "height-inertia": ("height_inertia_capture",
+                       "variable height and rotational inertia (7.15)-(7.17)"),
+}
+
+
+def capture_models() -> dict[str, ModelEntry]:
+    """The chapter-7 capture models (imported lazily: they build on contactopt.sos)."""
+    from . import capture_models as cm
+
+    return {name: ModelEntry(getattr(cm, factory), text)
+            for name, (factory, text) in _CAPTURE_MODELS.items()}
 
 
 def all_models() -> dict[str, ModelEntry]:
@@ -51,7 +71,8 @@ def build_model(name: str, **options):
     return _MODELS[name].factory(**options)
 
 
-__all__ = ["AcrobotParams", "BalancingRobotParams", "BlockParams", "CartPoleParams",
+__all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "capture_models",
+           "perching_glider", "BlockParams", "CartPoleParams",
            "FingerParams", "FiveLinkParams", "FlamingoParams", "FourBarParams", "ModelEntry",
            "PendulumParams", "PointMassParams", "RimlessWheelParams", "acrobot", "all_models",
            "balancing_robot", "ball", "bean_bag", "block", "build_model", "cart_pole",
