@@ -21,7 +21,7 @@ def test_bean_bag_quick(tmp_path):
 @pytest.mark.slow
 def test_rimless_wheel_quick(tmp_path):
     code, m = _run("rimless-wheel-lyapunov", tmp_path)
-    assert m["quadratic_certificate" and "checks"]["quadratic_certificate"]
+    assert m["checks"]["quadratic_certificate"]
     assert m["sampled_states_inside_that_failed"] == 0
     assert abs(m["quadratic_energy_misfit"]) < 0.15
     assert code == 0 and m["success"]

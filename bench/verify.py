@@ -1,0 +1,89 @@
+"""Benchmark of contactopt.verify.contact (thesis chapter 6): time per program and per
+bilinear alternation, and peak memory, on this machine.
+
+- ``bean_bag_global``: the global program (6.22) certifying energy of the bean bag;
+- ``wheel_initialize`` / ``wheel_step_a`` / ``wheel_step_b``: the three SDPs of the
+  regional alternation (6.25) for the rimless wheel on two spokes with quadratic V
+  (an alternation is step A + step B; thesis: about 90 s with MOSEK, goal here ≤ 5 s);
+- ``wheel_m{m}_global``: the energy certificate of the m-contact wheel family (6.3.5).
+
+Peak memory is the process's maximum resident set size after each case (ru_maxrss).
+The balancing-robot iteration (goal ≤ 3 min, ≤ 8 GiB) is not benchmarked: Algorithm 6.1
+is not implemented yet. Writes bench/results/verify.json.
+
+    python bench/verify.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+from _table import report
+
+from contactopt.robots import bean_bag
+from contactopt.studies.rimless_wheel_lyapunov import initial_sets, spoke_wheel
+from contactopt.verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_global
+from contactopt.verify.contact.builder import DECISION, Pieces, program_size
+from contactopt.verify.contact.programs import _fixed_from_state, _multiplier_state, _solve
+
+
+def _peak_gib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20
+
+
+def _row(case, built, res, check, build_s, total_s):
+    size = program_size(built.prog)
+    return {"case": case, "verified": check.verified, "status": res.status.value,
+            "build_s": build_s, "solve_s": res.solve_time_s, "total_s": total_s,
+            "psd_blocks": size["psd_blocks"], "block_max": size["psd_block_max"],
+            "variables": size["variables"], "peak_gib": _peak_gib()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    rows = []
+    opts = VerifyOptions()
+    form = polynomial_form(bean_bag(), FormOptions(drop=("x",)))
+    t0 = time.perf_counter()
+    res = verify_global(form, form.energy, opts)
+    rows.append({"case": "bean_bag_global", "verified": res.verified, "status": "-",
+                 "build_s": res.build_time_s, "solve_s": res.solve_time_s,
+                 "total_s": time.perf_counter() - t0, **{k: res.size.get(v) for k, v in
+                 (("psd_blocks", "psd_blocks"), ("block_max", "psd_block_max"),
+                  ("variables", "variables"))}, "peak_gib": _peak_gib()})
+    wheel = polynomial_form(spoke_wheel(2), FormOptions(drop=("hub_x",)))
+    G_I0, G_O0 = initial_sets()
+    t0 = time.perf_counter()
+    built, res, check, b = _solve(wheel, Pieces(V=2, G_O=G_O0, G_I=G_I0, boost=2), opts, "init")
+    rows.append(_row("wheel_initialize", built, res, check, b, time.perf_counter() - t0))
+    V = res.value(built.V)
+    t0 = time.perf_counter()
+    built, res, check, b = _solve(wheel, Pieces(V=V, G_O=G_O0, G_I=DECISION, boost=2), opts,
+                                  "A")
+    rows.append(_row("wheel_step_a", built, res, check, b, time.perf_counter() - t0))
+    fixed = _fixed_from_state(_multiplier_state(built, res))
+    t0 = time.perf_counter()
+    built, res, check, b = _solve(wheel, Pieces(V=2, G_O=DECISION, G_I=DECISION, fixed=fixed,
+                                                boost=2), opts, "B")
+    rows.append(_row("wheel_step_b", built, res, check, b, time.perf_counter() - t0))
+    for m in ((2, 3) if args.quick else (2, 3, 4, 5, 6)):
+        f = polynomial_form(spoke_wheel(m), FormOptions(drop=("hub_x",)))
+        t0 = time.perf_counter()
+        built, res, check, b = _solve(f, Pieces(V=f.energy, positivity="ball",
+                                                ball_radius=0.3), opts, f"m{m}")
+        rows.append(_row(f"wheel_m{m}_global", built, res, check, b,
+                         time.perf_counter() - t0))
+    alternation = sum(r["total_s"] for r in rows if r["case"] in ("wheel_step_a",
+                                                                  "wheel_step_b"))
+    notes = (f"rimless-wheel alternation (step A + step B, quadratic V): {alternation:.1f} s "
+             "(goal ≤ 5 s; thesis ≈ 90 s with MOSEK); machine shared with other jobs")
+    report("verify", rows, ["case", "verified", "status", "build_s", "solve_s", "total_s",
+                            "psd_blocks", "block_max", "variables", "peak_gib"], notes)
+
+
+if __name__ == "__main__":
+    main()
