@@ -19,7 +19,6 @@ import argparse
 import resource
 import time
 
-import numpy as np
 from _table import report
 
 from contactopt.robots import bean_bag
@@ -74,7 +73,7 @@ def main() -> None:
         f = polynomial_form(spoke_wheel(m), FormOptions(drop=("hub_x",)))
         t0 = time.perf_counter()
         built, res, check, b = _solve(f, Pieces(V=f.energy, positivity="ball",
-                                                ball_radius=0.3), opts, f"m{m}")
+                                                ball_radius=0.3, boost=2), opts, f"m{m}")
         rows.append(_row(f"wheel_m{m}_global", built, res, check, b,
                          time.perf_counter() - t0))
     alternation = sum(r["total_s"] for r in rows if r["case"] in ("wheel_step_a",

@@ -1,7 +1,6 @@
 """Known answers for the conditions of 6.2 and the independent check of certificates."""
 import dataclasses
 
-import numpy as np
 import pytest
 
 from contactopt.errors import ModelError

@@ -4,7 +4,7 @@ import pytest
 
 from contactopt.errors import ModelError
 from contactopt.model import ContactSystem, KinematicTree, revolute
-from contactopt.robots import BalancingRobotParams, balancing_robot, bean_bag, build_model
+from contactopt.robots import balancing_robot, bean_bag, build_model
 from contactopt.verify.contact import FormOptions, polynomial_form
 from contactopt.verify.contact.algebra import reduce_trig
 from contactopt.sos.polynomial import variables

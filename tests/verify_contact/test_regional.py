@@ -5,7 +5,7 @@ import pytest
 
 from contactopt.studies.rimless_wheel_lyapunov import energy_level, initial_sets, spoke_wheel
 from contactopt.verify.contact import FormOptions, VerifyOptions, polynomial_form
-from contactopt.verify.contact.builder import DECISION, Pieces, build, program_size
+from contactopt.verify.contact.builder import Pieces, build, program_size
 from contactopt.verify.contact.programs import _solve
 from contactopt.verify.contact.validation import in_region
 

@@ -17,7 +17,7 @@ mass times the centre of mass's acceleration minus gravity and the tail force).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -144,7 +144,7 @@ def pin_force(system: ContactSystem, q, v, vdot, tail_force_x: float = 0.0) -> n
     Hc = ca.jacobian(J, qs)
     f = ca.Function("cddot", [qs], [J, Hc])
     Jn, Hn = (np.asarray(a, float) for a in f(q))
-    acc = float(Jn @ vdot + v @ Hn @ v)
+    acc = float(Jn.ravel() @ vdot + v @ Hn @ v)
     return mass * acc - tail_force_x
 
 

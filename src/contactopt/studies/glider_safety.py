@@ -25,7 +25,6 @@ from ..robots.glider import GliderParams, centre_of_mass_x, nose_gap, perching_g
 from ..sos import Poly
 from ..verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_safety
 from ..verify.contact.algebra import truncate
-from ..verify.contact.builder import quadratic
 from ..verify.contact.polyform import polynomial_of
 from ..verify.contact.validation import validate_by_simulation
 from .contract import Study, StudyRun

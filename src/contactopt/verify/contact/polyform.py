@@ -22,8 +22,6 @@ velocities stay.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
-
 import casadi as ca
 import numpy as np
 

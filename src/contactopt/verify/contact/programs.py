@@ -13,13 +13,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ...errors import ModelError
 from ...sos import Poly, SolveOptions
 from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisect
 from ...sos.options import CheckOptions, SolveStatus, _FromDict
 from .builder import (DECISION, Pieces, boundary_multiplier, build, outside_multiplier,
                       program_size, region_multiplier)
-from .certify import CertificateCheck, certify
+from .certify import certify
 from .polyform import PolynomialForm
 from .result import Verification
 

@@ -12,9 +12,9 @@ sampled) region that is verified is reported.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
-import json
 from typing import Callable
 
 import numpy as np
