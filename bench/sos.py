@@ -2,7 +2,7 @@
 
 Three programs, each built and solved by both (Clarabel in both):
 
-- ``lyapunov``: a degree-4 Lyapunov function for the 4-state odd cubic system
+- ``lyapunov``: a degree-4 Lyapunov function for the 5-state odd cubic system
   ẋ = −x − |x|²x + S(x)x (S(x) a skew-symmetric matrix of random quadratic forms):
   V − ε|x|² and −V̇ − ε|x|² SOS, V of even degree;
 - ``roa_bisection``: 12 bisection probes on ρ for ẋ = −x + |x|²x + S(x)x in 3 states with
@@ -39,7 +39,7 @@ from contactopt.sos.roa import lie_derivative
 
 EPS = 1e-3
 PROBES = 12
-N_LYAP, N_ROA = 4, 3
+N_LYAP, N_ROA = 5, 3
 
 
 def couplings(n: int, seed: int) -> np.ndarray:
