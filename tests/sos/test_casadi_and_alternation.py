@@ -2,6 +2,8 @@
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from contactopt.errors import ModelError
 from contactopt.sos.alternation import (AlternationOptions, StepOutcome, alternate, ball,
@@ -120,3 +122,39 @@ def test_strict_feasibility_slack_with_a_ball(radius, certified):
         assert "not certified" in res.check().summary()
     sigma, _ = claim.multipliers(res)
     assert sigma[0].scalar_value() >= -1e-8
+
+
+def _random_expression(draw_ops, syms):
+    """A CasADi expression from a list of drawn operations (a tiny stack machine)."""
+    stack = [syms[0], syms[1]]
+    for op, k in draw_ops:
+        a = stack.pop() if len(stack) > 1 else stack[-1]
+        b = stack[-1]
+        if op == "add":
+            stack.append(a + b)
+        elif op == "mul":
+            stack.append(a * b)
+        elif op == "sub":
+            stack.append(a - k * b)
+        elif op == "pow":
+            stack.append(a ** (k % 3))
+        elif op == "sin":
+            stack.append(ca.sin(syms[k % 2]) * a)
+        else:
+            stack.append(ca.cos(syms[k % 2] * (1 + k % 2)) + a)
+    return stack[-1]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["add", "mul", "sub", "pow", "sin", "cos"]),
+                          st.integers(0, 4)), min_size=1, max_size=7),
+       st.floats(-1.5, 1.5), st.floats(-1.5, 1.5))
+def test_random_casadi_graphs_convert_exactly(ops, a, b):
+    q, v = ca.SX.sym("q"), ca.SX.sym("v")
+    expr = _random_expression(ops, [q, v])
+    conv = from_casadi(expr, [q, v])
+    vals = {"q": a, "v": b, "s_q": np.sin(a), "c_q": np.cos(a), "s_v": np.sin(b),
+            "c_v": np.cos(b)}
+    got = conv.polys[0].evaluate(np.array([[vals[n] for n in conv.vars]]))[0]
+    want = float(ca.Function("f", [q, v], [expr])(a, b))
+    assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
