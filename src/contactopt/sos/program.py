@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -23,12 +23,11 @@ from ..errors import DimensionError, ModelError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, PsdConstraint,
                       ScalarInequality, SosConstraint, SosKind)
 from .monomials import gram_pairs, monomial_basis, newton_basis, sign_symmetry_classes
-from .options import SolveStatus
+from .options import SolveOptions, SolveStatus
 from .polynomial import Poly, as_poly
 
-
-def _support(p: Poly) -> np.ndarray:
-    return p.exps
+if TYPE_CHECKING:
+    from .certificate import SosResult
 
 
 class SosProgram:
@@ -145,9 +144,9 @@ class SosProgram:
                 "of odd degree is never a sum of squares; check the signs and degrees of its "
                 "terms (for an S-procedure, raise the multiplier degrees)")
         if basis is None:
-            basis = newton_basis(_support(p))
+            basis = newton_basis(p.exps)
         basis = np.asarray(basis, dtype=np.int64).reshape(-1, p.nvars)
-        blocks = sign_symmetry_classes(_support(p), basis) if block_diagonalize \
+        blocks = sign_symmetry_classes(p.exps, basis) if block_diagonalize \
             else ([np.arange(basis.shape[0])] if basis.shape[0] else [])
         grams = tuple(self._new_gram(f"{name}.gram{b}", p.vars, basis[idx], kind)
                       for b, idx in enumerate(blocks))
@@ -230,12 +229,11 @@ class SosProgram:
         self.objective = expr
         self.sense_max = maximize
 
-    def solve(self, options=None):
+    def solve(self, options: SolveOptions | None = None) -> SosResult:
         """Transcribe to conic form, solve, and return an :class:`SosResult`."""
         from .backends import run_backend
         from .certificate import SosResult
         from .conic import transcribe
-        from .options import SolveOptions
 
         options = SolveOptions() if options is None else options
         t0 = time.perf_counter()
