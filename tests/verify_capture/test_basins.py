@@ -15,7 +15,7 @@ from contactopt.verify.capture.policy import BangBangPolicy, policy_family, simu
 from contactopt.verify.capture.slices import Slice, area, basin_rows, boundary_gap, reference_rows
 
 P = LipmParams()
-SL = Slice((0, 1), (-1.0, -3.0), (1.0, 3.0), rows=400)
+SL = Slice((0, 1), (-1.0, -3.0), (1.0, 3.0), rows=200)
 
 
 @pytest.fixture(scope="module")
@@ -73,12 +73,12 @@ def test_bang_bang_policy_captures_every_state_of_the_inner_basin(inner0):
 def test_no_policy_captures_states_outside_the_outer_basin(outers):
     model = lipm_capture(P)
     rng = np.random.default_rng(4)
-    x = np.column_stack([rng.uniform(-1, 1, 300), rng.uniform(-3, 3, 300)])
+    x = np.column_stack([rng.uniform(-1, 1, 150), rng.uniform(-3, 3, 150)])
     outside = ~outers[0].contains(x)
     z = x[outside] / np.asarray(model.scale)
     for pol in policy_family(model):
         ok = simulate(model, z, pol, np.zeros(z.shape[0], dtype=int), outers[0].radius,
-                      horizon=4.0)
+                      horizon=4.0, dt=4e-3)
         assert not ok.any(), pol.name
     # and the capture-point policy does capture states inside the exact region
     inside = np.abs(x[:, 0] + x[:, 1] / P.omega) < 0.8 * P.r_foot

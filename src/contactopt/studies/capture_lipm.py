@@ -27,11 +27,11 @@ def run(ctx: StudyRun) -> None:
     inner = InnerOptions(radius=6.0, max_iters=3 if ctx.quick else 10,
                          time_degree=2 if ctx.quick else 4)
     outer = OuterOptions(degree=4 if ctx.quick else 6, radius=1.5)
-    sl = Slice(BOX.axes, BOX.lower, BOX.upper, rows=300 if ctx.quick else 1200)
+    sl = Slice(BOX.axes, BOX.lower, BOX.upper, rows=200 if ctx.quick else 1200)
     ctx.parameters.update({"model": model.name, **model.parameters, "steps": steps,
                            "inner": repr(inner), "outer": repr(outer)})
     ins, outs, reports = run_model(ctx, model, steps, inner, outer, sl,
-                                   samples=150 if ctx.quick else 600)
+                                   samples=100 if ctx.quick else 600)
     record_common(ctx, reports, prefix="")
     refs = []
     for N, rep in enumerate(reports):

@@ -106,15 +106,18 @@ def validate(model: CaptureModel, ins: list, outs: list, sl: Slice, rng, samples
         b = rng.uniform(sl.lower[1], sl.upper[1], samples)
         x = sl.points(a, b, model.n)
         z = x / np.asarray(model.scale)[None, :]
-        inside = np.zeros(samples, dtype=bool)
-        for b in good_in:
-            inside |= b.contains(x)
-        if inside.any():
-            pol = BangBangPolicy(model, good_in)
-            phase = pol.first_phase(z[inside])
-            ok = simulate(model, z[inside], pol.as_sim(), phase, ib.radius, horizon, dt)
-            rep.capture_rate_inside_inner = float(ok.mean())
-            rep.inside_inner_samples = int(inside.sum())
+        if good_in:
+            # states inside the inner basin, drawn from its exact row intervals (so that
+            # thin basins get samples too)
+            xin = _sample_rows(basin_rows(good_in, sl), sl, model.n, rng, samples)
+            xin = xin[np.any([b.contains(xin) for b in good_in], axis=0)]
+            zin = xin / np.asarray(model.scale)[None, :]
+            if zin.shape[0]:
+                pol = BangBangPolicy(model, good_in)
+                ok = simulate(model, zin, pol.as_sim(), pol.first_phase(zin), ib.radius,
+                              horizon, dt)
+                rep.capture_rate_inside_inner = float(ok.mean())
+                rep.inside_inner_samples = int(zin.shape[0])
         outside = np.ones(samples, dtype=bool)
         for b in good_out:
             outside &= ~b.contains(x)
@@ -128,3 +131,20 @@ def validate(model: CaptureModel, ins: list, outs: list, sl: Slice, rng, samples
         rep.captured_outside_outer = int(captured.sum())
         reports.append(rep)
     return reports
+
+
+def _sample_rows(rows: list, sl: Slice, n: int, rng, count: int) -> np.ndarray:
+    """Uniform samples of the union of intervals per row (physical states on ``sl``)."""
+    lengths = np.array([sum(b - a for a, b in r) for r in rows])
+    if lengths.sum() <= 0:
+        return np.zeros((0, n))
+    values = sl.row_values()
+    pick = rng.choice(len(rows), size=count, p=lengths / lengths.sum())
+    a = np.empty(count)
+    for k, r in enumerate(pick):
+        iv = rows[r]
+        w = np.array([b - lo for lo, b in iv])
+        j = rng.choice(len(iv), p=w / w.sum())
+        a[k] = rng.uniform(iv[j][0], iv[j][1])
+    b = values[pick] + sl.row_height * rng.uniform(-0.5, 0.5, count)
+    return sl.points(a, b, n)
