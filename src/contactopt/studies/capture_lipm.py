@@ -25,7 +25,7 @@ def run(ctx: StudyRun) -> None:
     model = lipm_capture(p)
     steps = 1 if ctx.quick else 2
     inner = InnerOptions(radius=6.0, max_iters=3 if ctx.quick else 10,
-                         time_degree=2 if ctx.quick else 4)
+                         time_degree=2 if ctx.quick else 4, rel_tol=1e-2 if ctx.quick else 1e-3)
     outer = OuterOptions(degree=4 if ctx.quick else 6, radius=1.5)
     sl = Slice(BOX.axes, BOX.lower, BOX.upper, rows=200 if ctx.quick else 1200)
     ctx.parameters.update({"model": model.name, **model.parameters, "steps": steps,
