@@ -59,13 +59,14 @@ def _value(res, expr):
 
 
 def verify_global(form: PolynomialForm, V: Poly | int = 2,
-                  options: VerifyOptions | None = None) -> Verification:
+                  options: VerifyOptions | None = None, u=None) -> Verification:
     """Global verification (6.22): V(0) = 0, V ≥ εψ near the origin on A, dV ≤ 0 on A by
-    Theorem 6.9. ``V`` is a candidate to check (e.g. energy) or the degree to search."""
+    Theorem 6.9. ``V`` is a candidate to check (e.g. energy) or the degree to search;
+    ``u`` a polynomial feedback law (one Poly per input) for the closed loop (6.27)."""
     options = VerifyOptions() if options is None else options
     pieces = Pieces(V=V, positivity="ball", epsilon=options.epsilon,
                     ball_radius=options.ball_radius, degrees=options.degrees,
-                    boost=options.boost)
+                    boost=options.boost, u=None if u is None else tuple(u))
     built, res, check, build_s = _solve(form, pieces, options, "global (6.22)")
     Vn = res.value(built.V) if built.V.lin is not None else built.V
     return Verification("global (6.22)", form.name, Vn if res.success or
@@ -111,14 +112,16 @@ def _fixed_from_state(state: dict) -> dict:
 
 
 def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: np.ndarray,
-                  options: VerifyOptions | None = None, V0: Poly | None = None
+                  options: VerifyOptions | None = None, V0: Poly | None = None, u=None
                   ) -> Verification:
     """Regional verification (6.25): INITIALIZE (V with V ≤ 1 on A ∩ G_I0, G_O0 fixed; or
     the given ``V0``), then alternate step A (V, G_O fixed: multipliers and G_I) and step
     B (multipliers fixed: V, G_O and G_I), each minimizing Trace(G_I). The final
-    certificate is the last step A, checked independently."""
+    certificate is the last step A, checked independently. ``u``: a fixed polynomial
+    feedback law, verifying the closed loop (6.27)."""
     options = VerifyOptions() if options is None else options
-    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost)
+    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
+                  u=None if u is None else tuple(u))
     history = []
     if V0 is None:
         built, res, check, _ = _solve(form, Pieces(V=degree, G_O=G_O0, G_I=G_I0, **common),
