@@ -12,12 +12,14 @@ design through contact without enumerating hybrid modes (thesis chapter 6).
 """
 from .certify import CertificateCheck, ConditionCheck, certify
 from .conditions import Claim, contact_claim, flow_claim, impose, lyapunov_claims
+from .control import design_controller, feedback
 from .polyform import FormOptions, PolynomialForm, polynomial_form
 from .programs import (VerifyOptions, verify_global, verify_region, verify_region_bisection,
                        verify_safety)
 from .result import Verification
 
 __all__ = ["CertificateCheck", "Claim", "ConditionCheck", "FormOptions", "PolynomialForm",
-           "Verification", "VerifyOptions", "certify", "contact_claim", "flow_claim",
+           "Verification", "VerifyOptions", "certify", "contact_claim", "design_controller",
+           "feedback", "flow_claim",
            "impose", "lyapunov_claims", "polynomial_form", "verify_global", "verify_region",
            "verify_region_bisection", "verify_safety"]

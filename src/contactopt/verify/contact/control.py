@@ -1,0 +1,118 @@
+"""Control design through contact (6.3.4): a polynomial feedback law u(q, v) found with
+the Lyapunov function by the alternation of Algorithm 6.1.
+
+- INITIALIZE: u, G_O, G_I fixed; V from (6.25) with "V ≤ 1 on A ∩ G_I" (line 12).
+- ITERATIONA: V fixed (and the S-procedure multipliers of G_O); search u and G_O with the
+  closed-loop condition (6.27) — linear, since V is fixed — then, with u, V and G_O fixed,
+  the multipliers for Ω_1 and G_I (the step A of :func:`~.programs.verify_region`).
+- ITERATIONB: u, G_O and the multipliers fixed; search V, G_O and G_I, min Trace(G_I).
+
+Decision recorded here: the scale factor γ of the thesis's ITERATIONA (V ← γV,
+maximize γ) is left out — with V fixed the search over u is already linear, and the
+scale of V is re-chosen by ITERATIONB. The loop stops when Trace(G_I) improves by less
+than ``rel_tol`` (line 9 of Algorithm 6.1) or a step fails its check; the returned
+certificate is the last program that passed the independent check.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ...sos import Poly
+from .builder import DECISION, Pieces, program_size
+from .polyform import PolynomialForm
+from .programs import VerifyOptions, _fixed_from_state, _multiplier_state, _solve
+from .result import Verification
+
+
+def _ok(res, check) -> bool:
+    return res.status.value in ("solved", "inaccurate") and check.verified
+
+
+def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
+                      G_I0: np.ndarray, G_O0: np.ndarray,
+                      options: VerifyOptions | None = None) -> Verification:
+    """Algorithm 6.1 from the feedback law ``u0`` (one Poly per input) and G_I0, G_O0."""
+    options = VerifyOptions() if options is None else options
+    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost)
+    history = []
+
+    def record(step, res, check, t0):
+        history.append({"step": step, "status": res.status.value, "verified": check.verified,
+                        "time_s": time.perf_counter() - t0})
+
+    t0 = time.perf_counter()
+    built, res, check, _ = _solve(form, Pieces(V=degree_V, G_O=G_O0, G_I=G_I0, u=tuple(u0),
+                                               **common), options, "INITIALIZE (6.1)")
+    record("initialize", res, check, t0)
+    if not _ok(res, check):
+        return Verification("control design (Algorithm 6.1)", form.name, None, check,
+                            u=tuple(u0), history=tuple(history),
+                            message="INITIALIZE failed: " + check.summary())
+    V, u, G_O, G_I = res.value(built.V), tuple(u0), np.asarray(G_O0, float), None
+    best = None
+    cost = math.inf
+    for it in range(options.max_iters):
+        # ITERATIONA (1): the multipliers of G_O with V, u fixed, then u and G_O
+        t0 = time.perf_counter()
+        bA, rA, cA, _ = _solve(form, Pieces(V=V, G_O=G_O, G_I=DECISION, u=u, **common),
+                               options, "ITERATIONA multipliers")
+        record(f"A{it}.multipliers", rA, cA, t0)
+        if not _ok(rA, cA):
+            break
+        best = (bA, rA, cA, V, u, G_O)
+        G_I = rA.gram(bA.G_I)
+        new_cost = float(np.trace(G_I))
+        if new_cost > cost * (1 - options.rel_tol):
+            break
+        cost = new_cost
+        fixed = _fixed_from_state(_multiplier_state(bA, rA))
+        t0 = time.perf_counter()
+        bu, ru, cu, _ = _solve(form, Pieces(V=V, G_O=DECISION, G_I=G_I * (1 + 1e-3),
+                                            u=degree_u, fixed=fixed, **common), options,
+                               "ITERATIONA u, G_O")
+        record(f"A{it}.controller", ru, cu, t0)
+        if _ok(ru, cu):
+            u = tuple(ru.value(p) for p in bu.u)
+            G_O = ru.gram(bu.G_O)
+            bA, rA, cA, _ = _solve(form, Pieces(V=V, G_O=G_O, G_I=DECISION, u=u, **common),
+                                   options, "ITERATIONA multipliers")
+            if not _ok(rA, cA):
+                break
+            best = (bA, rA, cA, V, u, G_O)
+            fixed = _fixed_from_state(_multiplier_state(bA, rA))
+        # ITERATIONB: V, G_O, G_I with u and the multipliers fixed
+        t0 = time.perf_counter()
+        bB, rB, cB, _ = _solve(form, Pieces(V=degree_V, G_O=DECISION, G_I=DECISION, u=u,
+                                            fixed=fixed, **common), options, "ITERATIONB")
+        record(f"B{it}", rB, cB, t0)
+        if not _ok(rB, cB):
+            break
+        V = rB.value(bB.V) * (1.0 + options.final_margin)
+        G_O = rB.gram(bB.G_O)
+    if best is None:
+        return Verification("control design (Algorithm 6.1)", form.name, None, check,
+                            u=u, history=tuple(history), message="no step passed the check")
+    bA, rA, cA, V, u, G_O = best
+    return Verification("control design (Algorithm 6.1)", form.name, V, cA,
+                        G_I=rA.gram(bA.G_I), G_O=np.asarray(G_O), u=tuple(u),
+                        size=program_size(bA.prog), solve_time_s=rA.solve_time_s,
+                        history=tuple(history),
+                        message=f"{sum(1 for h in history if h['step'].startswith('B'))} "
+                                "iterations")
+
+
+def feedback(form: PolynomialForm, u: tuple[Poly, ...]):
+    """The law as a controller for :mod:`contactopt.sim`: ``(t, q, v) -> u``."""
+    polys = [p.with_vars(tuple(dict.fromkeys(form.vars + p.vars))) for p in u]
+
+    def controller(t, q, v):
+        x = form.values(q, v)
+        return np.array([p.with_vars(form.vars).evaluate(x)[0] for p in polys])
+
+    return controller
+
+
+__all__ = ["design_controller", "feedback"]
