@@ -6,7 +6,10 @@ trigonometric form of this model (H⁻¹ cleared by det H, the hip spring's raw 
 arcsin series) gives conditions of degree 6 already for V of the degree of energy, whose
 SDP (17 600 variables, Gram blocks of 116) Clarabel could not solve in minutes on this
 machine; the study therefore uses the cubic Taylor form of 6.2.5 (as the thesis does for
-the balancing robot), in which 2(1 − c_i) becomes θ_i². Unsafe sets: the nose reaches
+the balancing robot), in which 2(1 − c_i) becomes θ_i². Status: with the Taylor form the
+programs are infeasible — truncation leaves terms such as θ2³ θ̇1 in dV/dt that the
+damping (on θ2 only) cannot dominate — so this study reports ``success: false``; an
+exact-form (or consistently truncated Lagrangian) run is the open item. Unsafe sets: the nose reaches
 the wall; the pull-off force on the spines exceeds its limit (the contact-free pin force
 M c̈_x, Taylor-expanded). G_O = ℝ²ⁿ and G_I(ρ) = {θ1² + θ2² + 0.1‖v‖² < ρ}, ρ maximized
 by bisection, for V of the degree of energy and for quartic V. The upper
@@ -124,8 +127,9 @@ def run(ctx: StudyRun) -> None:
         ctx.metric(f"{name}_rho", res.rho)
         ctx.metric(f"{name}_solve_time_s", res.solve_time_s)
         ctx.check(f"{name}_certificate", res.verified, res.summary())
-        ctx.check(f"{name}_rho_below_upper_bound", not res.rho > upper * (1 + 1e-6),
-                  f"ρ = {res.rho:.4g} ≤ upper bound {upper:.4g}")
+        ctx.check(f"{name}_rho_below_upper_bound",
+                  math.isfinite(res.rho) and res.rho <= upper * (1 + 1e-6),
+                  f"ρ = {res.rho:.4g} ≤ upper bound {upper:.4g} (nan: nothing verified)")
     best = results.get("quartic") or results["quadratic"]
     ctx.metric("rho", best.rho)
     if best.verified:
