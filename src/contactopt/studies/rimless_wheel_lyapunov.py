@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from ..model import ContactSystem, FlatTerrain, KinematicTree, PointContact
 from ..robots import RimlessWheelParams, spoke_tip
+from ..sos import SolveOptions
 from ..verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_region
 from ..verify.contact.builder import quadratic
 from ..verify.contact.validation import in_region, validate_by_simulation
@@ -141,7 +143,9 @@ def run(ctx: StudyRun) -> None:
                          "10 GB and minutes per step with Clarabel on this machine")
     for name, degree in stages:
         t0 = time.perf_counter()
-        res = verify_region(form, degree=degree, G_I0=G_I0, G_O0=G_O0, options=options)
+        opts = options if degree == 2 else replace(
+            options, max_iters=2, solve=SolveOptions(raise_on_failure=False, time_limit_s=1800))
+        res = verify_region(form, degree=degree, G_I0=G_I0, G_O0=G_O0, options=opts)
         times[name] = time.perf_counter() - t0
         results[name] = res
         res.save(ctx.out / f"certificate_{name}")
