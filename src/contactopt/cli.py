@@ -52,7 +52,7 @@ def _cmd_run(args) -> int:
         return 2
     out = Path(args.resume or args.out or f"runs/{study.name}")
     run = StudyRun(study=study.name, out=out, quick=args.quick, seed=args.seed,
-                   resume=args.resume is not None)
+                   resume=args.resume is not None, robot=args.robot)
     try:
         study.run(run)
     except KeyboardInterrupt:
@@ -110,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default runs/STUDY)")
     run.add_argument("--quick", action="store_true", help="small version for CI")
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--robot", help="the robot, for studies that take several")
     run.add_argument("--resume", metavar="DIR",
                      help="continue in DIR from the checkpoints an earlier run left there")
     run.set_defaults(func=_cmd_run)

@@ -55,6 +55,7 @@ class StudyRun:
     quick: bool = False
     seed: int = 0
     resume: bool = False  # continue alternations from the checkpoints in ``out``
+    robot: str | None = None  # a study's robot other than its default (``--robot``)
     metrics: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
     check_details: dict = field(default_factory=dict)

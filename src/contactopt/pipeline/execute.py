@@ -1,0 +1,115 @@
+"""Stages 3 and 4: the refined half gait chained into a walk, stabilized by the
+constrained/jump LQR (5.12)–(5.18) and the QP controller (5.19), executed in the
+time-stepping simulator (3.7)–(3.13)."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control import Nominal, QPController, design_lqr, run_closed_loop, state_weight
+from .gait import GaitSpec
+
+
+@dataclass(frozen=True)
+class ExecuteSettings:
+    steps: int = 4
+    sample_dt: float = 0.005
+    h: float = 5e-4
+    control_rate: float = 2000.0
+    q_weight: float = 100.0
+    v_weight: float = 1.0
+    r_weight: float = 0.01
+
+
+def _half_gait_samples(gait, dt: float):
+    """(t, q, v, u, feet) of one half gait: each mode sampled on its own spline, its last
+    knot kept exactly (a transition follows at the same time)."""
+    t_all, q_all, v_all, u_all, feet = [], [], [], [], []
+    for p in gait.pieces:
+        ks = list(p.knots)
+        t0, t1 = gait.t[ks[0]], gait.t[ks[-1]]
+        ts = np.arange(t0, t1 - 1e-9, dt)
+        Q, V, U = gait.interpolate(ts) if ts.size else (np.zeros((0, gait.q.shape[1])),) * 3
+        t_all += [ts, [t1]]
+        q_all += [Q, gait.q[[ks[-1]]]]
+        v_all += [V, gait.v[[ks[-1]]]]
+        u_all += [U, gait.u[[ks[-1]]]]
+        feet += [tuple(p.active)] * (ts.size + 1)
+    return (np.concatenate(t_all), np.vstack(q_all), np.vstack(v_all), np.vstack(u_all), feet)
+
+
+def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float) -> Nominal:
+    """``steps`` half gaits, mirrored on odd ones and moved forward by the stride."""
+    t, Q, V, U, feet = _half_gait_samples(gait, dt)
+    t = t - t[0]
+    period = float(t[-1])
+    fwd = system.q_names.index(spec.forward)
+    stride = float(gait.q[-1, fwd] - gait.q[0, fwd])
+    Q = Q.copy()
+    Q[:, fwd] -= gait.q[0, fwd]          # translation invariance: start the walk at x = 0
+    M, Mu = spec.mirror_matrix(), spec.input_mirror_matrix()
+    parts = {"t": [], "q": [], "v": [], "u": [], "feet": []}
+    for i in range(steps):
+        keep = slice(None) if i == steps - 1 else slice(0, len(t) - 1)  # end = next start
+        Mi, Mui = (M, Mu) if i % 2 else (np.eye(len(M)), np.eye(len(Mu)))
+        q = Q @ Mi.T
+        q[:, fwd] += i * stride
+        parts["t"].append(t[keep] + i * period)
+        parts["q"].append(q[keep])
+        parts["v"].append((V @ Mi.T)[keep])
+        parts["u"].append((U @ Mui.T)[keep])
+        fs = [tuple(sorted(spec.mirror_foot(f) for f in s)) if i % 2 else s for s in feet]
+        parts["feet"] += fs[keep]
+    return Nominal.build(np.concatenate(parts["t"]), np.vstack(parts["q"]),
+                         np.vstack(parts["v"]), np.vstack(parts["u"]), parts["feet"],
+                         system=system.name)
+
+
+@dataclass(frozen=True)
+class Execution:
+    nominal: Nominal
+    lqr: object
+    closed_loop: object
+    design_time_s: float
+    run_time_s: float
+
+
+def execute_walk(system, spec: GaitSpec, gait, settings: ExecuteSettings = ExecuteSettings()):
+    """Chain, design the LQR along the chain, run the QP controller in the simulator."""
+    nominal = chain_half_gaits(system, spec, gait, settings.steps, settings.sample_dt)
+    start = time.perf_counter()
+    lqr = design_lqr(system, nominal, state_weight(system, settings.q_weight,
+                                                   settings.v_weight), settings.r_weight)
+    design = time.perf_counter() - start
+    start = time.perf_counter()
+    res = run_closed_loop(system, QPController(system, lqr), nominal,
+                          control_rate=settings.control_rate, h=settings.h)
+    return Execution(nominal, lqr, res, design, time.perf_counter() - start)
+
+
+def touchdowns_completed(system, spec: GaitSpec, execution: Execution,
+                         tol: float = 5e-3) -> int:
+    """Planned touchdowns that happened: shortly after each planned mode change where a
+    foot lands, that foot is on the ground and the torso is up."""
+    res, nominal = execution.closed_loop, execution.nominal
+    h = res.sim.options["h"]
+    z = system.q_names.index(spec.height)
+    index = {c.name: c.index for c in system.contacts}
+    done = 0
+    for ti in nominal.transition_times():
+        k = min(int(round((ti - res.t[0]) / h)) + 20, len(res.t) - 1)
+        landing = nominal.active_at(ti + 1e-9).contact_names() - \
+            nominal.active_at(ti - 1e-9).contact_names()
+        phi = system.phi(res.sim.q[k])
+        if landing and all(phi[index[f]] < tol for f in landing) and \
+                res.sim.q[k, z] > 0.5 * nominal.q[0, z]:
+            done += 1
+    return done
+
+
+def planned_touchdowns(nominal: Nominal) -> int:
+    return sum(1 for ti in nominal.transition_times()
+               if nominal.active_at(ti + 1e-9).contact_names()
+               - nominal.active_at(ti - 1e-9).contact_names())

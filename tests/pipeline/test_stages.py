@@ -1,0 +1,53 @@
+"""The pipeline's own pieces: mode cleaning and the shared integration-error measure."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from contactopt.pipeline.accuracy import IntervalMode, interval_errors
+from contactopt.pipeline.gait import gait_spec
+from contactopt.pipeline.modes import clean_modes
+from contactopt.robots import build_model
+
+
+def test_clean_modes_merges_runs_and_blips():
+    L, R, LR = ("left_foot",), ("right_foot",), ("left_foot", "right_foot")
+    seq = [R, R, LR, R, LR, LR, LR, L, L, (), L]
+    segs = clean_modes(seq, np.full(len(seq), 0.1), min_steps=2)
+    assert [s.feet for s in segs] == [R, LR, L]
+    # the one-step LR at step 2 joins the R before it, then the R at step 3 continues it
+    assert [(s.start, s.stop) for s in segs] == [(0, 4), (4, 7), (7, 11)]
+    assert segs[1].duration == pytest.approx(0.3)
+    # a one-step first run is merged forward
+    assert [s.feet for s in clean_modes([L, R, R, R], np.ones(4))] == [R]
+
+
+def test_mirror_map_of_the_biped():
+    system = build_model("five-link-biped")
+    spec = gait_spec(system)
+    M = spec.mirror_matrix()
+    names = system.q_names
+    q = np.arange(system.nq, dtype=float)
+    mirrored = M @ q
+    assert mirrored[names.index("left_hip")] == q[names.index("right_hip")]
+    assert mirrored[names.index("torso_x")] == q[names.index("torso_x")]
+    np.testing.assert_array_equal(M @ M, np.eye(system.nq))
+    assert spec.feet == ("left_foot", "right_foot")
+
+
+def test_interval_error_is_zero_on_a_true_motion_and_sees_a_perturbation():
+    system = build_model("acrobot")
+    t = np.linspace(0.0, 1.0, 11)
+    x0 = np.r_[0.5, -0.3, 0.0, 1.0]
+    u = np.array([0.7])
+
+    def f(_t, x):
+        return np.r_[x[2:], system.forward_dynamics(x[:2], x[2:], u)]
+
+    sol = solve_ivp(f, (0, 1), x0, t_eval=t, method="DOP853", rtol=1e-12, atol=1e-12)
+    q, v = sol.y[:2].T.copy(), sol.y[2:].T.copy()
+    modes = [IntervalMode()] * 10
+    errors = interval_errors(system, t, q, v, lambda k, tt: u, modes)
+    assert np.nanmax(errors) < 1e-8
+    q[6, 0] += 1e-3
+    errors = interval_errors(system, t, q, v, lambda k, tt: u, modes)
+    assert errors[5] == pytest.approx(1e-3, rel=1e-4) and errors[6] > 1e-4

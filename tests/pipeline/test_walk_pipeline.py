@@ -1,0 +1,21 @@
+"""The main job end to end (--quick: two steps executed): every stage's independent check
+passes and the numbers that matter hold."""
+import json
+
+from contactopt.cli import main
+
+
+def test_walk_pipeline_quick(tmp_path):
+    out = tmp_path / "walk"
+    code = main(["run", "walk-pipeline", "--quick", "--out", str(out)])
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert code == 0, metrics["checks"]
+    assert metrics["success"] is True
+    assert metrics["modes_discovered"] >= 2
+    assert metrics["integration_error_ratio"] >= 10.0
+    assert metrics["steps_completed"] == metrics["touchdowns_planned"] >= 2
+    plan, executed = metrics["dircon_cost_of_transport"], metrics["executed_cost_of_transport"]
+    assert abs(executed / plan - 1.0) <= 0.05
+    assert (out / "executed_walk.gif").stat().st_size > 10_000
+    for name in ("discovered", "refined", "executed"):
+        assert (out / f"{name}.json").exists()
