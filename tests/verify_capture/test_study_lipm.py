@@ -1,6 +1,8 @@
 """The capture-lipm study end to end through the CLI (--quick)."""
 import json
 
+import pytest
+
 from contactopt.cli import main
 
 
@@ -19,3 +21,20 @@ def test_capture_lipm_quick_runs_and_passes_its_checks(tmp_path):
     for name in ("inner0", "outer0", "inner1", "outer1"):
         assert (tmp_path / f"{name}.cert.json").exists()
     assert (tmp_path / "lipm_basins.png").exists()
+
+
+@pytest.mark.slow
+def test_capture_lipm_full_outer_within_2pct_and_sound(tmp_path):
+    """The full study (about 8 minutes on 2 shared cores). Its overall ``success`` is false
+    while the N ≥ 1 inner basins miss the 2 % target (docs/capture.md); everything else
+    must hold."""
+    main(["run", "capture-lipm", "--out", str(tmp_path)])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    failed = {k for k, ok in metrics["checks"].items() if not ok}
+    assert failed <= {"inner_within_2pct_1", "inner_within_2pct_2"}, failed
+    for N in (0, 1, 2):
+        exact = metrics[f"exact_area_{N}"]
+        assert abs(metrics[f"outer_area_{N}"] - exact) <= 0.02 * exact
+    assert abs(metrics["inner_area_0"] - metrics["exact_area_0"]) <= 0.02 * metrics["exact_area_0"]
+    assert metrics["policy_capture_rate_inside_inner"] == 1.0
+    assert metrics["captured_outside_outer"] == 0
