@@ -1,8 +1,6 @@
 """The chapter-6 studies in their --quick form pass their own checks."""
 import json
 
-import pytest
-
 from contactopt.cli import main
 
 
@@ -18,7 +16,6 @@ def test_bean_bag_quick(tmp_path):
     assert m["energy_certified"] and m["quartic_certified"]
 
 
-@pytest.mark.slow
 def test_rimless_wheel_quick(tmp_path):
     code, m = _run("rimless-wheel-lyapunov", tmp_path)
     assert m["checks"]["quadratic_certificate"]
@@ -27,7 +24,6 @@ def test_rimless_wheel_quick(tmp_path):
     assert code == 0 and m["success"]
 
 
-@pytest.mark.slow
 def test_contact_scaling_quick(tmp_path):
     code, m = _run("contact-scaling", tmp_path)
     assert code == 0 and m["success"]
