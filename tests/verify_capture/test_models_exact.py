@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from contactopt.errors import DimensionError, ModelError
-from contactopt.robots.capture_models import (HeightInertiaParams, LipmParams, height_inertia_capture,
-                                              impact_capture, lipm_capture,
-                                              variable_height_capture)
+from contactopt.robots.capture_models import (HeightInertiaParams, LipmParams,
+                                              height_inertia_capture, impact_capture,
+                                              lipm_capture, variable_height_capture)
 from contactopt.sos import variables
 from contactopt.verify.capture import CaptureModel
 from contactopt.verify.capture.exact import capture_distances, exact_area, exact_row
@@ -39,7 +39,7 @@ def test_lipm_dynamics_is_7_9():
 
 def test_variable_height_uses_taylor_expansion_of_inverse_height():
     model = variable_height_capture()
-    x = np.array([[0.1, 0.2, 0.0, 0.0]])    # dz normalized? no: physical dz = 0.2 m
+    x = np.array([[0.1, 0.2, 0.0, 0.0]])    # physical states: dz = 0.2 m
     xdd = model.dynamics(x, np.zeros((1, 2)))[0, 2]
     inv = 1 - 0.2 + 0.04                     # 1/z ≈ 1/z̄ − dz/z̄² + dz²/z̄³, z̄ = 1
     assert xdd == pytest.approx(9.81 * inv * 0.1)

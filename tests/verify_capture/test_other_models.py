@@ -1,5 +1,4 @@
 """The variable-height and impact models through (O1)/(O2); the limits said in words."""
-import numpy as np
 import pytest
 
 from contactopt.errors import ModelError

@@ -1,5 +1,6 @@
 """capture-height-inertia: 0- and 1-step inner and outer basins of the variable-height and
-rotational-inertia model (thesis 7.4.4, Figure 7-8) on the (x, ẋ) slice with every other state at rest.
+rotational-inertia model (thesis 7.4.4, Figure 7-8) on the (x, ẋ) slice with every other
+state at rest.
 
 Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |ẋ| ≤ 3),
 ``solve_time_s_N``, ``degrees_N``, and ``policy_capture_rate_inside_inner``,
@@ -20,5 +21,6 @@ def run(ctx: StudyRun) -> None:
 
 
 STUDY = Study(
-    name="capture-height-inertia", description="capture basins: variable height and rotational inertia (7.4.4)",
+    name="capture-height-inertia",
+    description="capture basins: variable height and rotational inertia (7.4.4)",
     run=run)

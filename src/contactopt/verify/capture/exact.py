@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 
-
 def capture_distances(params, steps: int) -> list[float]:
     """[d_0, …, d_steps] for LIPM parameters ``params``."""
     w = math.sqrt(params.gravity / params.height)

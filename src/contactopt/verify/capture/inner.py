@@ -92,10 +92,6 @@ class _Setup:
         return list(itertools.product((-1.0, 1.0), repeat=self.model.m))
 
 
-def _mult_basis(n: int, degree: int) -> np.ndarray:
-    return monomial_basis(n, degree)
-
-
 # ---- the program (A), (B) and the certificate share one builder -------------------------
 def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | None = None,
              name: str) -> tuple[SosProgram, dict]:
@@ -142,8 +138,8 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
     if "V" in free:
         if not st.timed:
             eps = o.psd_margin
-            prog.add_sos(V - eps * sum(Poly.monomial(vars, e) for e in 2 * np.eye(len(xs), dtype=int)),
-                         name="V_positive")
+            squares = sum(Poly.monomial(vars, e) for e in 2 * np.eye(len(xs), dtype=int))
+            prog.add_sos(V - eps * squares, name="V_positive")
         elif o.nonnegative_start:
             prog.add_sos(V.subs({TIME_VAR: 0.0}).with_vars(xs), name="V_start_nonnegative")
         if bound is not None:

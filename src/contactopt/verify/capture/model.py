@@ -82,7 +82,8 @@ class CaptureModel:
         for k, r in enumerate(self.reset):
             if r.degree_in(STEP_VAR) > 1:
                 raise ModelError(f"{self.name}: reset entry {k} is not affine in the step "
-                                 f"location s (degree {r.degree_in(STEP_VAR)}); 7.1.1 needs it affine")
+                                 f"location s (degree {r.degree_in(STEP_VAR)}); 7.1.1 needs it "
+                                 "affine")
             if self.impulse is None and r.degree_in(IMPULSE_VAR) > 0:
                 raise ModelError(f"{self.name}: reset entry {k} uses the impulse {IMPULSE_VAR!r} "
                                  "but no implicit impulse constraint h was given")

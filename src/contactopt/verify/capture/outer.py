@@ -40,7 +40,7 @@ from ...sos import CheckOptions, SolveOptions, SosProgram
 from ...sos.options import _FromDict
 from .basin import Basin
 from .model import IMPULSE_VAR, STEP_VAR, TIME_VAR, CaptureModel
-from .terms import ball, lie, reset_composition, safe_set, time_interval
+from .terms import ball, lie, reset_composition, safe_set, time_interval, tv_basis
 
 
 @dataclass(frozen=True)
@@ -103,8 +103,6 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     t0 = time.perf_counter()
     prog = SosProgram(f"{m.name}.outer{previous.steps + 1}")
     td = d if options.time_degree is None else options.time_degree
-    from .terms import tv_basis
-
     V = prog.new_free_poly(tx, d, basis=_total_capped(tv_basis(len(xs), d, td), d), name="V")
     W = prog.new_free_poly(xs, d, name="W")
     X = _domain(m, tx, options.radius) + [time_interval(m.period, tx)]
