@@ -11,7 +11,7 @@ from pathlib import Path
 
 
 def _cmd_list(args) -> int:
-    from .robots import all_models, capture_models
+    from .robots import all_capture_models, all_models
     from .studies import all_studies
 
     print("studies:")
@@ -21,7 +21,7 @@ def _cmd_list(args) -> int:
     for name, entry in all_models().items():
         print(f"  {name:28s} {entry.description}")
     print("capture models (chapter 7, polynomial):")
-    for name, entry in capture_models().items():
+    for name, entry in all_capture_models().items():
         print(f"  {name:28s} {entry.description}")
     return 0
 

@@ -44,15 +44,13 @@ def test_normal_rows_are_gradients_of_phi(name):
 
 
 def _tangent_rate_fd(system, c, q, v):
-    """d/dt of Tᵀ p for a point contact (terrain normal and tangent constant)."""
+    """d/dt of Tᵀ p for a point contact on a terrain with constant normal and tangents."""
+    import casadi as ca
+
     contact = c.constraint
     body = [b.name for b in system.tree.bodies].index(contact.body)
-    from contactopt.model.terrain import _tangents
-    n = {"FlatTerrain": np.array([0, 0, 1.0])}.get(type(contact.terrain).__name__)
-    if n is None:
-        a = contact.terrain.angle
-        n = np.array([np.sin(a), 0, np.cos(a)])
-    T = _tangents(n, system.planar)
+    _phi, _n, T = contact.terrain.distance(ca.SX.zeros(3), system.planar)
+    T = np.asarray(T, float)
 
     def point(qq):
         p, R = system.body_poses(qq)

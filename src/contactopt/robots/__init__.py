@@ -52,7 +52,7 @@ _CAPTURE_MODELS = {
 }
 
 
-def capture_models() -> dict[str, ModelEntry]:
+def all_capture_models() -> dict[str, ModelEntry]:
     """The chapter-7 capture models (imported lazily: they build on contactopt.sos)."""
     from . import capture_models as cm
 
@@ -71,7 +71,7 @@ def build_model(name: str, **options):
     return _MODELS[name].factory(**options)
 
 
-__all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "capture_models",
+__all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "all_capture_models",
            "perching_glider", "BlockParams", "CartPoleParams",
            "FingerParams", "FiveLinkParams", "FlamingoParams", "FourBarParams", "ModelEntry",
            "PendulumParams", "PointMassParams", "RimlessWheelParams", "acrobot", "all_models",
