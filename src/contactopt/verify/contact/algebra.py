@@ -71,9 +71,17 @@ def adjugate(M: np.ndarray, pairs) -> tuple[Poly, np.ndarray]:
 
 
 def clean(p: Poly, tol: float = 1e-11) -> Poly:
-    """Drop numeric coefficients below ``tol`` times the largest (round-off of the form)."""
-    if p.nterms == 0 or p.lin is not None:
+    """Drop coefficients below ``tol`` times the largest (round-off of the form, which
+    would otherwise leave e.g. a 1e-16 linear term that no certificate can dominate).
+    Decision-variable coefficients are cleaned entry by entry the same way."""
+    if p.nterms == 0:
         return p
-    big = float(np.abs(p.const).max())
-    rows = np.flatnonzero(np.abs(p.const) > tol * max(big, 1.0))
-    return Poly(p.vars, p.exps[rows], p.const[rows])
+    const = np.where(np.abs(p.const) > tol * max(float(np.abs(p.const).max()), 1.0),
+                     p.const, 0.0)
+    lin = p.lin
+    if lin is not None:
+        lin = lin.tocsr(copy=True)
+        if lin.nnz:
+            lin.data[np.abs(lin.data) <= tol * float(np.abs(lin.data).max())] = 0.0
+            lin.eliminate_zeros()
+    return Poly(p.vars, p.exps, const, lin)

@@ -25,6 +25,7 @@ import numpy as np
 from ...errors import ModelError
 from ...sos import Poly, SosProgram
 from ...sos.polynomial import variable
+from .algebra import clean
 from .polyform import PolynomialForm
 
 
@@ -136,7 +137,7 @@ def impose(prog: SosProgram, claim: Claim, *, name: str,
     multiplier degree for every set or a mapping label → degree (default: balanced to the
     even degree at or above the target's, raised by ``boost``: give it only when an
     even-degree set such as G_O or a ball can carry the top degree)."""
-    target = claim.target
+    target = clean(claim.target, 1e-12)
     for sigma, g in fixed:
         target = target - sigma * g
     labels = [label for label, _ in claim.ineqs]
@@ -146,8 +147,9 @@ def impose(prog: SosProgram, claim: Claim, *, name: str,
         raise ModelError(f"{claim.name}: multiplier degrees given for unknown sets "
                          f"{unknown}; its sets are {labels}")
     top = target.degree + (target.degree % 2)
-    for _, g in claim.ineqs:          # every set gets at least a constant multiplier
-        top = max(top, g.degree + g.degree % 2)
+    for _, g in claim.ineqs:          # an even-degree set gets at least a constant
+        if g.degree % 2 == 0:         # multiplier; an odd one above the top is left out
+            top = max(top, g.degree)
     if boost:
         own = claim.target.degree + (claim.target.degree % 2)
         top = max(top, own + 2 * ((boost + 1) // 2))

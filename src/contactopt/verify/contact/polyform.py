@@ -41,7 +41,9 @@ class FormOptions:
     raw angles in trig mode (None refuses them); max_degree: refuse quantities of higher
     degree (trig mode); drop: position coordinates to leave out (dynamics invariant in
     them); contacts: names of the contacts to keep (default all); q0: the equilibrium
-    (default the model's nominal configuration)."""
+    (default the model's nominal configuration); inertia (Taylor mode): "taylor" expands
+    H⁻¹(−C) as it is, "constant" uses H(q0), the potential's Taylor polynomial and exact
+    dampers — a truncated Lagrangian whose energy balance is exact."""
 
     mode: str = "trig"
     degree: int = 3
@@ -50,8 +52,12 @@ class FormOptions:
     drop: tuple = ()
     contacts: tuple | None = None
     q0: tuple | None = None
+    inertia: str = "taylor"
 
     def __post_init__(self):
+        if self.inertia not in ("taylor", "constant"):
+            raise ModelError(f"FormOptions.inertia must be 'taylor' or 'constant', got "
+                             f"{self.inertia!r}")
         if self.mode not in ("trig", "taylor"):
             raise ModelError(f"FormOptions.mode must be 'trig' or 'taylor', got {self.mode!r}")
         if self.degree < 1:
@@ -388,6 +394,19 @@ class _TaylorBuilder:
         x0 = np.concatenate([self.q0[kept], np.zeros(n)])
         sub = ca.vertcat(*[ex.q[k] if k in kept else self.q0[k] for k in range(n)])
         Minv = ca.inv(ex.H)
+        C = ex.C
+        energy_expr = ex.energy
+        if o.inertia == "constant":
+            # a consistently truncated Lagrangian: H(q0), the potential's Taylor
+            # polynomial, exact dampers; energy is then conserved up to damping exactly
+            H0 = ca.substitute(ex.H, ex.q, ca.DM(self.q0))
+            Minv = ca.inv(H0)
+            zero_v = ca.DM.zeros(n)
+            damping = ca.substitute(ca.substitute(ca.jacobian(ex.C, ex.v), ex.v, zero_v),
+                                    ex.q, ca.DM(self.q0))
+            C = ca.substitute(ex.C, ex.v, zero_v) + ca.mtimes(damping, ex.v)
+            energy_expr = 0.5 * ca.mtimes([ex.v.T, H0, ex.v]) + self.system.sym.potential_energy(
+                ex.q)
 
         def tay(what, expr, degree):
             expr = ca.substitute(ca.vec(expr), ex.q, sub)
@@ -400,7 +419,7 @@ class _TaylorBuilder:
                                         ex.q, ex.v, k):
                     raise ModelError(f"model {s.name!r} depends on {s.q_names[k]!r}, which "
                                      "FormOptions.drop leaves out")
-        drift = tuple(tay("the drift H⁻¹(−C)", ca.mtimes(Minv, -ex.C), d))
+        drift = tuple(tay("the drift H⁻¹(−C)", ca.mtimes(Minv, -C), d))
         act_flat = tay("the input map H⁻¹B", ca.mtimes(Minv, ca.DM(s.B)), d - 1) \
             if s.nu else []
         act = tuple(tuple(act_flat[i + n * a] for a in range(s.nu)) for i in range(n))
@@ -419,7 +438,7 @@ class _TaylorBuilder:
             jnv.append(tay(f"J_N v of {cname!r}", ca.mtimes(ex.Jn[i, :], ex.v), d)[0])
             jtv.append(tuple(tay(f"J_T v of {cname!r}", ca.mtimes(ex.Jt[r, :], ex.v), d)[0]
                              for r in trows))
-        energy = tay("the energy", ex.energy, max(2, d + 1))[0]
+        energy = tay("the energy", energy_expr, max(2, d + 1))[0]
         energy = energy - energy.coefficient([0] * len(vars))
         rates = tuple(variable(_vel_name(s.q_names[k]), vars) for k in kept)
         return PolynomialForm(s.name, "taylor", pos, vel, (), tuple(s.q_names), tuple(kept),
