@@ -104,3 +104,15 @@ def test_max_degree_refusal_names_the_highest_terms():
 def test_dropping_a_coordinate_the_model_depends_on_is_refused():
     with pytest.raises(ModelError, match="depends on 'hub_x'"):
         polynomial_form(build_model("rimless-wheel"), FormOptions(drop=("hub_x",)))
+
+
+def test_truncated_lagrangian_balances_energy_exactly():
+    from contactopt.robots.glider import perching_glider
+    from contactopt.verify.contact.conditions import flow_claim
+
+    form = polynomial_form(perching_glider(),
+                           FormOptions(mode="taylor", degree=3, inertia="constant"))
+    target = flow_claim(form, form.energy).target
+    # −dE/dt is exactly the hip damper's b·θ̇2² (b = 0.05), up to round-off
+    from contactopt.verify.contact.algebra import clean
+    assert clean(target, 1e-12).to_string() == "0.05*v_hip^2"

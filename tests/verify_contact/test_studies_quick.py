@@ -1,6 +1,8 @@
 """The chapter-6 studies in their --quick form pass their own checks."""
 import json
 
+import pytest
+
 from contactopt.cli import main
 
 
@@ -29,3 +31,11 @@ def test_contact_scaling_quick(tmp_path):
     assert code == 0 and m["success"]
     assert m["m2_psd_blocks"] < m["m3_psd_blocks"] < m["m4_psd_blocks"]
     assert m["psd_blocks_exponent"] <= 2.5
+
+
+@pytest.mark.slow
+def test_glider_safety_quick(tmp_path):
+    code, m = _run("glider-safety", tmp_path)
+    assert code == 0 and m["success"]
+    assert 0 < m["rho"] <= m["rho_upper_bound"]
+    assert m["sampled_states_inside_that_failed"] == 0
