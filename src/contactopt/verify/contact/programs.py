@@ -174,14 +174,20 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
     # for the final V and G_O, with Trace(G_I) at most (1 + final_margin) times the best
     # V is scaled up by the same margin: the conditions that are not homogeneous in V
     # (V ≥ 1 on ∂G_O, G_I inside Ω_1) get room; the others are unchanged by scaling
-    V = _unpack("V", alt.state) * (1.0 + options.final_margin)
     G_O = np.asarray(alt.state["G_O"])
-    bound = float(np.trace(alt.state.get("G_I", G_I0))) * (1.0 + options.final_margin) ** 2
-    built, res, check, build_s = _solve(form, Pieces(V=V, G_O=G_O, G_I=DECISION,
-                                                     trace_bound=bound, **common),
-                                        options, "certificate (6.25)")
-    history.append({"step": "certificate", "status": res.status.value,
-                    "solve_time_s": res.solve_time_s, "verified": check.verified})
+    attempts = [(options.final_margin, options), (5 * options.final_margin, options),
+                (options.final_margin, replace(options, solve=replace(
+                    options.solve, direct_solve_method="qdldl")))]
+    for margin, opts in attempts:          # retry with more room, then another KKT solver
+        V = _unpack("V", alt.state) * (1.0 + margin)
+        bound = float(np.trace(alt.state.get("G_I", G_I0))) * (1.0 + margin) ** 2
+        built, res, check, build_s = _solve(form, Pieces(V=V, G_O=G_O, G_I=DECISION,
+                                                         trace_bound=bound, **common),
+                                            opts, "certificate (6.25)")
+        history.append({"step": "certificate", "margin": margin, "status": res.status.value,
+                        "solve_time_s": res.solve_time_s, "verified": check.verified})
+        if check.verified:
+            break
     G_I = res.gram(built.G_I)
     if not check.verified and best:
         # fall back to the last step A that passed the check: it is a certificate too
