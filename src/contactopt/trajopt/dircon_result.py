@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import DimensionError, ModelError
 from .collocation import hermite
-from .result import ProgramResult, read_bundle, write_bundle
+from .result import FromProgram, ProgramResult, read_bundle, write_bundle
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class ModePiece:
 
 
 @dataclass(frozen=True)
-class DirconResult:
+class DirconResult(FromProgram):
     system_name: str
     q_names: tuple
     projection: str
@@ -73,22 +73,6 @@ class DirconResult:
                    np.concatenate(t), val["q"], val["v"], val["u"], val["vdot"],
                    tuple(pieces), imp, raw, s, problem.friction, problem.guards,
                    problem.friction_directions)
-
-    @property
-    def status(self):
-        return self.program.status
-
-    @property
-    def success(self) -> bool:
-        return self.program.success
-
-    @property
-    def objective(self) -> float:
-        return self.program.objective
-
-    @property
-    def residuals(self) -> dict:
-        return self.program.residuals
 
     @property
     def duration(self) -> float:

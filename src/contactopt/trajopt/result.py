@@ -179,3 +179,26 @@ def _plain(value):
     if isinstance(value, Enum):
         return value.value
     raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+class FromProgram:
+    """Status, success, objective and residuals of a method's result, read from its
+    ``program`` (the :class:`ProgramResult` of the solve)."""
+
+    program: ProgramResult
+
+    @property
+    def status(self):
+        return self.program.status
+
+    @property
+    def success(self) -> bool:
+        return self.program.success
+
+    @property
+    def objective(self) -> float:
+        return self.program.objective
+
+    @property
+    def residuals(self) -> dict:
+        return self.program.residuals

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import ModelError
 from ..model import friction_basis_2d
 from .complementarity import natural_residual
-from .result import ProgramResult, read_bundle, write_bundle
+from .result import FromProgram, ProgramResult, read_bundle, write_bundle
 
 _BLOCKS = ("q", "v", "u", "lambda_n", "lambda_d", "gamma", "lambda_eq", "h")
 
@@ -75,7 +75,7 @@ class CheckReport:
 
 
 @dataclass(frozen=True)
-class ContactImplicitResult:
+class ContactImplicitResult(FromProgram):
     """A contact-implicit trajectory (N steps, N + 1 knots) and how it was found."""
 
     system_name: str
@@ -107,22 +107,6 @@ class ContactImplicitResult:
     @property
     def N(self) -> int:
         return len(self.h)
-
-    @property
-    def status(self):
-        return self.program.status
-
-    @property
-    def success(self) -> bool:
-        return self.program.success
-
-    @property
-    def objective(self) -> float:
-        return self.program.objective
-
-    @property
-    def residuals(self) -> dict:
-        return self.program.residuals
 
     def resampled(self, N: int) -> dict:
         """The trajectory's blocks on N steps (linear in normalized time): a warm start.
