@@ -19,6 +19,7 @@ import numpy as np
 
 from ..robots import FingerParams, finger_ellipse
 from ..trajopt import ContactImplicitProblem, ContactImplicitResult
+from ..trajopt.trajectory import worst_check_metrics
 from .contract import Study, StudyRun
 
 Q_SPIN, R_EFFORT, OMEGA = 1.0, 0.1, 2 * np.pi
@@ -99,13 +100,8 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("contacts_made_gravity", contact_onsets(g))
     ctx.metric("objective", g.objective)
     ctx.metric("objective_no_gravity", ng.objective)
-    ctx.metric("complementarity_residual",
-               max(r.complementarity_residual for r in reports.values()))
-    ctx.metric("dynamics_residual", max(r.dynamics_residual for r in reports.values()))
-    errs = [r.resim_max_state_error for r in reports.values()]
-    ctx.metric("resim_max_state_error", max(errs) if None not in errs else None)
-    rolls = [r.resim_rollout_error for r in reports.values()]
-    ctx.metric("resim_rollout_error", max(rolls) if None not in rolls else None)
+    for name, value in worst_check_metrics(reports.values()).items():
+        ctx.metric(name, value)
     ctx.metric("iterations", iterations)
     ctx.metric("solve_time_s", solve_time)
     ctx.figure(_figure(runs), "finger_spin",

@@ -29,6 +29,7 @@ import numpy as np
 from ..robots import spring_flamingo
 from ..trajopt import ContactImplicitProblem
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
+from ..trajopt.trajectory import worst_check_metrics
 from .contract import Study, StudyRun
 
 SIDES = ("left", "right")
@@ -240,13 +241,8 @@ def run(ctx: StudyRun) -> None:
                best.program.costs.get("cost_of_transport:contact_work", 0.0))
     ctx.metric("actuator_work_J", cot * sum(b.mass for b in system.tree.bodies)
                * system.tree.gravity * (best.q[-1, 0] - best.q[0, 0]))
-    ctx.metric("complementarity_residual",
-               max(r.complementarity_residual for r in reports.values()))
-    ctx.metric("dynamics_residual", max(r.dynamics_residual for r in reports.values()))
-    errs = [r.resim_max_state_error for r in reports.values()]
-    ctx.metric("resim_max_state_error", max(errs) if None not in errs else None)
-    rolls = [r.resim_rollout_error for r in reports.values()]
-    ctx.metric("resim_rollout_error", max(rolls) if None not in rolls else None)
+    for name, value in worst_check_metrics(reports.values()).items():
+        ctx.metric(name, value)
     ctx.metric("iterations", nominal.program.iterations + best.program.iterations)
     ctx.metric("solve_time_s", nominal.program.solve_time_s + best.program.solve_time_s)
     ctx.figure(_figure(system, nominal, best), "flamingo_walk",

@@ -74,6 +74,21 @@ class CheckReport:
         return max(self.residuals.values(), default=0.0) <= self.tol
 
 
+def worst_check_metrics(reports) -> dict:
+    """The study metrics of several CheckReports: the worst of each residual and
+    re-simulation error (None when any re-simulation was not possible)."""
+    reports = list(reports)
+
+    def worst(values):
+        values = list(values)
+        return max(values) if None not in values else None
+
+    return {"complementarity_residual": max(r.complementarity_residual for r in reports),
+            "dynamics_residual": max(r.dynamics_residual for r in reports),
+            "resim_max_state_error": worst(r.resim_max_state_error for r in reports),
+            "resim_rollout_error": worst(r.resim_rollout_error for r in reports)}
+
+
 @dataclass(frozen=True)
 class ContactImplicitResult(FromProgram):
     """A contact-implicit trajectory (N steps, N + 1 knots) and how it was found."""
