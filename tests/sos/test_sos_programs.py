@@ -241,6 +241,9 @@ def test_save_load_keeps_duals_and_rejects_garbage(tmp_path):
     (tmp_path / "bad.json").write_text('{"format": "something else"}')
     with pytest.raises(ModelError, match="not a saved SOS result"):
         type(res).load(tmp_path / "bad.json")
+    (tmp_path / "old.json").write_text('{"format": "contactopt.sos.result/1"}')
+    with pytest.raises(ModelError, match="old format.*solve again"):
+        type(res).load(tmp_path / "old.json")
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -18,7 +18,9 @@ from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, PsdConstrai
 from .options import SolveStatus
 from .polynomial import Poly
 
-FORMAT = "contactopt.sos.result/1"
+FORMAT = "contactopt.sos.result/2"
+# /1 stored one Gram matrix per SOS constraint under "gram"; /2 stores a list under "grams"
+_OLD_FORMATS = {"contactopt.sos.result/1": "saved before SOS constraints held several Gram blocks"}
 
 
 class _Writer:
@@ -132,6 +134,9 @@ def result_from_files(path: Path):
         meta = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as err:
         raise ModelError(f"cannot read SOS result {path}: {err}") from err
+    if isinstance(meta, dict) and meta.get("format") in _OLD_FORMATS:
+        raise ModelError(f"{path} uses the old format {meta['format']!r} "
+                         f"({_OLD_FORMATS[meta['format']]}); solve again to save it as {FORMAT!r}")
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ModelError(f"{path} is not a saved SOS result (format {FORMAT!r} expected)")
     with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
