@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from .biped3d import Biped3DParams, biped3d
 from .finger import FingerParams, finger_ellipse
 from .glider import GliderParams, perching_glider
 from .linkages import (FourBarParams, PendulumParams, four_bar, four_bar_configuration,
@@ -40,6 +41,7 @@ _MODELS = {
     "finger-ellipse": ModelEntry(finger_ellipse, "two-link finger and a free ellipse (4.2.1)"),
     "perching-glider": ModelEntry(perching_glider,
                                   "glider pinned to a wall by its foot after perching (6.4.3)"),
+    "biped3d": ModelEntry(biped3d, "Atlas-like 3D biped, 12 leg joints, flat feet (5.4.3)"),
 }
 
 # Chapter 7's centroidal walking models are polynomial capture models, not ContactSystems
@@ -72,7 +74,7 @@ def build_model(name: str, **options):
 
 
 __all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "all_capture_models",
-           "perching_glider", "BlockParams", "CartPoleParams",
+           "Biped3DParams", "biped3d", "perching_glider", "BlockParams", "CartPoleParams",
            "FingerParams", "FiveLinkParams", "FlamingoParams", "FourBarParams", "ModelEntry",
            "PendulumParams", "PointMassParams", "RimlessWheelParams", "acrobot", "all_models",
            "balancing_robot", "ball", "bean_bag", "block", "build_model", "cart_pole",
