@@ -13,13 +13,13 @@ the later (post-transition) sample is used: the schedule is right-continuous.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import DimensionError, ModelError
+from ..bundle import bundle_base, read_bundle, write_bundle
+from ..errors import DimensionError
 from .linearize import ActiveSet
 
 
@@ -165,31 +165,18 @@ class Nominal:
 
     # ------------------------------------------------------------------ files
     def save(self, path) -> Path:
-        base = Path(path).with_suffix("")
         arrays = dict(t=self.t, q=self.q, v=self.v, u=self.u)
         if self.lam is not None:
             arrays["lam"] = self.lam
-        np.savez_compressed(base.with_suffix(".npz"), **arrays)
         meta = {"kind": "Nominal", "system": self.system,
                 "active": [sorted(a.names) for a in self.active]}
-        out = base.with_suffix(".json")
-        out.write_text(json.dumps(meta) + "\n")
-        return out
+        return write_bundle(path, meta, arrays, indent=None)
 
     @classmethod
     def load(cls, path) -> "Nominal":
-        base = Path(path).with_suffix("")
-        try:
-            meta = json.loads(base.with_suffix(".json").read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ModelError(f"cannot read nominal metadata {base}.json: {err}") from None
-        if not isinstance(meta, dict) or meta.get("kind") != "Nominal":
-            raise ModelError(f"{base}.json is not a saved Nominal")
-        with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
-            arrays = {k: np.array(data[k]) for k in ("t", "q", "v", "u", "lam") if k in data}
-        missing = [k for k in ("t", "q", "v", "u") if k not in arrays]
-        if missing:
-            raise ModelError(f"{base}.npz lacks arrays {missing}")
+        base = bundle_base(path)
+        meta, arrays = read_bundle(base, what="saved Nominal", key="kind", expected="Nominal",
+                                   required=("t", "q", "v", "u"))
         active = meta.get("active", [])
         if not isinstance(active, list) or len(active) != len(arrays["t"]):
             raise DimensionError(f"{base}.json: 'active' must list one set per sample")

@@ -5,13 +5,13 @@ JSON, and every shape is validated against the metadata before use.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 
 import numpy as np
 
+from ..bundle import bundle_base, read_bundle, write_bundle
 from ..errors import DimensionError, ModelError
 
 
@@ -96,36 +96,24 @@ class SimulationResult:
     # ------------------------------------------------------------------ files
     def save(self, path) -> Path:
         """Write ``path.json`` (metadata) and ``path.npz`` (arrays); returns the json path."""
-        base = Path(path).with_suffix("")
-        np.savez_compressed(base.with_suffix(".npz"),
-                            **{k: np.asarray(getattr(self, k)) for k in _ARRAYS})
         meta = {"kind": "SimulationResult", "status": self.status.value,
                 "message": self.message, "system": self.system,
                 "contact_names": list(self.contact_names), "method": self.method,
                 "options": self.options, "events": list(self.events),
                 "shapes": {k: list(np.shape(getattr(self, k))) for k in _ARRAYS}}
-        out = base.with_suffix(".json")
-        out.write_text(json.dumps(meta, indent=2, default=_json_default) + "\n")
-        return out
+        return write_bundle(path, meta, {k: getattr(self, k) for k in _ARRAYS}, indent=2,
+                            lenient=True)
 
     @classmethod
     def load(cls, path) -> "SimulationResult":
-        base = Path(path).with_suffix("")
-        try:
-            meta = json.loads(base.with_suffix(".json").read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ModelError(f"cannot read simulation metadata {base}.json: {err}") from None
-        if not isinstance(meta, dict) or meta.get("kind") != "SimulationResult":
-            raise ModelError(f"{base}.json is not a saved SimulationResult")
-        try:
-            with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
-                arrays = {k: np.array(data[k]) for k in _ARRAYS if k in data}
-        except (OSError, ValueError) as err:   # missing, corrupt, or holds Python objects
-            raise ModelError(f"cannot read simulation arrays {base}.npz: {err}") from None
-        missing = [k for k in _ARRAYS if k not in arrays]
-        if missing:
-            raise ModelError(f"{base}.npz lacks arrays {missing}")
-        for k, shape in meta.get("shapes", {}).items():
+        base = bundle_base(path)
+        meta, arrays = read_bundle(base, what="saved SimulationResult", key="kind",
+                                   expected="SimulationResult", required=_ARRAYS)
+        shapes = meta.get("shapes", {})
+        if not isinstance(shapes, dict):
+            raise ModelError(f"{base}.json: 'shapes' must map array names to shapes")
+        arrays = {k: arrays[k] for k in _ARRAYS}
+        for k, shape in shapes.items():
             if k in arrays and list(arrays[k].shape) != list(shape):
                 raise DimensionError(f"{base}.npz: array {k} has shape {arrays[k].shape}, "
                                      f"metadata says {tuple(shape)}")
@@ -141,13 +129,3 @@ class SimulationResult:
                    contact_names=tuple(str(c) for c in meta.get("contact_names", ())),
                    method=str(meta.get("method", "")), options=dict(meta.get("options", {})),
                    events=tuple(meta.get("events", ())))
-
-
-def _json_default(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, Enum):
-        return value.value
-    return str(value)

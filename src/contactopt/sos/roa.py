@@ -19,7 +19,6 @@ step starts from an interior point (7.3.1.1).
 """
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Sequence
 import numpy as np
 import scipy.linalg as sla
 
+from ..bundle import read_bundle, write_bundle
 from ..errors import ModelError
 from .alternation import AlternationOptions, StepOutcome, alternate, bisect
 from .certificate import CheckItem, CertificateReport, SosResult
@@ -116,22 +116,17 @@ class RoaResult:
         if self.certificate is not None:
             cert = self.certificate.save(path.with_name(path.stem + ".certificate.json"))
             meta["certificate"] = cert.name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(meta, indent=1) + "\n")
-        np.savez_compressed(path.with_suffix(".npz"), **w.arrays)
-        return path
+        return write_bundle(path, meta, w.arrays)
 
     @staticmethod
     def load(path) -> "RoaResult":
         from .serialize import _Reader
 
         path = Path(path).with_suffix(".json")
+        meta, arrays = read_bundle(path, what="saved region-of-attraction result",
+                                   key="format", expected="contactopt.sos.roa/1")
         try:
-            meta = json.loads(path.read_text())
-            if meta.get("format") != "contactopt.sos.roa/1":
-                raise ModelError(f"{path} is not a saved region-of-attraction result")
-            with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
-                r = _Reader({k: data[k] for k in data.files}, 0)
+            r = _Reader(arrays, 0)
             cert = None if meta["certificate"] is None else \
                 SosResult.load(path.with_name(meta["certificate"]))
             vars = tuple(str(v) for v in meta["vars"])

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from ..bundle import read_bundle, write_bundle
 from ..errors import ModelError
 from .handles import (EqualityConstraint, GramHandle, NonnegativeOn, PsdConstraint,
                       ScalarInequality, SosConstraint, SosKind)
@@ -119,10 +120,7 @@ def result_to_files(result, path: Path) -> Path:
                     "ineqs": [w.poly(g) for g in c.ineqs], "eqs": [w.poly(h) for h in c.eqs],
                     "sos": None if c.sos is None else _sos_meta(w, c.sos)} for c in result.claims],
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(meta, indent=1) + "\n")
-    np.savez_compressed(path.with_suffix(".npz"), **w.arrays)
-    return path
+    return write_bundle(path, meta, w.arrays)
 
 
 def result_from_files(path: Path):
@@ -132,15 +130,12 @@ def result_from_files(path: Path):
     path = path.with_suffix(".json")
     try:
         meta = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ModelError(f"cannot read SOS result {path}: {err}") from err
     if isinstance(meta, dict) and meta.get("format") in _OLD_FORMATS:
         raise ModelError(f"{path} uses the old format {meta['format']!r} "
                          f"({_OLD_FORMATS[meta['format']]}); solve again to save it as {FORMAT!r}")
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise ModelError(f"{path} is not a saved SOS result (format {FORMAT!r} expected)")
-    with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
+    meta, arrays = read_bundle(path, what="saved SOS result", key="format", expected=FORMAT)
     x = arrays.get("x")
     if x is None or x.ndim != 1:
         raise ModelError(f"{path}: decision vector missing or malformed")

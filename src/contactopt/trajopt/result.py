@@ -6,13 +6,12 @@ array's shape checked against the metadata before use.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from enum import Enum
-from pathlib import Path
 
 import numpy as np
 
+from ..bundle import read_bundle, write_bundle  # noqa: F401  (re-exported)
 from ..errors import DimensionError, ModelError
 
 
@@ -142,43 +141,6 @@ class ProgramResult:
 
     def arrays(self) -> dict:
         return {f"block__{k}": np.asarray(v, float) for k, v in self.values.items()}
-
-
-def write_bundle(path, meta: dict, arrays: dict) -> Path:
-    """Write ``path.json`` (metadata) and ``path.npz`` (arrays); returns the JSON path."""
-    base = Path(path)
-    if base.suffix in (".json", ".npz"):
-        base = base.with_suffix("")
-    base.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(base.with_suffix(".npz"), **arrays)
-    base.with_suffix(".json").write_text(json.dumps(meta, indent=1, default=_plain) + "\n")
-    return base.with_suffix(".json")
-
-
-def read_bundle(path) -> tuple[dict, dict]:
-    base = Path(path)
-    if base.suffix in (".json", ".npz"):
-        base = base.with_suffix("")
-    for ext in (".json", ".npz"):
-        if not base.with_suffix(ext).exists():
-            raise ModelError(f"saved result {base}: {base.with_suffix(ext).name} not found")
-    try:
-        meta = json.loads(base.with_suffix(".json").read_text())
-    except json.JSONDecodeError as err:
-        raise ModelError(f"saved result {base}.json is not valid JSON: {err}") from None
-    with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    return meta, arrays
-
-
-def _plain(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Enum):
-        return value.value
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")
 
 
 class FromProgram:
