@@ -94,6 +94,8 @@ def _cmd_compare(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``contactopt`` argument parser: one subcommand per verb (list, model, run, report,
+    compare, roa)."""
     parser = argparse.ArgumentParser(prog="contactopt", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list studies and models").set_defaults(func=_cmd_list)
@@ -140,6 +142,7 @@ _EXTRA_COMMANDS = (_register_roa,)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``contactopt`` command; returns the process exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     return args.func(args)

@@ -29,6 +29,8 @@ _INT = ctypes.c_longlong  # casadi_int in generated code
 
 
 def cache_dir() -> Path:
+    """Folder of compiled JIT libraries: ``$CONTACTOPT_CACHE/jit`` or
+    ``~/.cache/contactopt/jit`` (created if missing)."""
     root = os.environ.get("CONTACTOPT_CACHE") or Path.home() / ".cache" / "contactopt"
     path = Path(root) / "jit"
     path.mkdir(parents=True, exist_ok=True)
@@ -36,6 +38,8 @@ def cache_dir() -> Path:
 
 
 def compiler() -> str:
+    """The C compiler used for JIT code (``$CC``, gcc, cc or clang); raises SolverUnavailable
+    if none is on PATH."""
     for name in (os.environ.get("CC"), "gcc", "cc", "clang"):
         if name and shutil.which(name):
             return name

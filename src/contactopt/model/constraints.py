@@ -22,13 +22,20 @@ from .tree import WORLD
 
 
 class KinematicContext(Protocol):
+    """What a constraint may ask of the model while building its rows: body poses, point
+    Jacobians with respect to v, and joint coordinates (all CasADi SX)."""
     planar: bool
     nv: int
 
-    def body_index(self, name: str, where: str) -> int: ...
-    def pose(self, body: str, where: str) -> tuple: ...
-    def point_jacobian(self, body: str, world_point) -> ca.SX: ...
-    def joint_coordinate(self, joint: str, where: str) -> tuple: ...
+    def body_index(self, name: str, where: str) -> int:
+        """Index of body ``name`` in the tree; ``where`` names the asker in errors."""
+    def pose(self, body: str, where: str) -> tuple:
+        """World rotation and position ``(R, p)`` of ``body``'s frame."""
+    def point_jacobian(self, body: str, world_point) -> ca.SX:
+        """Jacobian (3 x nv) of a world point moving with ``body``."""
+    def joint_coordinate(self, joint: str, where: str) -> tuple:
+        """Position and velocity indices ``(q index, v index)`` of a one-degree-of-freedom
+        joint."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,8 @@ class PointContact:
             raise ModelError(f"contact {self.name!r}: friction coefficient must be ≥ 0")
 
     def rows(self, ctx: KinematicContext) -> UnilateralRows:
+        """φ (signed distance of the contact sphere to the terrain), J_N, J_T and J̇v for
+        (3.3)–(3.5)."""
         R, p = ctx.pose(self.body, _where(self))
         center = p + ca.mtimes(R, ca.SX(self.point))
         phi, n, T = self.terrain.distance(center, ctx.planar)
@@ -107,6 +116,8 @@ class ShapeContact:
         object.__setattr__(self, "point", _vec3(self.point, f"contact {self.name!r}"))
 
     def rows(self, ctx: KinematicContext) -> UnilateralRows:
+        """φ, J_N, J_T, J̇v of a point or capsule against an ellipse on another body (planar
+        only)."""
         if not ctx.planar:
             raise ModelError(f"contact {self.name!r}: ellipse contacts need a planar model")
         R_a, p_a = ctx.pose(self.body, _where(self))
@@ -135,9 +146,11 @@ class JointLimit:
 
     @property
     def mu(self) -> float:
+        """Joint limits are frictionless: μ = 0."""
         return 0.0
 
     def rows(self, ctx: KinematicContext) -> UnilateralRows:
+        """φ = ±(q_j − bound) ≥ 0 with its constant Jacobian (4.7)."""
         qj, vj = ctx.joint_coordinate(self.joint, f"joint limit {self.name!r}")
         sign = -1.0 if self.upper else 1.0
         J = ca.SX(1, ctx.nv)
@@ -169,6 +182,8 @@ class LoopClosure:
             raise ModelError(f"loop closure {self.name!r}: axes must be among x, y, z")
 
     def rows(self, ctx: KinematicContext):
+        """Bilateral rows: the two points' separation along the constrained axes, its Jacobian
+        and J̇v."""
         R, p = ctx.pose(self.body, _where(self))
         pa = p + ca.mtimes(R, ca.SX(self.point))
         J = ctx.point_jacobian(self.body, pa)

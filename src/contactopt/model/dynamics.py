@@ -28,6 +28,7 @@ class Indexing:
 
     @staticmethod
     def of(tree: KinematicTree) -> "Indexing":
+        """Start of each body's joint coordinates in q and v, and the totals nq, nv."""
         qs, vs, nq, nv = [], [], 0, 0
         for b in tree.bodies:
             qs.append(nq)
@@ -75,6 +76,8 @@ class TreeKinematics:
 
 
 def kinematics(tree: KinematicTree, index: Indexing, q: ca.SX) -> TreeKinematics:
+    """Forward kinematics of every body (symbolic): parent transforms, world poses, motion
+    subspaces."""
     names = tree.body_names()
     X_up, Rw, pw, S, parents = [], [], [], [], []
     for i, b in enumerate(tree.bodies):

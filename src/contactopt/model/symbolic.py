@@ -104,6 +104,8 @@ def _stack(rows, nv):
 
 def build_symbolic(tree: KinematicTree, index: Indexing, unilateral, bilateral,
                    planar: bool) -> SymbolicModel:
+    """Build every symbolic expression and CasADi Function of a model once (H, C, φ, J, J̇v,
+    energies, q̇)."""
     q, v = ca.SX.sym("q", index.nq), ca.SX.sym("v", index.nv)
     nu = sum(1 for b in tree.bodies if b.joint.nv == 1 and b.joint.gear)
     u = ca.SX.sym("u", nu)
@@ -165,6 +167,8 @@ def actuation_matrix(tree: KinematicTree, index: Indexing) -> tuple[np.ndarray, 
 
 
 def coordinate_names(tree: KinematicTree) -> tuple[list[str], list[str]]:
+    """Names of the entries of q and v, in tree order (a free joint gives x, y, z, qx, qy, qz,
+    qw)."""
     qn, vn = [], []
     for b in tree.bodies:
         j = b.joint
@@ -178,6 +182,7 @@ def coordinate_names(tree: KinematicTree) -> tuple[list[str], list[str]]:
 
 
 def neutral_configuration(tree: KinematicTree, index: Indexing) -> np.ndarray:
+    """q with every joint at zero and every quaternion the identity."""
     q = np.zeros(index.nq)
     for i, b in enumerate(tree.bodies):
         if b.joint.kind is JointType.FREE:

@@ -85,14 +85,17 @@ class ContactSystem:
     # ----------------------------------------------------------------- dimensions
     @property
     def nq(self) -> int:
+        """Number of configuration coordinates."""
         return self.index.nq
 
     @property
     def nv(self) -> int:
+        """Number of velocity coordinates (nq − 1 per quaternion base)."""
         return self.index.nv
 
     @property
     def nu(self) -> int:
+        """Number of actuators (columns of B)."""
         return self.B.shape[1]
 
     @property
@@ -102,18 +105,22 @@ class ContactSystem:
 
     @property
     def n_tangent(self) -> int:
+        """Rows of J_T: one per planar frictional contact, two in 3D."""
         return sum(len(c.tangent_rows) for c in self.contacts)
 
     @property
     def n_bilateral(self) -> int:
+        """Rows of the bilateral (loop-closure) constraints."""
         return int(self.sym.bilateral_phi.size1_out(0))
 
     @property
     def mu(self) -> np.ndarray:
+        """Friction coefficient per unilateral constraint (0 for joint limits)."""
         return np.array([c.mu for c in self.contacts])
 
     @property
     def has_quaternion(self) -> bool:
+        """True for a 3D floating base (q holds a unit quaternion, nq = nv + 1)."""
         return self.tree.base is Base.FLOATING
 
     def _contact_info(self) -> tuple[ContactInfo, ...]:
@@ -158,9 +165,11 @@ class ContactSystem:
         return self._vector("phi", self._q(q))
 
     def J_n(self, q) -> np.ndarray:
+        """Normal Jacobian J_N(q) (m x nv): φ̇ = J_N v."""
         return self._matrix("J_n", self._q(q))
 
     def J_t(self, q) -> np.ndarray:
+        """Tangential Jacobian J_T(q) (n_tangent x nv)."""
         return self._matrix("J_t", self._q(q))
 
     def Jdot_v(self, q, v) -> tuple[np.ndarray, np.ndarray]:
@@ -184,12 +193,15 @@ class ContactSystem:
         return np.vstack(rows) if rows else np.zeros((0, self.nv))
 
     def bilateral_phi(self, q) -> np.ndarray:
+        """Residual of the bilateral constraints at q (zero when they hold)."""
         return self._vector("bilateral_phi", self._q(q))
 
     def bilateral_J(self, q) -> np.ndarray:
+        """Jacobian of the bilateral constraints with respect to v."""
         return self._matrix("bilateral_J", self._q(q))
 
     def bilateral_Jdot_v(self, q, v) -> np.ndarray:
+        """J̇ v of the bilateral constraints (the acceleration-level bias)."""
         return self._vector("bilateral_Jdot_v", self._q(q), self._v(v))
 
     def contact_terms(self, q, v):
@@ -207,6 +219,7 @@ class ContactSystem:
         return self.normalize(q)
 
     def normalize(self, q) -> np.ndarray:
+        """q with every quaternion rescaled to unit norm."""
         q = np.array(q, dtype=float)
         for i, b in enumerate(self.tree.bodies):
             if b.joint.kind is JointType.FREE:
@@ -215,12 +228,15 @@ class ContactSystem:
         return q
 
     def kinetic_energy(self, q, v) -> float:
+        """½ vᵀ H(q) v."""
         return float(self._vector("kinetic_energy", self._q(q), self._v(v))[0])
 
     def potential_energy(self, q) -> float:
+        """Gravitational plus spring potential energy at q."""
         return float(self._vector("potential_energy", self._q(q))[0])
 
     def energy(self, q, v) -> float:
+        """Total mechanical energy (kinetic plus potential)."""
         return self.kinetic_energy(q, v) + self.potential_energy(q)
 
     def body_poses(self, q) -> tuple[np.ndarray, np.ndarray]:
@@ -253,6 +269,7 @@ class ContactSystem:
         return ContactSystem(self.tree, **{**self._options, **changes})
 
     def describe(self) -> str:
+        """A human-readable summary: sizes, bodies, coordinates, actuators and constraints."""
         lines = [f"model {self.name}: nq={self.nq} nv={self.nv} nu={self.nu} "
                  f"base={self.tree.base.value} planar={self.planar}",
                  f"  bodies: {', '.join(b.name for b in self.tree.bodies if b.mass > 0)}",

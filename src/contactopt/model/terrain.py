@@ -30,10 +30,12 @@ class FlatTerrain:
     height: float = 0.0
 
     def distance(self, p, planar: bool):
+        """Signed distance of point p above the ground, the normal and the tangent basis."""
         n = np.array([0.0, 0.0, 1.0])
         return p[2] - self.height, n, _tangents(n, planar)
 
     def height_at(self, x: np.ndarray) -> np.ndarray:
+        """Ground height under each x (for drawing)."""
         return np.full_like(np.asarray(x, float), self.height)
 
 
@@ -49,10 +51,12 @@ class InclinedPlane:
             raise ModelError(f"inclined plane: angle {self.angle} must be within ±π/2")
 
     def distance(self, p, planar: bool):
+        """Signed distance of point p to the plane, its normal and tangent basis."""
         n = np.array([np.sin(self.angle), 0.0, np.cos(self.angle)])
         return ca.dot(ca.SX(n), p - ca.SX([0, 0, self.height])), n, _tangents(n, planar)
 
     def height_at(self, x: np.ndarray) -> np.ndarray:
+        """Plane height under each x (for drawing)."""
         return self.height - np.tan(self.angle) * np.asarray(x, float)
 
 
@@ -78,6 +82,8 @@ class PiecewiseFlat:
             last = x1
 
     def distance(self, p, planar: bool):
+        """Height above the segment under p (gaps at ``gap_depth``), the normal and tangents.
+        Height above the segment under p (gaps at ``gap_depth``), the normal and tangents."""
         h = ca.SX(self.gap_depth)
         for x0, x1, height in self.segments:
             inside = ca.logic_and(p[0] >= x0, p[0] < x1)
@@ -86,6 +92,7 @@ class PiecewiseFlat:
         return p[2] - h, n, _tangents(n, planar)
 
     def height_at(self, x: np.ndarray) -> np.ndarray:
+        """Terrain height under each x (for drawing)."""
         x = np.asarray(x, float)
         h = np.full_like(x, self.gap_depth)
         for x0, x1, height in self.segments:

@@ -24,6 +24,7 @@ WORLD = "world"
 
 
 class JointType(Enum):
+    """Kinds of joint: revolute, prismatic, fixed, and free (the 3D floating base)."""
     REVOLUTE = "revolute"
     PRISMATIC = "prismatic"
     FIXED = "fixed"
@@ -31,6 +32,7 @@ class JointType(Enum):
 
 
 class Base(Enum):
+    """How the tree is attached to the world: fixed, planar (x, z, pitch) or floating 3D."""
     FIXED = "fixed"
     PLANAR = "planar"
     FLOATING = "3d"
@@ -76,10 +78,12 @@ class Joint:
 
     @property
     def nq(self) -> int:
+        """Configuration coordinates of this joint (7 for free, 0 for fixed, else 1)."""
         return {JointType.FIXED: 0, JointType.FREE: 7}.get(self.kind, 1)
 
     @property
     def nv(self) -> int:
+        """Velocity coordinates of this joint (6 for free, 0 for fixed, else 1)."""
         return {JointType.FIXED: 0, JointType.FREE: 6}.get(self.kind, 1)
 
 
@@ -167,6 +171,7 @@ class KinematicTree:
         self._root_done = self.base is Base.FIXED
 
     def body_names(self) -> list[str]:
+        """Body names in tree order."""
         return [b.name for b in self.bodies]
 
     def add_body(self, name: str, *, parent: str, joint: Joint, mass: float,

@@ -25,6 +25,7 @@ class EnergyDrift:
 
 
 def mass_matrix_symmetric_pd(system: ContactSystem, q) -> bool:
+    """True when H(q) is symmetric and positive definite."""
     H = system.mass_matrix(q)
     symmetric = np.allclose(H, H.T, atol=1e-12 * max(1.0, np.abs(H).max()))
     return bool(symmetric and np.linalg.eigvalsh(0.5 * (H + H.T)).min() > 0)

@@ -29,6 +29,7 @@ class FingerParams:
 
 
 def finger_ellipse(p: FingerParams = FingerParams(), **options) -> ContactSystem:
+    """The two-link finger and free ellipse of 4.2.1 (one tip-to-ellipse contact)."""
     tree = KinematicTree("fixed", gravity=p.gravity, name="finger-ellipse")
     for name, parent, xyz, length in (("proximal", "world", (0, 0, 0), p.link1),
                                       ("distal", "proximal", (p.link1, 0, 0), p.link2)):

@@ -33,6 +33,8 @@ def pendulum_state(p: PendulumParams, theta: float) -> np.ndarray:
 
 
 def pendulum_maximal(p: PendulumParams = PendulumParams(), **options) -> ContactSystem:
+    """A rod pendulum in maximal coordinates (planar floating base pinned by a loop closure).
+    A rod pendulum in maximal coordinates (planar floating base pinned by a loop closure)."""
     tree = KinematicTree("planar", gravity=p.gravity, name="pendulum-maximal")
     half = p.length / 2
     tree.add_floating_base("rod", mass=p.mass, inertia=rod_inertia(p.mass, p.length),
@@ -79,6 +81,7 @@ def four_bar_configuration(p: FourBarParams, crank_angle: float) -> np.ndarray:
 
 
 def four_bar(p: FourBarParams = FourBarParams(), **options) -> ContactSystem:
+    """A crank-rocker four-bar linkage: an open chain closed by one loop-closure constraint."""
     tree = KinematicTree("fixed", gravity=p.gravity, name="four-bar")
 
     def rod(length):

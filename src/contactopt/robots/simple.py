@@ -28,6 +28,7 @@ class PointMassParams:
 
 def point_mass(p: PointMassParams = PointMassParams(), *, name: str = "point-mass",
                **options) -> ContactSystem:
+    """A planar point mass on flat ground, actuated along the axes in ``p.actuated``."""
     tree = KinematicTree("fixed", gravity=p.gravity, name=name)
     tree.add_body("carrier_x", parent="world", mass=0.0,
                   joint=prismatic("x", "x", gear=1.0 if "x" in p.actuated else 0.0))
@@ -63,6 +64,7 @@ class BlockParams:
 
 
 def block(p: BlockParams = BlockParams(), **options) -> ContactSystem:
+    """A planar box with four corner contacts (sliding, tipping, resting tests)."""
     tree = KinematicTree("planar", gravity=p.gravity, name="block")
     w, h = p.width / 2, p.height / 2
     inertia = p.mass * (p.width ** 2 + p.height ** 2) / 12.0
@@ -88,6 +90,7 @@ class CartPoleParams:
 
 
 def cart_pole(p: CartPoleParams = CartPoleParams(), **options) -> ContactSystem:
+    """Cart-pole with a force on the cart (the swing-up benchmark)."""
     tree = KinematicTree("fixed", gravity=p.gravity, name="cart-pole")
     tree.add_body("cart", parent="world", mass=p.cart_mass,
                   joint=prismatic("x", "x", gear=1.0, effort=p.force_limit),
@@ -115,6 +118,7 @@ class AcrobotParams:
 
 
 def acrobot(p: AcrobotParams = AcrobotParams(), **options) -> ContactSystem:
+    """Spong's acrobot: two links, passive shoulder, actuated elbow."""
     tree = KinematicTree("fixed", gravity=p.gravity, name="acrobot")
     tree.add_body("link1", parent="world", mass=p.m1, com=(0, 0, -p.lc1), inertia=p.I1,
                   joint=revolute("shoulder", "y", damping=p.damping),

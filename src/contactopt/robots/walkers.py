@@ -37,6 +37,7 @@ class FiveLinkParams:
 
 
 def five_link_biped(p: FiveLinkParams = FiveLinkParams(), **options) -> ContactSystem:
+    """RABBIT-like five-link planar biped with point feet (MODELS.md)."""
     tree = KinematicTree("planar", gravity=p.gravity, name="five-link-biped")
     tree.add_floating_base("torso", mass=p.torso_mass, com=(0, 0, p.torso_com),
                            inertia=p.torso_inertia,
@@ -100,6 +101,7 @@ class FlamingoParams:
 
 
 def spring_flamingo(p: FlamingoParams = FlamingoParams(), **options) -> ContactSystem:
+    """Spring Flamingo (4.2.3): seven planar links, toe and heel contacts, ankle springs."""
     tree = KinematicTree("planar", gravity=p.gravity, name="spring-flamingo")
     tree.add_floating_base("torso", mass=p.torso_mass, com=(0, 0, p.torso_com),
                            inertia=p.torso_inertia, shapes=(segment(2 * p.torso_com, "z"),))

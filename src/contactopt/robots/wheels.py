@@ -35,6 +35,7 @@ def spoke_tip(angle: float, length: float) -> tuple[float, float, float]:
 
 
 def rimless_wheel(p: RimlessWheelParams = RimlessWheelParams(), **options) -> ContactSystem:
+    """The rimless wheel of 6.4.2 on a slope: spokes as point contacts on a planar base."""
     tree = KinematicTree("planar", gravity=p.gravity, name="rimless-wheel")
     angles = 2 * np.pi * np.arange(p.spokes) / p.spokes
     tips = [spoke_tip(a, p.spoke_length) for a in angles]
@@ -76,6 +77,7 @@ class BalancingRobotParams:
 
 def balancing_robot(p: BalancingRobotParams = BalancingRobotParams(),
                     **options) -> ContactSystem:
+    """The balancing robot of 6.4.4: two fixed legs on a hub and an actuated torso."""
     tree = KinematicTree("planar", gravity=p.gravity, name="balancing-robot")
     tree.add_floating_base("hub", mass=p.hub_mass, inertia=p.hub_inertia,
                            shapes=(("circle", (0, 0, 0), 0.05),))

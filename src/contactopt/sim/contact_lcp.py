@@ -44,22 +44,28 @@ class ContactLayout:
 
     @property
     def nf(self) -> int:
+        """Number of frictional contacts."""
         return len(self.friction)
 
     @property
     def nd(self) -> int:
+        """Number of friction-basis directions in all."""
         return self.nf * self.d
 
     @property
     def nc(self) -> int:        # impulse unknowns (columns of A)
+        """Impulse unknowns: normal plus friction-basis impulses."""
         return self.m + self.nd
 
     @property
     def n(self) -> int:         # LCP size
+        """Size of the LCP (impulses plus one slack γ per frictional contact)."""
         return self.m + self.nd + self.nf
 
 
 def layout_of(system: ContactSystem, d: int = 4) -> ContactLayout:
+    """The LCP's layout for ``system``: which contacts carry friction and the basis D (d
+    directions in 3D)."""
     friction = tuple(c.index for c in system.contacts if c.tangent_rows and c.mu > 0)
     if system.planar:
         D, dd = np.array([[1.0, -1.0]]), 2

@@ -201,6 +201,8 @@ class HybridSimulator:
     # ---------------------------------------------------------------- driver
     def simulate(self, q0, v0, duration: float, *, controller=None,
                  t0: float = 0.0) -> SimulationResult:
+        """Event-driven simulation from (q0, v0) for ``duration`` seconds, impacts resolved by
+        the impact law."""
         s, o = self.system, self.options
         s.check_state(q0, v0)
         q, v = check_vector("q0", q0, s.nq).copy(), check_vector("v0", v0, s.nv).copy()

@@ -50,6 +50,7 @@ class ImpactSet:
 
     @property
     def unique(self) -> bool:
+        """True when the impact has a single outcome."""
         return len(self.outcomes) == 1
 
 

@@ -29,6 +29,7 @@ from ._native import load_kernel
 
 
 class LCPStatus(Enum):
+    """Outcome of an LCP solve."""
     SOLVED = "solved"
     INFEASIBLE = "infeasible"          # Lemke's ray termination
     ITERATION_LIMIT = "iteration_limit"
@@ -53,6 +54,7 @@ class LCPSolution:
 
     @property
     def success(self) -> bool:
+        """True when the LCP was solved to tolerance."""
         return self.status is LCPStatus.SOLVED
 
 
@@ -135,6 +137,7 @@ class Lemke:
 
     @property
     def method(self) -> str:
+        """Name of the solver and its backend (native C or NumPy)."""
         return f"lemke/{self.backend}"
 
     def _ones(self, n):

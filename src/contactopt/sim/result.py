@@ -16,6 +16,7 @@ from ..errors import DimensionError, ModelError
 
 
 class SimStatus(Enum):
+    """Outcome of a simulation."""
     COMPLETED = "completed"
     FAILED = "failed"          # a step could not be solved: the result holds the steps before
     EVENT_LIMIT = "event_limit"  # hybrid simulation stopped at max_events (e.g. Zeno)
@@ -55,10 +56,12 @@ class SimulationResult:
 
     @property
     def success(self) -> bool:
+        """True when the simulation ran to its end."""
         return self.status is SimStatus.COMPLETED
 
     @property
     def n_steps(self) -> int:
+        """Number of steps taken (samples minus one)."""
         return len(self.t) - 1
 
     def energy(self, system) -> np.ndarray:
@@ -106,6 +109,7 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path) -> "SimulationResult":
+        """Read a result written by :meth:`save` (validated; never runs code)."""
         base = bundle_base(path)
         meta, arrays = read_bundle(base, what="saved SimulationResult", key="kind",
                                    expected="SimulationResult", required=_ARRAYS)

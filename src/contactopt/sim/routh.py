@@ -41,10 +41,12 @@ class RouthPath:
 
     @property
     def impulse(self) -> np.ndarray:
+        """Impulse at the end of the compression/restitution path."""
         return self.P[-1]
 
     @property
     def velocity(self) -> np.ndarray:
+        """Contact velocity at the end of the path."""
         return self.c[-1]
 
 

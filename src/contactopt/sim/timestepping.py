@@ -115,6 +115,7 @@ class TimeStepper:
 
     @property
     def backend(self) -> str:
+        """Which step implementation runs: the fused native kernel or CasADi plus Lemke."""
         return "native" if self._native is not None else f"casadi+{self._lemke.method}"
 
     def step(self, q, v, u=None, impulse=None) -> StepOutcome:
