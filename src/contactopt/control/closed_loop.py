@@ -8,13 +8,13 @@ and tracking errors. Results save to JSON + ``.npz`` and load without running co
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import DimensionError, ModelError
+from ..bundle import bundle_base, read_bundle, write_bundle
+from ..errors import DimensionError
 from ..model import ContactSystem
 from ..sim import Disturbance, SimulationResult, TimeStepper, TimeSteppingOptions
 from .nominal import Nominal
@@ -53,12 +53,15 @@ class ClosedLoopResult:
 
     @property
     def t(self) -> np.ndarray:
+        """Simulation sample times."""
         return self.sim.t
 
     def position_error(self) -> np.ndarray:
+        """Executed minus nominal configuration at every sample (samples x nq)."""
         return self.sim.q - self.q_nominal
 
     def max_abs_error(self, index: int) -> float:
+        """Largest absolute tracking error of configuration coordinate ``index``."""
         return float(np.abs(self.position_error()[:, index]).max())
 
     def min_gap(self, system: ContactSystem) -> float:
@@ -66,36 +69,31 @@ class ClosedLoopResult:
         return float(min(system.phi(q).min(initial=np.inf) for q in self.sim.q))
 
     def qp_solve_times(self) -> np.ndarray:
+        """Wall time of each QP solve (s); empty for controllers without a QP."""
         return np.asarray(self.stats.get("qp_solve_time", ()), float)
 
     def save(self, path) -> Path:
-        base = Path(path).with_suffix("")
+        """Write the simulation (``NAME_sim``) and the nominal and controller statistics
+        (``NAME.json`` + ``NAME.npz``); returns the JSON path."""
+        base = bundle_base(path)
         self.sim.save(base.with_name(base.name + "_sim"))
-        np.savez_compressed(base.with_suffix(".npz"), q_nominal=self.q_nominal,
-                            v_nominal=self.v_nominal, u_nominal=self.u_nominal,
-                            **{k: np.asarray(v) for k, v in self.stats.items()})
+        arrays = dict(q_nominal=self.q_nominal, v_nominal=self.v_nominal,
+                      u_nominal=self.u_nominal, **self.stats)
         meta = {"kind": "ClosedLoopResult", "control_rate": self.control_rate,
                 "stats": sorted(self.stats)}
-        out = base.with_suffix(".json")
-        out.write_text(json.dumps(meta) + "\n")
-        return out
+        return write_bundle(base, meta, arrays, indent=None)
 
     @classmethod
     def load(cls, path) -> "ClosedLoopResult":
-        base = Path(path).with_suffix("")
-        try:
-            meta = json.loads(base.with_suffix(".json").read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ModelError(f"cannot read {base}.json: {err}") from None
-        if not isinstance(meta, dict) or meta.get("kind") != "ClosedLoopResult":
-            raise ModelError(f"{base}.json is not a saved ClosedLoopResult")
+        """Read a result written by :meth:`save` (validated; never runs code)."""
+        base = bundle_base(path)
+        meta, arrays = read_bundle(base, what="saved ClosedLoopResult", key="kind",
+                                   expected="ClosedLoopResult",
+                                   required=("q_nominal", "v_nominal", "u_nominal"))
         sim = SimulationResult.load(base.with_name(base.name + "_sim"))
-        with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
-            arrays = {k: np.array(data[k]) for k in data.files}
         for k in ("q_nominal", "v_nominal"):
-            if k not in arrays or arrays[k].shape != getattr(sim, k[0]).shape:
-                raise DimensionError(f"{base}.npz: {k} missing or not shaped like the "
-                                     "simulation")
+            if arrays[k].shape != getattr(sim, k[0]).shape:
+                raise DimensionError(f"{base}.npz: {k} is not shaped like the simulation")
         stats = {k: arrays[k] for k in meta.get("stats", []) if k in arrays}
         return cls(sim, arrays["q_nominal"], arrays["v_nominal"], arrays["u_nominal"],
                    float(meta.get("control_rate", 0.0)), stats)

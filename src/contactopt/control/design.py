@@ -18,14 +18,14 @@ result is the standard TVLQR of (5.12).
 """
 from __future__ import annotations
 
-import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import DimensionError, ModelError
+from ..bundle import bundle_base, read_bundle, write_bundle
+from ..errors import DimensionError
 from ..model import ContactSystem
 from .linearize import ConstrainedDynamics, Linearization
 from .nominal import Nominal, Segment
@@ -81,6 +81,7 @@ class TrackingLQR:
         return k, w, x0, lerp(nom.u), lerp(self.S), lerp(self.K)
 
     def error(self, t: float, q, v) -> np.ndarray:
+        """State error x − x₀(t) against the nominal at time t."""
         _, _, x0, _, _, _ = self.at(t)
         return np.concatenate([q, v]) - x0
 
@@ -90,34 +91,30 @@ class TrackingLQR:
         return u0 - K @ (np.concatenate([q, v]) - x0)
 
     def cost_to_go(self, t: float, q, v) -> float:
+        """LQR cost-to-go x̃ᵀ S(t) x̃ of the state error at time t."""
         _, _, x0, _, S, _ = self.at(t)
         e = np.concatenate([q, v]) - x0
         return float(e @ S @ e)
 
     def save(self, path) -> Path:
-        base = Path(path).with_suffix("")
+        """Write the nominal (``NAME_nominal``) and the gains and cost-to-go (``NAME.json`` +
+        ``NAME.npz``); returns the JSON path."""
+        base = bundle_base(path)
         self.nominal.save(base.with_name(base.name + "_nominal"))
-        np.savez_compressed(base.with_suffix(".npz"), S=self.S, K=self.K, A=self.A,
-                            B=self.B, vdot=self.vdot, Q=self.Q, R=self.R)
+        arrays = dict(S=self.S, K=self.K, A=self.A, B=self.B, vdot=self.vdot, Q=self.Q,
+                      R=self.R)
         meta = {"kind": "TrackingLQR", "jumps": list(self.jumps),
                 "manifold_residual": self.manifold_residual, "info": self.info}
-        out = base.with_suffix(".json")
-        out.write_text(json.dumps(meta, default=float) + "\n")
-        return out
+        return write_bundle(base, meta, arrays, indent=None)
 
     @classmethod
     def load(cls, path) -> "TrackingLQR":
         """Load S, K, A, B (P and F are not saved: they are design-time data)."""
-        base = Path(path).with_suffix("")
-        try:
-            meta = json.loads(base.with_suffix(".json").read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ModelError(f"cannot read {base}.json: {err}") from None
-        if not isinstance(meta, dict) or meta.get("kind") != "TrackingLQR":
-            raise ModelError(f"{base}.json is not a saved TrackingLQR")
+        base = bundle_base(path)
+        _keys = ("S", "K", "A", "B", "vdot", "Q", "R")
+        meta, arr = read_bundle(base, what="saved TrackingLQR", key="kind",
+                                expected="TrackingLQR", required=_keys)
         nominal = Nominal.load(base.with_name(base.name + "_nominal"))
-        with np.load(base.with_suffix(".npz"), allow_pickle=False) as data:
-            arr = {k: np.array(data[k]) for k in ("S", "K", "A", "B", "vdot", "Q", "R")}
         N = nominal.n_samples
         for k in ("S", "K", "A", "B", "vdot"):
             if arr[k].shape[0] != N:
