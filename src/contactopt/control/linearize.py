@@ -45,6 +45,7 @@ class ActiveSet:
 
     @classmethod
     def of(cls, names) -> "ActiveSet":
+        """An ActiveSet from constraint names (a name, an iterable, or an ActiveSet)."""
         if isinstance(names, ActiveSet):
             return names
         if isinstance(names, str):
@@ -52,6 +53,7 @@ class ActiveSet:
         return cls(frozenset(str(n) for n in names))
 
     def contact_names(self) -> frozenset:
+        """The active contacts' names, without the normal-only marker."""
         return frozenset(n[:-len(NORMAL_ONLY)] if n.endswith(NORMAL_ONLY) else n
                          for n in self.names)
 

@@ -110,10 +110,12 @@ class Nominal:
     # ------------------------------------------------------------------ structure
     @property
     def n_samples(self) -> int:
+        """Number of samples (a transition appears as two samples at the same time)."""
         return len(self.t)
 
     @property
     def duration(self) -> float:
+        """Time from the first sample to the last."""
         return float(self.t[-1] - self.t[0])
 
     def segments(self) -> list[Segment]:
@@ -132,6 +134,7 @@ class Nominal:
         return out
 
     def transition_times(self) -> np.ndarray:
+        """Times of mode transitions (where two consecutive samples share a time)."""
         return np.array([self.t[k] for k in range(self.n_samples - 1)
                          if self.t[k + 1] == self.t[k]])
 
@@ -160,11 +163,13 @@ class Nominal:
         return tuple((1 - w) * x[k] + w * x[j] for x in (self.q, self.v, self.u))
 
     def active_at(self, t: float) -> ActiveSet:
+        """The active constraint set at time t (right-continuous)."""
         k, w = self.locate(t)
         return self.active[k]
 
     # ------------------------------------------------------------------ files
     def save(self, path) -> Path:
+        """Write ``path.json`` + ``path.npz``; returns the JSON path."""
         arrays = dict(t=self.t, q=self.q, v=self.v, u=self.u)
         if self.lam is not None:
             arrays["lam"] = self.lam
@@ -174,6 +179,7 @@ class Nominal:
 
     @classmethod
     def load(cls, path) -> "Nominal":
+        """Read a nominal written by :meth:`save` (validated; never runs code)."""
         base = bundle_base(path)
         meta, arrays = read_bundle(base, what="saved Nominal", key="kind", expected="Nominal",
                                    required=("t", "q", "v", "u"))

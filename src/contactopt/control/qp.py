@@ -41,6 +41,8 @@ log = logging.getLogger("contactopt.control")
 
 
 class Fallback(Enum):
+    """What the QP controller applies when a QP fails: the saturated LQR input, the nominal
+    input, or the last successful QP input."""
     LQR = "lqr"        # u₀ − K x̃, saturated
     NOMINAL = "nominal"  # u₀
     LAST = "last"      # the last successful QP input
@@ -96,6 +98,7 @@ class QPStats:
     messages: list = field(default_factory=list)
 
     def arrays(self) -> dict:
+        """Per-step statistics as arrays (prefixed ``qp_``) for saving."""
         return {f"qp_{k}": np.asarray(getattr(self, k), float)
                 for k in ("t", "solve_time", "total_time", "iterations", "n_contacts",
                           "unplanned", "failed", "relaxed", "clock")}

@@ -37,6 +37,7 @@ class QPSolution:
 
 
 class DaqpBackend:
+    """Dense QP backend on daqp (the default: dual active set, warm-started)."""
     name = "daqp"
 
     def __init__(self, **settings):
@@ -51,6 +52,7 @@ class DaqpBackend:
         self._shape = None
 
     def solve(self, H, f, A, b, lb, ub) -> QPSolution:
+        """min ½zᵀHz + fᵀz s.t. Az = b, lb ≤ z ≤ ub."""
         n, me = len(f), len(b)
         bu = np.ascontiguousarray(np.concatenate([np.minimum(ub, INF), b]), dtype=float)
         bl = np.ascontiguousarray(np.concatenate([np.maximum(lb, -INF), b]), dtype=float)
@@ -80,6 +82,7 @@ class DaqpBackend:
 
 
 class OsqpBackend:
+    """Sparse QP backend on OSQP (ADMM), for comparison."""
     name = "osqp"
 
     def __init__(self, **settings):
@@ -96,6 +99,7 @@ class OsqpBackend:
         self._shape = None
 
     def solve(self, H, f, A, b, lb, ub) -> QPSolution:
+        """min ½zᵀHz + fᵀz s.t. Az = b, lb ≤ z ≤ ub."""
         sp = self._sp
         n, me = len(f), len(b)
         # constraints: [A; I] z in [b; lb] … [b; ub]; dense patterns keep the structure fixed

@@ -53,18 +53,22 @@ class CertificateReport:
 
     @property
     def valid(self) -> bool:
+        """True when the solve succeeded and every check item passed."""
         ok = self.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE)
         return ok and all(item.passed for item in self.items)
 
     @property
     def exact(self) -> bool:
+        """Valid, and every SOS identity was also made exact by projection."""
         grams = [i for i in self.items if i.kind == "sos"]
         return self.valid and all(i.exact for i in grams)
 
     def failures(self) -> list[CheckItem]:
+        """The check items that failed."""
         return [i for i in self.items if not i.passed]
 
     def summary(self) -> str:
+        """One line of verdict plus one per failed item."""
         bad = self.failures()
         head = f"certificate {'valid' if self.valid else 'INVALID'} (status {self.status.value})"
         return head + "".join(f"\n  {i.name}: {i.detail}" for i in bad)
@@ -94,6 +98,7 @@ class SosResult:
 
     @staticmethod
     def from_solve(program, conic, raw, build_time_s: float) -> "SosResult":
+        """Build the result from a conic solve of ``program`` (objective sign restored)."""
         x = np.asarray(raw.x, dtype=float)[: conic.n_program]
         objective = -raw.objective if conic.sense_max else raw.objective
         return SosResult(program.name, raw.status, raw.solver, raw.solver_status, objective,
@@ -105,9 +110,12 @@ class SosResult:
 
     @property
     def success(self) -> bool:
+        """True when the solver reported SOLVED."""
         return self.status is SolveStatus.SOLVED
 
     def raise_if_failed(self, options) -> None:
+        """Raise SolveError (with the last iterate) if the solver failed and the options ask
+        for it."""
         if options.raise_on_failure and self.status in (SolveStatus.SOLVER_ERROR,
                                                         SolveStatus.ITERATION_LIMIT):
             raise SolveError(f"SOS program {self.program!r}: {self.solver} stopped with "
@@ -179,6 +187,7 @@ class SosResult:
 
     @staticmethod
     def load(path) -> "SosResult":
+        """Read a result written by :meth:`save` (validated; never runs code)."""
         from .serialize import result_from_files
 
         return result_from_files(Path(path))

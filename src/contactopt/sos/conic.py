@@ -42,10 +42,12 @@ class ConicProblem:
 
     @property
     def n(self) -> int:
+        """Number of conic variables."""
         return self.A.shape[1]
 
     @property
     def m(self) -> int:
+        """Number of conic constraint rows."""
         return self.A.shape[0]
 
 

@@ -107,6 +107,7 @@ def _certified(res: SosResult) -> bool:
 
 
 def all_problems() -> dict[str, CanonicalProblem]:
+    """The canonical SOS problems with known answers, by name (used by tests and benches)."""
     x, y = _xy()
     problems = [
         CanonicalProblem("goldstein_price", "SOS lower bound of Goldstein–Price is 3",

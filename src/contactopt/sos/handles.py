@@ -39,6 +39,7 @@ class GramHandle:
 
     @property
     def n_entries(self) -> int:
+        """Free entries of the symmetric Gram block."""
         return self.size * (self.size + 1) // 2
 
     def matrix(self, decision) -> np.ndarray:
@@ -83,6 +84,7 @@ class SosConstraint:
 
     @property
     def size(self) -> int:
+        """Total side length of the constraint's Gram blocks."""
         return sum(g.size for g in self.grams)
 
     def identity(self) -> Poly:

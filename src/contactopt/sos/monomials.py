@@ -96,6 +96,7 @@ class GramMap:
 
     @property
     def size(self) -> int:
+        """Number of monomials in the Gram basis."""
         return self.basis.shape[0]
 
 

@@ -81,6 +81,7 @@ class Poly:
     # ---- construction -------------------------------------------------------------
     @staticmethod
     def constant(value: float, vars: Sequence[str] = ()) -> "Poly":
+        """The constant polynomial ``value`` in ``vars``."""
         return Poly(vars, np.zeros((1, len(tuple(vars))), dtype=np.int64), [float(value)])
 
     @staticmethod
@@ -92,23 +93,28 @@ class Poly:
 
     @staticmethod
     def monomial(vars: Sequence[str], exponent: Sequence[int], coefficient: float = 1.0) -> "Poly":
+        """coefficient · Π vars^exponent."""
         return Poly(vars, np.asarray(exponent).reshape(1, -1), [coefficient])
 
     # ---- introspection ------------------------------------------------------------
     @property
     def nvars(self) -> int:
+        """Number of indeterminates."""
         return len(self.vars)
 
     @property
     def nterms(self) -> int:
+        """Number of monomials stored."""
         return self.exps.shape[0]
 
     @property
     def ndecision(self) -> int:
+        """Number of decision variables the coefficients are affine in."""
         return 0 if self.lin is None else self.lin.shape[1]
 
     @property
     def is_numeric(self) -> bool:
+        """True when no coefficient depends on a decision variable."""
         return self.lin is None
 
     @property
@@ -117,6 +123,7 @@ class Poly:
         return int(self.exps.sum(axis=1).max()) if self.nterms else -1
 
     def degree_in(self, var: str) -> int:
+        """Highest power of ``var``."""
         if var not in self.vars or self.nterms == 0:
             return 0
         return int(self.exps[:, self.vars.index(var)].max())
@@ -136,6 +143,7 @@ class Poly:
         return f"Poly({self.to_string()})"
 
     def to_string(self, precision: int = 6) -> str:
+        """Readable form with ``precision`` significant digits."""
         if self.nterms == 0:
             return "0"
         parts = []
@@ -249,6 +257,7 @@ class Poly:
         return Poly(self.vars, self.exps[keep], self.const[keep], canonical=True)
 
     def is_zero(self, tol: float = 0.0) -> bool:
+        """True when every coefficient is within ``tol`` of zero."""
         if self.nterms == 0:
             return True
         lin_ok = self.lin is None or (abs(self.lin).max() <= tol if self.lin.nnz else True)
@@ -267,6 +276,7 @@ class Poly:
         return Poly(self.vars, exps, self.const * e, lin)
 
     def gradient(self, vars: Sequence[str] | None = None) -> list["Poly"]:
+        """Partial derivatives with respect to ``vars`` (default: all)."""
         return [self.diff(v) for v in (self.vars if vars is None else vars)]
 
     def subs(self, mapping: Mapping[str, "Poly | float"]) -> "Poly":

@@ -74,6 +74,7 @@ class RoaResult:
 
     @property
     def certificate_valid(self) -> bool:
+        """True when the certificate re-checks, V̇ < 0 near the origin and ρ > 0."""
         return bool(self.certificate is not None and self.report is not None
                     and self.report.valid and self.vdot_negative_near_origin and self.rho > 0)
 
@@ -120,6 +121,7 @@ class RoaResult:
 
     @staticmethod
     def load(path) -> "RoaResult":
+        """Read a result written by :meth:`save`, re-checking its certificate."""
         from .serialize import _Reader
 
         path = Path(path).with_suffix(".json")

@@ -29,6 +29,8 @@ def register(subparsers) -> None:
 
 
 def run_command(args) -> int:
+    """``contactopt roa SPEC.yaml``: certify a region of attraction; returns the exit status.
+    ``contactopt roa SPEC.yaml``: certify a region of attraction; returns the exit status."""
     try:
         spec = load_spec(args.spec)
         if spec.lyapunov_degree is None:

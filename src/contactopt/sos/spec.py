@@ -120,6 +120,7 @@ def load_spec(path) -> OdeSpec:
 
 
 def parse_spec(raw, default_name: str = "ode") -> OdeSpec:
+    """Validate a mapping (from YAML) into an OdeSpec; errors name the offending key."""
     if not isinstance(raw, dict):
         raise ModelError("the spec must be a mapping with keys 'states' and 'dynamics'")
     unknown = sorted(set(map(str, raw)) - _KEYS)
