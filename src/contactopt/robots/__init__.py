@@ -9,10 +9,13 @@ from typing import Callable
 from .biped3d import Biped3DParams, biped3d
 from .finger import FingerParams, finger_ellipse
 from .glider import GliderParams, perching_glider
+from .gripper import GripperParams, gripper_ball
+from .humanoid import HumanoidParams, planar_humanoid
 from .linkages import (FourBarParams, PendulumParams, four_bar, four_bar_configuration,
                        pendulum_maximal, pendulum_state)
 from .simple import (AcrobotParams, BlockParams, CartPoleParams, PointMassParams, acrobot,
                      ball, bean_bag, block, cart_pole, point_mass)
+from .toe_heel_biped import ToeHeelBipedParams, toe_heel_biped
 from .walkers import FiveLinkParams, FlamingoParams, five_link_biped, spring_flamingo
 from .wheels import (BalancingRobotParams, RimlessWheelParams, balancing_robot,
                      rimless_wheel, spoke_tip)
@@ -36,11 +39,17 @@ _MODELS = {
     "four-bar": ModelEntry(four_bar, "crank-rocker four-bar linkage (loop closure)"),
     "five-link-biped": ModelEntry(five_link_biped, "RABBIT-like planar biped, point feet"),
     "spring-flamingo": ModelEntry(spring_flamingo, "Spring Flamingo, toe and heel contacts"),
+    "toe-heel-biped": ModelEntry(toe_heel_biped, "5.4.1 walker: toe/heel feet, passive "
+                                 "ankle springs, back joint (20 states)"),
     "rimless-wheel": ModelEntry(rimless_wheel, "8-spoke rimless wheel on a 0.08 rad slope"),
     "balancing-robot": ModelEntry(balancing_robot, "two fixed legs and an actuated torso"),
     "finger-ellipse": ModelEntry(finger_ellipse, "two-link finger and a free ellipse (4.2.1)"),
+    "gripper-ball": ModelEntry(gripper_ball,
+                               "planar gripper (5 joints, 3 fingertips) and a ball (4.2.2)"),
     "perching-glider": ModelEntry(perching_glider,
                                   "glider pinned to a wall by its foot after perching (6.4.3)"),
+    "planar-humanoid": ModelEntry(planar_humanoid, "5.4.2 climber: planar humanoid with an "
+                                  "arm, hand contact, 0.3 m step (22 states)"),
     "biped3d": ModelEntry(biped3d, "Atlas-like 3D biped, 12 leg joints, flat feet (5.4.3)"),
 }
 
@@ -63,6 +72,7 @@ def all_capture_models() -> dict[str, ModelEntry]:
 
 
 def all_models() -> dict[str, ModelEntry]:
+    """Every ContactSystem of the zoo by name, with a one-line description."""
     return dict(_MODELS)
 
 
@@ -74,10 +84,12 @@ def build_model(name: str, **options):
 
 
 __all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "all_capture_models",
+           "GripperParams", "gripper_ball",
            "Biped3DParams", "biped3d", "perching_glider", "BlockParams", "CartPoleParams",
            "FingerParams", "FiveLinkParams", "FlamingoParams", "FourBarParams", "ModelEntry",
            "PendulumParams", "PointMassParams", "RimlessWheelParams", "acrobot", "all_models",
            "balancing_robot", "ball", "bean_bag", "block", "build_model", "cart_pole",
            "finger_ellipse", "five_link_biped", "four_bar", "four_bar_configuration",
            "pendulum_maximal", "pendulum_state", "point_mass", "rimless_wheel", "spoke_tip",
-           "spring_flamingo"]
+           "spring_flamingo", "ToeHeelBipedParams", "toe_heel_biped",
+           "HumanoidParams", "planar_humanoid"]
