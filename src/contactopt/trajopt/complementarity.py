@@ -60,9 +60,16 @@ class _Strategy:
 
 @dataclass(frozen=True)
 class Relaxation(_Strategy):
-    """α_i β_i ≤ ε with ε from ``schedule`` (4.14)–(4.17); the last entry should be 0."""
+    """α_i β_i ≤ ε with ε from ``schedule`` (4.14)–(4.17); the last entry should be 0.
+
+    ``tighten_first``: the ε = 0 stage first solves the tightened NLP (of each pair the
+    smaller of α_i, β_i at the last relaxed stage fixed at 0) and falls back to the plain
+    α_i β_i ≤ 0 solve only when that is not certified; ``False`` tries the plain solve
+    first. The plain one lacks constraint qualifications and often wanders hundreds of
+    iterations before failing (measured on the finger and the flamingo)."""
 
     schedule: tuple = (1e-2, 1e-4, 1e-6, 0.0)
+    tighten_first: bool = True
     name = "relaxation"
 
     def reformulate(self, name, G, H, G0, H0, p):

@@ -188,8 +188,11 @@ def _plugin_option_names(solver: str) -> list:
         raise SolverUnavailable(f"no CasADi nlpsol plugin named {solver!r}") from None
 
 
-def _make_solver(nlp: _Assembled, options: SolverOptions, stage: dict, warm: bool = False):
-    opts: dict = {}
+def _make_solver(nlp: _Assembled, options: SolverOptions, stage: dict, warm: bool = False,
+                 cache: dict | None = None):
+    """An nlpsol for ``nlp``; ``cache`` (another solver's ``cache()``) reuses its
+    derivative functions, so a second solver of the same NLP costs no symbolic work."""
+    opts: dict = {"cache": cache} if cache else {}
     plugin = dict(options.plugin_options)
     if options.solver == "ipopt":
         plugin = {**IPOPT_DEFAULTS, "max_iter": options.max_iter, **(IPOPT_WARM if warm else {}),
@@ -228,7 +231,7 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
         stage["compl"] = lambda x: _complementarity(group_residuals(nlp, x[:nlp.n_program]),
                                                     nlp)
     solver = _make_solver(nlp, options, stage)
-    warm = (_make_solver(nlp, options, stage, warm=True)
+    warm = (_make_solver(nlp, options, stage, warm=True, cache=solver.cache())
             if options.solver == "ipopt" and len(strategy.schedule) > 1 else solver)
     build = time.perf_counter() - t0
     xk, lam = nlp.x0, None
@@ -237,14 +240,27 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
         stage.update(index=i, parameter=value)
         prev = stages[-1].status if stages else Status.SOLVED.value
         before, lam_before = xk, lam
-        xk, lam, st, report = _run_stage(warm if i else solver, nlp, xk, lam, value, nlp.ubx)
-        if (value == 0.0 and i and st is not Status.SOLVED and nlp.pairs
-                and strategy.name != "fischer-burmeister"):
-            polished = _polish(warm, nlp, before, lam_before)
-            iters += polished[3].iterations
-            total += polished[3].time_s
-            if polished[2] is Status.SOLVED:
-                xk, lam, st, report = polished
+        tighten = bool(value == 0.0 and i and nlp.pairs
+                       and strategy.name != "fischer-burmeister")
+        if tighten and getattr(strategy, "tighten_first", False):
+            tried = _polish(warm, nlp, before, lam_before)
+            if _accepted(tried[2], tried[3], options):
+                xk, lam, st, report = tried
+            else:       # the plain ε = 0 solve from the same point
+                iters, total = iters + tried[3].iterations, total + tried[3].time_s
+                xk, lam, st, report = _run_stage(warm, nlp, before, lam_before, value,
+                                                 nlp.ubx)
+        else:
+            xk, lam, st, report = _run_stage(warm if i else solver, nlp, xk, lam, value,
+                                             nlp.ubx)
+            if tighten and st is not Status.SOLVED:
+                polished = _polish(warm, nlp, before, lam_before)
+                if polished[2] is Status.SOLVED:
+                    iters, total = iters + report.iterations, total + report.time_s
+                    xk, lam, st, report = polished
+                else:
+                    iters += polished[3].iterations
+                    total += polished[3].time_s
         iters += report.iterations
         total += report.time_s
         stages.append(report)
@@ -257,6 +273,11 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
         st = Status.FEASIBLE  # the last (ε = 0) stage restored feasibility uncertified
     return _finish(program, nlp, xk, res, stages, st, iters, total, build, options,
                    strategy, metadata)
+
+
+def _accepted(status, report: StageReport, options: SolverOptions) -> bool:
+    """A tightened ε = 0 solve is kept when IPOPT certified it and it is complementary."""
+    return status is Status.SOLVED and report.complementarity <= options.feasibility_tol
 
 
 def _polish(solver, nlp: _Assembled, x_prev, lam):
