@@ -10,7 +10,6 @@ from .biped3d import Biped3DParams, biped3d
 from .finger import FingerParams, finger_ellipse
 from .glider import GliderParams, perching_glider
 from .gripper import GripperParams, gripper_ball
-from .gripper import GripperParams, gripper_ball
 from .humanoid import HumanoidParams, planar_humanoid
 from .linkages import (FourBarParams, PendulumParams, four_bar, four_bar_configuration,
                        pendulum_maximal, pendulum_state)
@@ -45,8 +44,6 @@ _MODELS = {
     "rimless-wheel": ModelEntry(rimless_wheel, "8-spoke rimless wheel on a 0.08 rad slope"),
     "balancing-robot": ModelEntry(balancing_robot, "two fixed legs and an actuated torso"),
     "finger-ellipse": ModelEntry(finger_ellipse, "two-link finger and a free ellipse (4.2.1)"),
-    "gripper-ball": ModelEntry(gripper_ball,
-                               "planar gripper (5 joints, 3 fingertips) and a ball (4.2.2)"),
     "gripper-ball": ModelEntry(gripper_ball,
                                "planar gripper (5 joints, 3 fingertips) and a ball (4.2.2)"),
     "perching-glider": ModelEntry(perching_glider,
@@ -87,7 +84,6 @@ def build_model(name: str, **options):
 
 
 __all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "all_capture_models",
-           "GripperParams", "gripper_ball",
            "GripperParams", "gripper_ball",
            "Biped3DParams", "biped3d", "perching_glider", "BlockParams", "CartPoleParams",
            "FingerParams", "FiveLinkParams", "FlamingoParams", "FourBarParams", "ModelEntry",
