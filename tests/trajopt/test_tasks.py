@@ -57,13 +57,13 @@ def test_force_closure_lp_single_direction_has_no_closure():
     assert fc.rank == 2 and not fc.holds()
 
 
-def _closure_program(target_delta):
+def _closure_program(target_delta, margin=MARGIN):
     system = two_finger_disc()
     prob = ContactImplicitProblem(system, 1, duration=0.1)
     q0 = np.array([0.0, np.pi - 0.3, 0.0, 0.0, 0.0])
     prob.set_initial_state(q0, np.zeros(5))
     fix_coordinates(prob, 1, q={"psi1": 0.0, "disc_x": 0.0, "disc_z": 0.0, "disc_pitch": 0.0})
-    add_force_closure(prob, ["finger1", "finger2"], DISC, knots=1, margin=MARGIN)
+    add_force_closure(prob, ["finger1", "finger2"], DISC, knots=1, margin=margin)
     prob.add_final_cost("reach", (prob.symbol("q")[1] - (np.pi - target_delta)) ** 2)
     prob.add_running_cost("effort", 1e-8 * ca.sumsqr(prob.symbol("u")))
     prob.set_initial_guess(q=np.vstack([q0, q0]))
@@ -84,6 +84,14 @@ def test_force_closure_constraint_stops_the_finger_at_the_cone_boundary():
 def test_force_closure_constraint_inactive_inside_the_cones():
     res = _closure_program(0.5).solve({"raise_on_failure": False})
     assert res.success and np.pi - res.q[1, 1] == pytest.approx(0.5, abs=1e-6)
+
+
+def test_unreachable_force_closure_margin_is_reported_failed():
+    """Two fingers reach at most margin μ/2 = 0.25 (antipodal): asking 0.3 must fail,
+    with the violated group named, never a success."""
+    res = _closure_program(0.5, margin=0.3).solve({"raise_on_failure": False,
+                                                   "max_iter": 300})
+    assert not res.success and "'force_closure:cone'" in res.program.message
 
 
 def test_force_closure_refuses_bad_requests():
