@@ -15,6 +15,7 @@ from .linkages import (FourBarParams, PendulumParams, four_bar, four_bar_configu
                        pendulum_maximal, pendulum_state)
 from .simple import (AcrobotParams, BlockParams, CartPoleParams, PointMassParams, acrobot,
                      ball, bean_bag, block, cart_pole, point_mass)
+from .runner import RunnerParams, runner
 from .toe_heel_biped import ToeHeelBipedParams, toe_heel_biped
 from .walkers import FiveLinkParams, FlamingoParams, five_link_biped, spring_flamingo
 from .wheels import (BalancingRobotParams, RimlessWheelParams, balancing_robot,
@@ -51,6 +52,8 @@ _MODELS = {
     "planar-humanoid": ModelEntry(planar_humanoid, "5.4.2 climber: planar humanoid with an "
                                   "arm, hand contact, 0.3 m step (22 states)"),
     "biped3d": ModelEntry(biped3d, "Atlas-like 3D biped, 12 leg joints, flat feet (5.4.3)"),
+    "runner": ModelEntry(runner, "FastRunner-class planar runner: 13 DOF, 6 toe contacts, "
+                         "16 joint limits, knee clutch, 2 hip motors (4.2.4)"),
 }
 
 # Chapter 7's centroidal walking models are polynomial capture models, not ContactSystems
@@ -92,4 +95,4 @@ __all__ = ["AcrobotParams", "BalancingRobotParams", "GliderParams", "all_capture
            "finger_ellipse", "five_link_biped", "four_bar", "four_bar_configuration",
            "pendulum_maximal", "pendulum_state", "point_mass", "rimless_wheel", "spoke_tip",
            "spring_flamingo", "ToeHeelBipedParams", "toe_heel_biped",
-           "HumanoidParams", "planar_humanoid"]
+           "HumanoidParams", "planar_humanoid", "RunnerParams", "runner"]
