@@ -168,3 +168,18 @@ def test_unknown_options_and_strategies_are_refused():
         solve_program(double_integrator(), {"strategy": "magic"})
     with pytest.raises(ModelError, match="must stay positive"):
         FischerBurmeister(schedule=(1e-2, 0.0))
+
+
+def test_bounds_after_a_fix_keep_the_fixed_values_or_refuse():
+    # the order trap: bounding a whole block after fixing its first knot used to undo the fix
+    p = double_integrator()
+    p.set_bounds("x", [-5, -5], [5, 5])
+    b = p.block("x")
+    np.testing.assert_array_equal(b.lower[0], [0, 0])
+    np.testing.assert_array_equal(b.upper[-1], [1, 0])
+    np.testing.assert_array_equal(b.lower[5], [-5, -5])
+    with pytest.raises(ModelError, match=r"entry 0 at knot 20 is fixed to 1, outside the new "
+                                         r"upper bound 0.5"):
+        p.set_bounds("x", upper=[0.5, 5])
+    p.fix("x", [0.5, 0], -1)     # a new fix replaces the old one
+    np.testing.assert_array_equal(b.upper[-1], [0.5, 0])

@@ -48,6 +48,11 @@ class VariableBlock:
     lower: np.ndarray      # (copies × size)
     upper: np.ndarray
     guess: np.ndarray
+    fixed: np.ndarray | None = None   # (copies × size) True where fix() pinned the value
+
+    def __post_init__(self):
+        if self.fixed is None:
+            self.fixed = np.zeros(self.lower.shape, dtype=bool)
 
     @property
     def copies(self) -> int:
@@ -208,18 +213,41 @@ class TrajectoryProgram:
         return b, rows
 
     def set_bounds(self, name: str, lower=None, upper=None, knots: KnotSpec = None) -> None:
-        """Simple bounds on a block (``None`` leaves a side as it is)."""
+        """Simple bounds on a block (``None`` leaves a side as it is).
+
+        Entries pinned by :meth:`fix` keep their value whatever the order of calls: bounds
+        that contain it leave it fixed, bounds that exclude it are refused.
+        """
+        self._set_bounds(name, lower, upper, knots, pin=False)
+
+    def fix(self, name: str, value, knots: KnotSpec) -> None:
+        """Initial, final or keyframe values: lower = upper = value at the given knots
+        (a later :meth:`fix` of the same entry replaces it)."""
+        self._set_bounds(name, value, value, knots, pin=True)
+        self.set_guess(name, value, knots)
+
+    def _set_bounds(self, name, lower, upper, knots, *, pin: bool) -> None:
         for side, values in (("lower", lower), ("upper", upper)):
             if values is None:
                 continue
             b, rows = self._rows(name, knots, values, f"bounds on {name!r}")
-            getattr(b, side)[rows] = np.broadcast_to(np.asarray(values, float),
-                                                     (len(rows), b.size))
-
-    def fix(self, name: str, value, knots: KnotSpec) -> None:
-        """Initial, final or keyframe values: lower = upper = value at the given knots."""
-        self.set_bounds(name, value, value, knots)
-        self.set_guess(name, value, knots)
+            new = np.broadcast_to(np.asarray(values, float), (len(rows), b.size))
+            current = getattr(b, side)[rows]
+            if not pin:
+                pinned = b.fixed[rows]
+                value = b.lower[rows]
+                outside = pinned & ((value < new) if side == "lower" else (value > new))
+                if outside.any():
+                    r, c = map(int, np.argwhere(outside)[0])
+                    knot = None if b.knots is None else b.knots[rows[r]]
+                    raise ModelError(
+                        f"bounds on {name!r}: entry {c} at knot {knot} is fixed to "
+                        f"{value[r, c]:g}, outside the new {side} bound {new[r, c]:g}")
+                new = np.where(pinned, current, new)
+            getattr(b, side)[rows] = new
+        if pin:
+            _, rows = self._rows(name, knots, lower, f"bounds on {name!r}")
+            b.fixed[rows] = True
 
     def set_guess(self, name: str, values, knots: KnotSpec = None) -> None:
         b, rows = self._rows(name, knots, values, f"initial guess for {name!r}")
