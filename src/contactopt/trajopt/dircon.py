@@ -37,7 +37,7 @@ from .collocation import collocation_point
 from .complementarity import ExactPenalty
 from .manifold import ActiveSet
 from .program import TrajectoryProgram
-from .solve import SolverOptions, solve_program
+from .solve import SolveInterrupted, SolverOptions, solve_program
 
 PROJECTIONS = ("dircon", "acceleration", "all")
 FRICTION = ("cone", "polyhedral", "none")
@@ -454,8 +454,12 @@ class DirconProblem:
             dict(options or {})
         raise_on_failure = opts.pop("raise_on_failure", True)
         opts.setdefault("strategy", ExactPenalty(schedule=(0.0,)))
-        raw = solve_program(self.build(), SolverOptions.from_dict(
-            {**opts, "raise_on_failure": False}))
+        try:
+            raw = solve_program(self.build(), SolverOptions.from_dict(
+                {**opts, "raise_on_failure": False}))
+        except SolveInterrupted as stop:    # Ctrl-C: the last iterate as a DirconResult
+            stop.last_iterate = DirconResult.from_program(stop.last_iterate, self)
+            raise
         result = DirconResult.from_program(raw, self)
         if not result.success and raise_on_failure:
             raise SolveError(f"DIRCON solve of {self.system.name!r} over modes "

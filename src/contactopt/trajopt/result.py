@@ -25,6 +25,7 @@ class Status(Enum):
     INFEASIBLE = "infeasible"
     ITERATION_LIMIT = "iteration_limit"
     SOLVER_ERROR = "solver_error"
+    INTERRUPTED = "interrupted"          # stopped by Ctrl-C; the values are the last iterate
 
 
 _IPOPT = {"Solve_Succeeded": Status.SOLVED,

@@ -8,9 +8,15 @@ settings DESIGN.md measured (``mu_strategy='adaptive'``, ``bound_relax_factor=0`
 """
 from __future__ import annotations
 
+import ctypes
+import hashlib
+import os
+import signal
+import threading
 import time
 import warnings
-from dataclasses import dataclass, field, fields
+from pathlib import Path
+from dataclasses import dataclass, field, fields, replace
 from typing import Callable
 
 import casadi as ca
@@ -176,6 +182,78 @@ def _print_progress(iteration, x, f, stage):
           f"J={f:.6e} inf={stage['inf'](x):.2e} compl={stage['compl'](x):.2e}", flush=True)
 
 
+class SolveInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a solve. ``last_iterate`` is the result at the iterate the solver
+    had reached (status ``interrupted``), so callers can save it before stopping."""
+
+    def __init__(self, message: str, last_iterate=None):
+        super().__init__(message)
+        self.last_iterate = last_iterate
+
+
+class _SigintFlag:
+    """Records whether SIGINT arrived while solving; the interrupt itself is still raised,
+    so CasADi stops the solver (it returns the current iterate instead of raising)."""
+
+    def __enter__(self):
+        self.fired, self._old = False, None
+        if threading.current_thread() is threading.main_thread():
+            def handler(signum, frame):
+                self.fired = True
+                raise KeyboardInterrupt
+            try:
+                self._old = signal.signal(signal.SIGINT, handler)
+            except (ValueError, TypeError):
+                self._old = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+        return False
+
+
+_STOP = {"requested": False}   # set by Ctrl-C; the remaining stages of the solve are skipped
+
+
+_DERIVATIVES: dict = {}   # NLP structure hash -> an nlpsol's cache() (derivative functions)
+_DERIVATIVES_KEPT = 2
+
+
+def _structure_key(nlp: "_Assembled", solver: str) -> str:
+    """Hash of the NLP's expressions: programs built alike (e.g. the same gait problem
+    with other initial guesses) share it, and then their derivative functions."""
+    fn = ca.Function("nlp", [nlp.x, nlp.p], [nlp.f, nlp.g])
+    return solver + ":" + hashlib.sha256(fn.serialize().encode()).hexdigest()
+
+
+def _remember_derivatives(key: str, solver) -> None:
+    _DERIVATIVES.pop(key, None)
+    _DERIVATIVES[key] = solver.cache()
+    while len(_DERIVATIVES) > _DERIVATIVES_KEPT:
+        _DERIVATIVES.pop(next(iter(_DERIVATIVES)))
+
+
+_BLAS_LIMITED = False
+
+
+def _limit_blas_threads() -> None:
+    """IPOPT's MUMPS calls CasADi's bundled OpenBLAS, threaded by default; on the small
+    KKT systems of trajectory programs threads only add contention (measured on the 2-core
+    machine: a third of the CPU time in the kernel). One thread unless
+    ``$CONTACTOPT_BLAS_THREADS`` says otherwise; done once per process."""
+    global _BLAS_LIMITED
+    if _BLAS_LIMITED:
+        return
+    _BLAS_LIMITED = True
+    lib = Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"
+    try:
+        n = int(os.environ.get("CONTACTOPT_BLAS_THREADS", "1"))
+        ctypes.CDLL(str(lib)).openblas_set_num_threads(n)
+    except (OSError, AttributeError, ValueError):
+        pass    # another build of CasADi: leave its BLAS as it is
+
+
 IPOPT_WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "warm_start_slack_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9,
               "mu_init": 1e-6}
@@ -195,6 +273,7 @@ def _make_solver(nlp: _Assembled, options: SolverOptions, stage: dict, warm: boo
     opts: dict = {"cache": cache} if cache else {}
     plugin = dict(options.plugin_options)
     if options.solver == "ipopt":
+        _limit_blas_threads()
         plugin = {**IPOPT_DEFAULTS, "max_iter": options.max_iter, **(IPOPT_WARM if warm else {}),
                   **plugin}
         opts["ipopt"] = plugin
@@ -230,10 +309,13 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
              if k not in _comp_names(nlp)] + [0.0])
         stage["compl"] = lambda x: _complementarity(group_residuals(nlp, x[:nlp.n_program]),
                                                     nlp)
-    solver = _make_solver(nlp, options, stage)
+    key = _structure_key(nlp, options.solver)
+    solver = _make_solver(nlp, options, stage, cache=_DERIVATIVES.get(key))
+    _remember_derivatives(key, solver)
     warm = (_make_solver(nlp, options, stage, warm=True, cache=solver.cache())
             if options.solver == "ipopt" and len(strategy.schedule) > 1 else solver)
     build = time.perf_counter() - t0
+    _STOP["requested"] = False
     xk, lam = nlp.x0, None
     stages, iters, total = [], 0, 0.0
     for i, value in enumerate(strategy.schedule):
@@ -264,13 +346,18 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
         iters += report.iterations
         total += report.time_s
         stages.append(report)
-        if not np.all(np.isfinite(xk)):
+        if st is Status.INTERRUPTED or not np.all(np.isfinite(xk)):
             break
     res = group_residuals(nlp, xk[:nlp.n_program])
     if (st in (Status.SOLVER_ERROR, Status.INFEASIBLE) and len(stages) > 1
             and prev == Status.SOLVED.value
             and max(res.values(), default=0.0) <= options.feasibility_tol):
         st = Status.FEASIBLE  # the last (ε = 0) stage restored feasibility uncertified
+    if st is Status.INTERRUPTED:
+        last = _finish(program, nlp, xk, res, stages, st, iters, total, build,
+                       replace(options, raise_on_failure=False), strategy, metadata)
+        raise SolveInterrupted(f"program {program.name!r} interrupted after {iters} "
+                               f"iterations (last iterate kept)", last)
     return _finish(program, nlp, xk, res, stages, st, iters, total, build, options,
                    strategy, metadata)
 
@@ -294,17 +381,23 @@ def _polish(solver, nlp: _Assembled, x_prev, lam):
 
 
 def _run_stage(solver, nlp: _Assembled, x0, lam, value: float, ubx):
-    """One warm-started solve at schedule parameter ``value``."""
+    """One warm-started solve at schedule parameter ``value`` (none after a Ctrl-C)."""
+    if _STOP["requested"]:
+        return x0, lam, Status.INTERRUPTED, StageReport(
+            value, Status.INTERRUPTED.value, "not run (interrupted)", 0, float("nan"),
+            float("nan"), 0.0)
     args = dict(x0=x0, lbx=nlp.lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=value)
     if lam is not None:
         args.update(lam_x0=lam[0], lam_g0=lam[1])
     ts = time.perf_counter()
-    sol = solver(**args)
+    with _SigintFlag() as interrupt:
+        sol = solver(**args)
     dt = time.perf_counter() - ts
     stats = solver.stats()
     xk = sol["x"].full().ravel()
     lam = (sol["lam_x"].full().ravel(), sol["lam_g"].full().ravel())
-    st = status_from_stats(stats)
+    _STOP["requested"] = _STOP["requested"] or interrupt.fired
+    st = Status.INTERRUPTED if interrupt.fired else status_from_stats(stats)
     res = group_residuals(nlp, xk[:nlp.n_program])
     report = StageReport(value, st.value, str(stats.get("return_status", "")),
                          int(stats.get("iter_count", 0)), float(sol["f"]),
