@@ -108,9 +108,12 @@ def refine_problem(system, spec: GaitSpec, cito, segments: list[ModeSegment],
     return prob
 
 
-def refine_gait(system, spec, cito, segments, settings: RefineSettings = RefineSettings()):
-    """Solve the refinement; returns (DirconResult, wall time)."""
+def refine_gait(system, spec, cito, segments, settings: RefineSettings = RefineSettings(),
+                progress=False):
+    """Solve the refinement; returns (DirconResult, wall time). ``progress`` as in
+    :class:`~contactopt.trajopt.solve.SolverOptions` (e.g. a ProgressBoard's callback)."""
     prob = refine_problem(system, spec, cito, segments, settings)
     start = time.perf_counter()
-    result = prob.solve({"raise_on_failure": False, "max_iter": settings.max_iter})
+    result = prob.solve({"raise_on_failure": False, "max_iter": settings.max_iter,
+                         "progress": progress})
     return result, time.perf_counter() - start

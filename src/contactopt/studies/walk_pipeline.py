@@ -8,10 +8,12 @@ residuals; both plans by the same integration-error measure
 (:mod:`contactopt.pipeline.accuracy`: each interval re-integrated by DOP853 in its own
 contact mode); the execution by the touchdowns that happened, the torso height, the
 tracking error and the executed cost of transport (mechanical, 5.4.1) against the plan's.
+
+Progress of every stage is shown live on one display (:mod:`contactopt.pipeline.progress`)
+and kept as the report's convergence history; Ctrl-C keeps the interrupted solve's last
+iterate in the folder (``*_last_iterate``), which the command line marks unfinished.
 """
 from __future__ import annotations
-
-import time
 
 import numpy as np
 
@@ -22,8 +24,10 @@ from ..pipeline.execute import (ExecuteSettings, execute_walk, planned_touchdown
                                 touchdowns_completed)
 from ..pipeline.gait import gait_spec
 from ..pipeline.modes import clean_modes, contact_sequence
+from ..pipeline.progress import ProgressBoard, keep_last_iterate
 from ..pipeline.refine import RefineSettings, refine_gait
 from ..robots import build_model
+from ..trajopt.solve import SolveInterrupted
 from .contract import Study, StudyRun
 
 
@@ -37,7 +41,10 @@ def run(ctx: StudyRun) -> None:
     ctx.parameters.update(robot=robot, stride_m=spec.stride, discovery=discovery.__dict__,
                           refine=refine.__dict__, execute=execute.__dict__)
 
-    cito, t_cito = discover_gait(system, spec, discovery)
+    board = ProgressBoard()
+    cito, t_cito = _stage(ctx, board, "discovery", lambda progress: discover_gait(
+        system, spec, discovery, progress=progress))
+    board.end("discovery", cito.status.value)
     cito.save(ctx.out / "discovered")
     ctx.metric("cito_time_s", t_cito)
     ctx.metric("cito_status", cito.status.value)
@@ -51,7 +58,9 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("cito_cost_of_transport",
                cost_of_transport(system, cito.t, cito.q, cito.v, cito.u))
 
-    gait, t_dircon = refine_gait(system, spec, cito, segments, refine)
+    gait, t_dircon = _stage(ctx, board, "dircon", lambda progress: refine_gait(
+        system, spec, cito, segments, refine, progress=progress))
+    board.end("dircon", gait.status.value)
     gait.save(ctx.out / "refined")
     ctx.metric("dircon_time_s", t_dircon)
     ctx.metric("dircon_status", gait.status.value)
@@ -76,8 +85,11 @@ def run(ctx: StudyRun) -> None:
         ctx.notes.append("the refinement failed: nothing to stabilize; last iterate saved")
         return
 
-    start = time.perf_counter()
+    board.begin("execute", f"constrained LQR along {execute.steps} half gaits, then the "
+                           f"QP controller in the simulator")
     ex = execute_walk(system, spec, gait, execute)
+    board.end("execute", "done", f"LQR {ex.design_time_s:.1f} s, closed loop "
+                                 f"{ex.run_time_s:.1f} s")
     ctx.metric("lqr_time_s", ex.design_time_s)
     ctx.metric("execute_time_s", ex.run_time_s)
     ex.closed_loop.save(ctx.out / "executed")
@@ -108,6 +120,22 @@ def run(ctx: StudyRun) -> None:
     _figures(ctx, system, spec, cito, gait, e_cito, e_dircon, nominal, res)
     ctx.animation(system, res.t[::10], res.sim.q[::10], "executed_walk",
                   "the executed walk in the time-stepping simulator")
+
+
+def _stage(ctx, board: ProgressBoard, name: str, solve):
+    """Run one solver stage with live progress; its convergence history goes to the report,
+    and on Ctrl-C its last iterate is saved before the interrupt travels on."""
+    try:
+        return solve(board.solver_progress(name))
+    except SolveInterrupted as stop:
+        board.end(name, "interrupted")
+        path = keep_last_iterate(ctx.out, f"{name}_last_iterate", stop.last_iterate)
+        raw = getattr(stop.last_iterate, "program", stop.last_iterate)
+        ctx.notes.append(f"{name} interrupted after {raw.iterations} iterations; its last "
+                         f"iterate is in {path.name}")
+        raise
+    finally:
+        ctx.convergence(name, board.history(name))
 
 
 def _figures(ctx, system, spec, cito, gait, e_cito, e_dircon, nominal, res) -> None:
