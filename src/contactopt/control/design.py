@@ -30,6 +30,7 @@ from ..model import ContactSystem
 from .linearize import ConstrainedDynamics, Linearization
 from .nominal import Nominal, Segment
 from .riccati import constrained_riccati, gains, manifold_residual
+from .tangent import state_error
 
 log = logging.getLogger("contactopt.control")
 
@@ -81,19 +82,20 @@ class TrackingLQR:
         return k, w, x0, lerp(nom.u), lerp(self.S), lerp(self.K)
 
     def error(self, t: float, q, v) -> np.ndarray:
-        """State error x − x₀(t) against the nominal at time t."""
-        _, _, x0, _, _, _ = self.at(t)
-        return np.concatenate([q, v]) - x0
+        """State error x̃ = x − x₀(t) against the nominal at time t ((q ⊖ q₀, v − v₀) in
+        tangent coordinates for a quaternion base, :mod:`contactopt.control.tangent`)."""
+        _, _, x0, _, S, _ = self.at(t)
+        return state_error(q, v, x0, S.shape[0] // 2)
 
     def policy(self, t: float, q, v) -> np.ndarray:
         """The LQR input u₀(t) − K(t) x̃ (unsaturated)."""
-        _, _, x0, u0, _, K = self.at(t)
-        return u0 - K @ (np.concatenate([q, v]) - x0)
+        _, _, x0, u0, S, K = self.at(t)
+        return u0 - K @ state_error(q, v, x0, S.shape[0] // 2)
 
     def cost_to_go(self, t: float, q, v) -> float:
         """LQR cost-to-go x̃ᵀ S(t) x̃ of the state error at time t."""
         _, _, x0, _, S, _ = self.at(t)
-        e = np.concatenate([q, v]) - x0
+        e = state_error(q, v, x0, S.shape[0] // 2)
         return float(e @ S @ e)
 
     def save(self, path) -> Path:

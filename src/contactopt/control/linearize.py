@@ -18,8 +18,9 @@ extracted by column-pivoted QR of J_aᵀ (:func:`independent_rows`), as 5.2.1 re
 
 Rows are addressed in the stacking ``[J_N; J_T; J_eq]`` of the model; an
 :class:`ActiveSet` turns constraint names into those rows. Only models with q̇ = v
-(nq = nv: planar and fixed-base models) are supported: a quaternion base would need
-tangent-space coordinates for x̃.
+(nq = nv: planar and fixed-base models) use x̃ = x − x₀ directly; a quaternion base uses
+tangent coordinates x̃ = (q ⊖ q₀, v − v₀) of :mod:`contactopt.control.tangent`, in which
+derivatives with respect to q become derivatives with respect to δ through N(q₀).
 """
 from __future__ import annotations
 
@@ -108,20 +109,17 @@ class ConstrainedDynamics:
     """Exact derivatives of the constrained dynamics of one system (built once, reused)."""
 
     def __init__(self, system: ContactSystem):
-        if system.nq != system.nv:
-            raise ModelError(f"model {system.name!r} has nq = {system.nq} ≠ nv = {system.nv} "
-                             "(a quaternion base): contactopt.control linearizes only models "
-                             "with q̇ = v")
         self.system = system
         n, nu = system.nv, system.nu
         sym = system.sym
-        q, v, u, vd = (ca.SX.sym(s, k) for s, k in (("q", n), ("v", n), ("u", nu), ("vd", n)))
+        q, v, u, vd = (ca.SX.sym(s, k) for s, k in (("q", system.nq), ("v", n), ("u", nu),
+                                                    ("vd", n)))
         J = ca.vertcat(sym.J_n(q), sym.J_t(q), sym.bilateral_J(q))
         self.n_rows = int(J.shape[0])
         lam = ca.SX.sym("lam", self.n_rows)
         Jv = ca.mtimes(J, v)
         dJv_dq = ca.jacobian(Jv, q)
-        jdv = ca.mtimes(dJv_dq, v)                       # J̇ v
+        jdv = ca.mtimes(dJv_dq, sym.qdot(q, v))          # J̇ v
         H, C = sym.mass_matrix(q), sym.bias(q, v)
         Bm = ca.DM(system.B) if nu else ca.DM.zeros(n, 0)
         dyn = ca.mtimes(H, vd) + C - ca.mtimes(Bm, u) - ca.mtimes(J.T, lam)
@@ -132,6 +130,21 @@ class ConstrainedDynamics:
             [ca.jacobian(dyn, q), ca.jacobian(dyn, v), ca.jacobian(acc, q),
              ca.jacobian(acc, v)])
         self._B = np.asarray(system.B, float).reshape(n, nu)
+        self._tangent = None
+        if system.nq != n:  # quaternion base: derivatives in tangent coordinates
+            from .tangent import error_kinematics
+
+            self._tangent = (ca.Function("N", [q], [ca.jacobian(sym.qdot(q, v), v)]),
+                             error_kinematics(system))
+
+    def _chart(self, q, v):
+        """N(q) (∂q/∂δ at δ = 0) and the error kinematics [A_δ, A_v] at (q, v)."""
+        if self._tangent is None:
+            n = self.system.nv
+            return np.eye(n), np.zeros((n, n)), np.eye(n)
+        N, kin = self._tangent
+        Ad, Av = kin(q, v)
+        return np.asarray(N(q)), np.asarray(Ad), np.asarray(Av)
 
     def terms(self, q, v):
         """H, C, J (all rows), J̇v (all rows), ∂(Jv)/∂q at (q, v)."""
@@ -170,18 +183,20 @@ class ConstrainedDynamics:
         lam_all = np.zeros(self.n_rows)
         lam_all[rows] = lam
         Dq, Dv, Aq, Av = (np.asarray(x) for x in self._derivs(q, v, u, vd, lam_all))
+        E, Kd, Kv = self._chart(q, v)
+        Dq, Aq = Dq @ E, Aq @ E
         # residual r(x, u, v̇, λ) = [H v̇ + C − Bu − J_aᵀλ; J_a v̇ + J̇_a v] = 0
         dr_dx = np.vstack([np.hstack([Dq, Dv]), np.hstack([Aq[rows], Av[rows]])])
         dr_du = np.vstack([-self._B, np.zeros((len(rows), s.nu))])
         sens = -np.linalg.solve(K, np.hstack([dr_dx, dr_du]))
         A = np.zeros((2 * n, 2 * n))
-        A[:n, n:] = np.eye(n)
+        A[:n, :n], A[:n, n:] = Kd, Kv
         A[n:] = sens[:n, :2 * n]
         B = np.zeros((2 * n, s.nu))
         B[n:] = sens[:n, 2 * n:]
         _, _, J, _, dJv = self.terms(q, v)
         Ja = J[rows]
-        F = np.block([[Ja, np.zeros_like(Ja)], [dJv[rows], Ja]])
+        F = np.block([[Ja, np.zeros_like(Ja)], [dJv[rows] @ E, Ja]])
         return Linearization(A, B, F, vd, lam, rows)
 
     def impact_map(self, q, v_minus, rows) -> tuple[np.ndarray, np.ndarray]:
@@ -191,13 +206,17 @@ class ConstrainedDynamics:
         rows (and loop closures), J_a a full-rank basis."""
         fn = self._impact_function(tuple(int(r) for r in rows))
         vp, D = fn(q, v_minus)
-        return np.asarray(vp).ravel(), np.asarray(D)
+        D = np.asarray(D)
+        if self._tangent is not None:  # ∂/∂q → ∂/∂δ
+            nq = self.system.nq
+            D = np.hstack([D[:, :nq] @ self._chart(q, v_minus)[0], D[:, nq:]])
+        return np.asarray(vp).ravel(), D
 
     def _impact_function(self, rows: tuple):
         cache = self.__dict__.setdefault("_impact_cache", {})
         if rows not in cache:
             s, n = self.system, self.system.nv
-            q, v = ca.SX.sym("q", n), ca.SX.sym("v", n)
+            q, v = ca.SX.sym("q", s.nq), ca.SX.sym("v", n)
             sym = s.sym
             J = ca.vertcat(sym.J_n(q), sym.J_t(q), sym.bilateral_J(q))[list(rows), :]
             H = sym.mass_matrix(q)

@@ -36,6 +36,7 @@ from ..model import ContactSystem, friction_basis_2d
 from .design import TrackingLQR
 from .linearize import independent_rows
 from .qp_solvers import QPSolution, make_backend
+from .tangent import state_error
 
 log = logging.getLogger("contactopt.control")
 
@@ -201,7 +202,7 @@ class QPController:
         """The QP data (H, f, A, b, lb, ub) at (t, q, v), and what it needs afterwards."""
         s, o, n, nu = self.system, self.options, self.system.nv, self.system.nu
         _, _, x0, u0, S, K = self.lqr.at(t)
-        xt = np.concatenate([q, v]) - x0
+        xt = state_error(q, v, x0, n)
         H, C, phi, Jn, Jt = s.contact_terms(q, v)
         contacts, unplanned = self.contact_set(t, q, phi)
         jn_v, jt_v = s.Jdot_v(q, v) if contacts else (None, None)
