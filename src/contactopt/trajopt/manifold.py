@@ -2,7 +2,8 @@
 
 In a mode, the *active* constraints hold with equality: loop closures always, and the
 unilateral constraints the mode names — a sticking contact contributes its normal row and
-its tangent rows, a frictionless contact or a joint limit only its normal row. Following
+its tangent rows, a frictionless contact (μ = 0, or named ``"name/normal"``) or a
+joint limit only its normal row. Following
 (5.1)–(5.2), the active rows give
 
 - the position constraint φ(q) (a contact's tangent rows measure the contact point's
@@ -23,6 +24,9 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model.constraints import JointLimit, PointContact
+
+
+NORMAL_ONLY = "/normal"
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,13 @@ class ActiveSet:
     def __init__(self, system, active=(), *, where: str = "mode"):
         self.system = system
         names = {c.name: c for c in system.contacts}
+        # "name/normal": the contact holds only its normal row (frictionless), e.g. a flat
+        # foot's heel beside its sticking toe, so that J keeps full row rank
+        given = tuple(active)
+        self.frictionless = frozenset(a[:-len(NORMAL_ONLY)] for a in given
+                                      if a.endswith(NORMAL_ONLY))
+        active = tuple(a[:-len(NORMAL_ONLY)] if a.endswith(NORMAL_ONLY) else a
+                       for a in given)
         missing = [a for a in active if a not in names]
         if missing:
             known = ", ".join(names) or "(none)"
@@ -60,7 +71,7 @@ class ActiveSet:
             c = names[name]
             rows.append(ConstraintRow(f"{name}:n", name, "normal", c.mu))
             n_idx.append(c.index)
-            if c.mu > 0 and c.tangent_rows:
+            if c.mu > 0 and c.tangent_rows and name not in self.frictionless:
                 tags = ("t",) if len(c.tangent_rows) == 1 else ("t1", "t2")
                 for tag, r in zip(tags, c.tangent_rows):
                     rows.append(ConstraintRow(f"{name}:{tag}", name, "tangent", c.mu))
@@ -125,7 +136,7 @@ class ActiveSet:
             pos.append(phi[c.index])
             jac.append(Jn[c.index, :])
             jdv.append(jn[c.index])
-            if c.mu > 0 and c.tangent_rows:
+            if c.mu > 0 and c.tangent_rows and name not in self.frictionless:
                 pos.append(self._tangent_position(c, q))
                 jac.append(Jt[list(c.tangent_rows), :])
                 jdv.append(jt[list(c.tangent_rows)])

@@ -1,0 +1,126 @@
+"""The planar humanoid of 5.4.2 (cheap model checks) and the climb-step study.
+
+Model: contact positions and gaps against a hand computation by trigonometry, J_N and
+J_T against finite differences, passive energy conservation, the crouch on its manifold.
+The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (minutes
+on a loaded machine), so it is marked slow.
+"""
+import json
+
+import numpy as np
+import pytest
+
+from contactopt.cli import main
+from contactopt.model.validation import passive_energy_drift, without_dampers
+from contactopt.robots import build_model
+from contactopt.robots.humanoid import HumanoidParams, contact_points
+
+
+@pytest.fixture(scope="module")
+def humanoid():
+    return build_model("planar-humanoid")
+
+
+def _hand_geometry(p: HumanoidParams, q):
+    """Contact points by planar trigonometry: a segment of length L at world angle a
+    (about +y) pointing down ends at Δ = (−L sin a, −L cos a)."""
+    x, z, th, sh, el, lh, lk, la, rh, rk, ra = q
+
+    def down(L, a):
+        return np.array([-L * np.sin(a), -L * np.cos(a)])
+
+    base = np.array([x, z])
+    shoulder = base + p.shoulder_height * np.array([np.sin(th), np.cos(th)])
+    hand = shoulder + down(p.upper_arm_length, th + sh) + \
+        down(p.forearm_length, th + sh + el)
+    out = {"hand": hand}
+    for side, (h, k, a) in (("left", (lh, lk, la)), ("right", (rh, rk, ra))):
+        ankle = base + down(p.thigh_length, th + h) + down(p.shin_length, th + h + k)
+        f = th + h + k + a
+        for label, d in (("toe", p.toe), ("heel", -p.heel)):
+            out[f"{side}_{label}"] = ankle + np.array(
+                [d * np.cos(f) - p.ankle_height * np.sin(f),
+                 -d * np.sin(f) - p.ankle_height * np.cos(f)])
+    return out
+
+
+def test_contacts_match_hand_computation(humanoid):
+    p = humanoid.parameters
+    rng = np.random.default_rng(3)
+    names = [c.name for c in humanoid.contacts][:5]
+    assert names == ["left_toe", "left_heel", "right_toe", "right_heel", "hand"]
+    for _ in range(5):
+        q = humanoid.nominal_q + rng.uniform(-0.4, 0.4, humanoid.nq)
+        hand = _hand_geometry(p, q)
+        model = contact_points(humanoid, q)
+        phi = humanoid.phi(q)
+        for i, n in enumerate(names):
+            assert model[n][[0, 2]] == pytest.approx(hand[n], abs=1e-12)
+            ground = p.step_height if hand[n][0] >= p.step_x else 0.0
+            assert phi[i] == pytest.approx(hand[n][1] - ground, abs=1e-12)
+
+
+def test_jacobians_by_finite_differences(humanoid):
+    rng = np.random.default_rng(4)
+    q = humanoid.nominal_q + rng.uniform(-0.2, 0.2, humanoid.nq)
+    names = [c.name for c in humanoid.contacts][:5]
+    eps = 1e-6
+    Jn_fd, Jt_fd = np.zeros((5, humanoid.nq)), np.zeros((5, humanoid.nq))
+    for i in range(humanoid.nq):
+        dq = np.zeros(humanoid.nq)
+        dq[i] = eps
+        pp, pm = contact_points(humanoid, q + dq), contact_points(humanoid, q - dq)
+        for r, n in enumerate(names):
+            Jt_fd[r, i] = (pp[n][0] - pm[n][0]) / (2 * eps)
+            Jn_fd[r, i] = (pp[n][2] - pm[n][2]) / (2 * eps)
+    # planar base: v = q̇, so J is ∂(point)/∂q; the tangent of flat terrain is +x
+    assert humanoid.J_n(q)[:5] == pytest.approx(Jn_fd, abs=1e-7)
+    rows = [humanoid.contacts[r].tangent_rows[0] for r in range(5)]
+    assert humanoid.J_t(q)[rows] == pytest.approx(Jt_fd, abs=1e-7)
+
+
+def test_energy_conserved_and_crouch_on_the_manifold(humanoid):
+    p = humanoid.parameters
+    assert humanoid.nq == humanoid.nv == 11 and humanoid.nu == 8      # 22 states
+    assert p.total_mass == pytest.approx(17.882 + 52 + 9 + 2 * (9.209 + 5.479 + 2.05))
+    system = without_dampers(humanoid)
+    v0 = np.random.default_rng(0).uniform(-1, 1, system.nv)
+    drift = passive_energy_drift(system, system.nominal_q, v0, duration=1.0, h=1e-3)
+    assert drift.relative_drift <= 1e-6 and drift.max_kinetic_energy > 1e-3
+    q = humanoid.nominal_q
+    assert np.abs(humanoid.phi(q)[:5]).max() < 1e-10     # both feet flat, hand on the step
+    assert contact_points(humanoid, q)["hand"][0] > p.step_x
+
+
+@pytest.mark.slow
+def test_climb_step_quick(tmp_path):
+    out = tmp_path / "climb"
+    code = main(["run", "climb-step", "--quick", "--out", str(out)])
+    m = json.loads((out / "metrics.json").read_text())
+    assert code == 0 and m["success"], m["checks"]
+    assert m["modes"] == 5 and m["duration_s"] < 3.0 and m["seeds_converged"] >= 1
+    assert m["feet_on_step"] and m["feet_height_gain"] == pytest.approx(0.3, abs=1e-6)
+    assert m["final_height_gain"] > 0.3
+    assert m["dynamics_residual"] < 1e-6 and m["max_manifold_violation"] < 1e-6
+    assert m["integration_error"] < 5e-2
+
+
+def test_flat_foot_heel_normal_only_keeps_full_rank(humanoid):
+    """A flat sole's toe and heel tangent rows coincide (rank 3 of 4); "heel/normal" holds
+    the heel's normal row only: 3 rows, full rank, the same rows of J_N and J_T."""
+    from contactopt.trajopt.manifold import ActiveSet
+
+    q = humanoid.nominal_q
+    plain = ActiveSet(humanoid, ("left_toe", "left_heel")).jacobian_num(q)
+    assert plain.shape[0] == 4 and np.linalg.matrix_rank(plain) == 3
+    a = ActiveSet(humanoid, ("left_toe", "left_heel/normal"))
+    assert [r.name for r in a.rows] == ["left_toe:n", "left_toe:t", "left_heel:n"]
+    J = a.jacobian_num(q)
+    assert np.linalg.matrix_rank(J) == 3
+    toe, heel = humanoid.contacts[0], humanoid.contacts[1]
+    expected = np.vstack([humanoid.J_n(q)[toe.index], humanoid.J_t(q)[toe.tangent_rows[0]],
+                          humanoid.J_n(q)[heel.index]])
+    assert J == pytest.approx(expected, abs=1e-12)
+    assert a.inactive_unilateral() == [c.index for c in humanoid.contacts[2:]]
+    with pytest.raises(Exception, match="no unilateral constraint 'left_sole'"):
+        ActiveSet(humanoid, ("left_sole/normal",))
