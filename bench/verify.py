@@ -5,11 +5,14 @@ bilinear alternation, and peak memory, on this machine.
 - ``wheel_initialize`` / ``wheel_step_a`` / ``wheel_step_b``: the three SDPs of the
   regional alternation (6.25) for the rimless wheel on two spokes with quadratic V
   (an alternation is step A + step B; thesis: about 90 s with MOSEK, goal here ≤ 5 s);
+- ``wheel4_*``: the same for the quartic V (degree-6 contact certificates), full run only;
 - ``wheel_m{m}_global``: the energy certificate of the m-contact wheel family (6.3.5).
 
-Peak memory is the process's maximum resident set size after each case (ru_maxrss).
-The balancing-robot iteration (goal ≤ 3 min, ≤ 8 GiB) is not benchmarked: Algorithm 6.1
-is not implemented yet. Writes bench/results/verify.json.
+The wheel's programs use the study's exact reductions (mirror symmetry, λ_T = ±μ,
+w = 1 − cos θ; ``rimless_wheel_lyapunov.wheel_options``). Peak memory is the process's
+maximum resident set size after each case (ru_maxrss). The balancing-robot iteration
+(goal ≤ 3 min, ≤ 8 GiB) is not benchmarked: that study is not written. Writes
+bench/results/verify.json.
 
     python bench/verify.py [--quick]
 """
@@ -22,7 +25,8 @@ import time
 from _table import report
 
 from contactopt.robots import bean_bag
-from contactopt.studies.rimless_wheel_lyapunov import initial_sets, spoke_wheel
+from contactopt.studies.rimless_wheel_lyapunov import (initial_sets, spoke_wheel, wheel_form,
+                                                       wheel_options)
 from contactopt.verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_global
 from contactopt.verify.contact.builder import DECISION, Pieces, program_size
 from contactopt.verify.contact.programs import _fixed_from_state, _multiplier_state, _solve
@@ -54,21 +58,29 @@ def main() -> None:
                  "total_s": time.perf_counter() - t0, **{k: res.size.get(v) for k, v in
                  (("psd_blocks", "psd_blocks"), ("block_max", "psd_block_max"),
                   ("variables", "variables"))}, "peak_gib": _peak_gib()})
-    wheel = polynomial_form(spoke_wheel(2), FormOptions(drop=("hub_x",)))
+    wheel = wheel_form(2)
+    wopts = wheel_options(wheel)
     G_I0, G_O0 = initial_sets()
-    t0 = time.perf_counter()
-    built, res, check, b = _solve(wheel, Pieces(V=2, G_O=G_O0, G_I=G_I0, boost=2), opts, "init")
-    rows.append(_row("wheel_initialize", built, res, check, b, time.perf_counter() - t0))
-    V = res.value(built.V)
-    t0 = time.perf_counter()
-    built, res, check, b = _solve(wheel, Pieces(V=V, G_O=G_O0, G_I=DECISION, boost=2), opts,
-                                  "A")
-    rows.append(_row("wheel_step_a", built, res, check, b, time.perf_counter() - t0))
-    fixed = _fixed_from_state(_multiplier_state(built, res))
-    t0 = time.perf_counter()
-    built, res, check, b = _solve(wheel, Pieces(V=2, G_O=DECISION, G_I=DECISION, fixed=fixed,
-                                                boost=2), opts, "B")
-    rows.append(_row("wheel_step_b", built, res, check, b, time.perf_counter() - t0))
+    for degree, prefix, boost in ((2, "wheel", 0), (4, "wheel4", 2)):
+        if degree == 4 and args.quick:
+            continue
+        common = dict(boost=2, symmetry=wopts.symmetry, friction=wopts.friction,
+                      contact_boost=boost)
+        t0 = time.perf_counter()
+        built, res, check, b = _solve(wheel, Pieces(V=degree, G_O=G_O0, G_I=G_I0, **common),
+                                      wopts, "init")
+        rows.append(_row(f"{prefix}_initialize", built, res, check, b,
+                         time.perf_counter() - t0))
+        V = res.value(built.V)
+        t0 = time.perf_counter()
+        built, res, check, b = _solve(wheel, Pieces(V=V, G_O=G_O0, G_I=DECISION, **common),
+                                      wopts, "A")
+        rows.append(_row(f"{prefix}_step_a", built, res, check, b, time.perf_counter() - t0))
+        fixed = _fixed_from_state(_multiplier_state(built, res))
+        t0 = time.perf_counter()
+        built, res, check, b = _solve(wheel, Pieces(V=degree, G_O=DECISION, G_I=DECISION,
+                                                    fixed=fixed, **common), wopts, "B")
+        rows.append(_row(f"{prefix}_step_b", built, res, check, b, time.perf_counter() - t0))
     for m in ((2, 3) if args.quick else (2, 3, 4, 5, 6)):
         f = polynomial_form(spoke_wheel(m), FormOptions(drop=("hub_x",)))
         t0 = time.perf_counter()
@@ -78,8 +90,12 @@ def main() -> None:
                          time.perf_counter() - t0))
     alternation = sum(r["total_s"] for r in rows if r["case"] in ("wheel_step_a",
                                                                   "wheel_step_b"))
+    quartic = sum(r["total_s"] for r in rows if r["case"] in ("wheel4_step_a",
+                                                              "wheel4_step_b"))
     notes = (f"rimless-wheel alternation (step A + step B, quadratic V): {alternation:.1f} s "
-             "(goal ≤ 5 s; thesis ≈ 90 s with MOSEK); machine shared with other jobs")
+             "(goal ≤ 5 s; thesis ≈ 90 s with MOSEK)"
+             + (f"; quartic V: {quartic:.1f} s" if quartic else "")
+             + "; machine shared with other jobs")
     report("verify", rows, ["case", "verified", "status", "build_s", "solve_s", "total_s",
                             "psd_blocks", "block_max", "variables", "peak_gib"], notes)
 

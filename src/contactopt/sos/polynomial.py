@@ -412,8 +412,13 @@ def monomial_values(x: np.ndarray, exps: np.ndarray) -> np.ndarray:
     out = np.ones((x.shape[0], exps.shape[0]))
     for j in range(exps.shape[1]):
         e = exps[:, j]
-        if np.any(e):
-            out *= x[:, j:j + 1] ** e[None, :]
+        top = int(e.max()) if e.size else 0
+        if top:     # a table of x_j^0 … x_j^top, gathered (much faster than a power)
+            table = np.empty((x.shape[0], top + 1))
+            table[:, 0] = 1.0
+            for k in range(1, top + 1):
+                table[:, k] = table[:, k - 1] * x[:, j]
+            out *= table[:, e]
     return out
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -103,9 +103,17 @@ class SosProgram:
                     canonical=True)
 
     def new_sos_poly(self, vars: Sequence[str], degree: int, *, min_degree: int = 0,
-                     kind: SosKind = SosKind.SOS,
-                     name: str | None = None) -> tuple[Poly, GramHandle]:
-        """An SOS polynomial m(x)ᵀ Q m(x), Q ⪰ 0 (3.25)–(3.26), of even ``degree``."""
+                     kind: SosKind = SosKind.SOS, name: str | None = None,
+                     max_exponent: Mapping[str, int] | None = None,
+                     basis: np.ndarray | None = None) -> tuple[Poly, GramHandle]:
+        """An SOS polynomial m(x)ᵀ Q m(x), Q ⪰ 0 (3.25)–(3.26), of even ``degree``;
+        ``max_exponent`` bounds the exponent of a variable in m(x) (see :meth:`add_sos`);
+        ``basis`` gives m(x) itself (rows of exponents; ``degree`` is then not used)."""
+        if basis is not None:
+            vars = tuple(vars)
+            basis = np.asarray(basis, dtype=np.int64).reshape(-1, len(vars))
+            gram = self._new_gram(self._name(name, "sigma"), vars, basis, kind)
+            return self._gram_poly(gram), gram
         if degree % 2:
             raise ModelError(f"an SOS polynomial has even degree; got degree {degree} for "
                              f"{name or 'the new SOS polynomial'}: use {degree - 1} or "
@@ -113,7 +121,8 @@ class SosProgram:
         vars = tuple(vars)
         name = self._name(name, "sigma")
         half_lo = (min_degree + 1) // 2
-        gram = self._new_gram(name, vars, monomial_basis(len(vars), degree // 2, half_lo), kind)
+        basis = _bounded(monomial_basis(len(vars), degree // 2, half_lo), vars, max_exponent)
+        gram = self._new_gram(name, vars, basis, kind)
         return self._gram_poly(gram), gram
 
     def new_psd_matrix(self, size: int, name: str | None = None) -> PsdConstraint:
@@ -131,11 +140,16 @@ class SosProgram:
     # ---- constraints ------------------------------------------------------------------
     def add_sos(self, p, *, name: str | None = None, basis: np.ndarray | None = None,
                 kind: SosKind = SosKind.SOS, slack: Poly | None = None,
-                block_diagonalize: bool = True) -> SosConstraint:
+                block_diagonalize: bool = True,
+                max_exponent: Mapping[str, int] | None = None) -> SosConstraint:
         """Require ``p`` (+ ``slack``·m(x)ᵀm(x)) to be a sum of squares (3.25)–(3.26).
 
         The Gram basis is the Newton-polytope basis of ``p`` unless ``basis`` is given; with
-        ``block_diagonalize`` the Gram matrix is split by sign symmetry (exact)."""
+        ``block_diagonalize`` the Gram matrix is split by sign symmetry (exact).
+        ``max_exponent`` ({variable: k}) keeps only basis monomials of degree ≤ k in that
+        variable: lossless for s with k = 1 when p carries a free multiplier of
+        s² + c² − 1 of degree deg p − 2 (every polynomial is congruent, modulo the ideal,
+        to one at most linear in s, of no higher degree), a restriction otherwise."""
         p = as_poly(p)
         name = self._name(name, "sos")
         if p.nterms and p.degree % 2:
@@ -145,7 +159,8 @@ class SosProgram:
                 "terms (for an S-procedure, raise the multiplier degrees)")
         if basis is None:
             basis = newton_basis(p.exps)
-        basis = np.asarray(basis, dtype=np.int64).reshape(-1, p.nvars)
+        basis = _bounded(np.asarray(basis, dtype=np.int64).reshape(-1, p.nvars), p.vars,
+                         max_exponent)
         blocks = sign_symmetry_classes(p.exps, basis) if block_diagonalize \
             else ([np.arange(basis.shape[0])] if basis.shape[0] else [])
         grams = tuple(self._new_gram(f"{name}.gram{b}", p.vars, basis[idx], kind)
@@ -175,11 +190,14 @@ class SosProgram:
                            multiplier_degree: int | Sequence[int] | None = None,
                            eq_multiplier_degree: int | Sequence[int] | None = None,
                            kind: SosKind = SosKind.SOS, slack: Poly | None = None,
-                           name: str | None = None) -> NonnegativeOn:
+                           name: str | None = None,
+                           max_exponent: Mapping[str, int] | None = None) -> NonnegativeOn:
         """Require ``p`` ≥ 0 on {g_i ≥ 0, h_j = 0} by the S-procedure (3.22)–(3.24).
 
         Creates SOS multipliers σ_i (even degrees) and free multipliers q_j and requires
-        p − Σ σ_i g_i − Σ q_j h_j to be SOS. Default degrees balance the degree of p."""
+        p − Σ σ_i g_i − Σ q_j h_j to be SOS. Default degrees balance the degree of p.
+        ``max_exponent`` bounds the Gram bases of the σ_i and of the SOS part
+        (:meth:`add_sos`)."""
         p = as_poly(p)
         ineqs = [as_poly(g) for g in ineqs]
         eqs = [as_poly(h) for h in eqs]
@@ -194,7 +212,8 @@ class SosProgram:
         expr = p.with_vars(vars)
         sigmas, grams, qs = [], [], []
         for i, (g, d) in enumerate(zip(ineqs, sig_deg)):
-            sigma, gram = self.new_sos_poly(vars, d, kind=kind, name=f"{name}.sigma{i}")
+            sigma, gram = self.new_sos_poly(vars, d, kind=kind, name=f"{name}.sigma{i}",
+                                            max_exponent=max_exponent)
             sigmas.append(sigma)
             grams.append(gram)
             expr = expr - sigma * g
@@ -206,11 +225,25 @@ class SosProgram:
             raise ModelError(f"{name!r}: p − Σσ_i g_i − Σq_j h_j has odd degree "
                              f"{expr.degree}, so it can never be SOS: "
                              f"{_balance_hint(expr, ineqs, sig_deg)}")
-        sos = self.add_sos(expr, kind=kind, slack=slack, name=f"{name}.sos")
+        sos = self.add_sos(expr, kind=kind, slack=slack, name=f"{name}.sos",
+                           max_exponent=max_exponent)
         handle = NonnegativeOn(name, p, tuple(ineqs), tuple(eqs), tuple(sigmas), tuple(grams),
                                tuple(qs), sos)
         self.claims.append(handle)
         return handle
+
+    def add_claim(self, claim: NonnegativeOn) -> NonnegativeOn:
+        """Register a claim "target ≥ 0 on {g ≥ 0, h = 0}" whose S-procedure certificate
+        the caller assembled from this program's pieces (multipliers from
+        :meth:`new_sos_poly` / :meth:`new_free_poly`, SOS part from :meth:`add_sos`, e.g.
+        multipliers tied by a symmetry), so that :meth:`SosResult.check` samples it like
+        the claims of :meth:`add_nonnegative_on`."""
+        self._name(claim.name, "on")
+        if claim.sos is not None and claim.sos not in self.sos_constraints:
+            raise ModelError(f"claim {claim.name!r}: its SOS part is not a constraint of "
+                             f"program {self.name!r}")
+        self.claims.append(claim)
+        return claim
 
     # ---- objective and solve ----------------------------------------------------------
     def minimize(self, expr) -> None:
@@ -250,6 +283,18 @@ class SosProgram:
                           "(inaccurate); use result.check() before trusting the certificate",
                           RuntimeWarning, stacklevel=2)
         return result
+
+
+def _bounded(basis: np.ndarray, vars: Sequence[str],
+             max_exponent: Mapping[str, int] | None) -> np.ndarray:
+    """The rows of ``basis`` within ``max_exponent`` (variables not in ``vars`` ignored)."""
+    if not max_exponent:
+        return basis
+    keep = np.ones(basis.shape[0], dtype=bool)
+    for var, k in max_exponent.items():
+        if var in vars:
+            keep &= basis[:, list(vars).index(var)] <= int(k)
+    return basis[keep]
 
 
 def _balance_hint(expr: Poly, ineqs: list[Poly], sig_deg: list[int]) -> str:

@@ -3,8 +3,13 @@ spokes (6.4.2), with quadratic and quartic V, checked against time-stepping simu
 
 The wheel of MODELS.md (hub 1 kg, I = 1 kg·m², spokes of 1 m) on flat ground, with the two
 spokes at ±π/8 as its only potential contacts (the thesis's example); q = (x, z, θ), x
-dropped by symmetry, (s, c) = (sin θ, cos θ). Both V are found by the bilinear
-alternation of 6.3.2 from INITIALIZE (Algorithm 6.1, fixed G_I0, G_O0). The quadratic V is
+dropped by symmetry, s = sin θ and w = 1 − cos θ (zero at the equilibrium: a better
+conditioned basis than cos θ). Both V are found by the bilinear alternation of 6.3.2 from
+INITIALIZE (Algorithm 6.1, fixed G_I0, G_O0). The programs use the wheel's mirror symmetry
+(θ, ẋ, θ̇ → −θ, −ẋ, −θ̇, the spokes swapped; :mod:`contactopt.verify.contact.symmetry`)
+and the friction-cone ends λ_T = ±μ instead of the indeterminate λ_T
+(``friction="vertices"``): both exact, together they shrink the quartic SDP's largest
+Gram block from 120 to 40. The quadratic V is
 compared with energy: the largest energy sublevel set without another equilibrium is
 E* = m g l (1 − cos α) (the wheel balanced on one spoke). Volumes are Monte Carlo
 estimates over a box of state space.
@@ -22,6 +27,7 @@ from ..robots import RimlessWheelParams, spoke_tip
 from ..sos import SolveOptions
 from ..verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_region
 from ..verify.contact.builder import quadratic
+from ..verify.contact.symmetry import reflection
 from ..verify.contact.validation import in_region, validate_by_simulation
 from .contract import Study, StudyRun
 
@@ -44,6 +50,19 @@ def spoke_wheel(m: int = 2, p: RimlessWheelParams = FLAT) -> ContactSystem:
     q0 = np.array([0.0, p.spoke_length * np.cos(a), 0.0])
     return ContactSystem(tree, contacts, nominal_q=q0, name=f"rimless-wheel-{m}",
                          parameters=p)
+
+
+MIRROR = ("s_hub_pitch", "v_hub_x", "v_hub_pitch")
+
+
+def wheel_form(m: int = 2, p: RimlessWheelParams = FLAT):
+    """The polynomial form used here: x dropped, w = 1 − cos θ."""
+    return polynomial_form(spoke_wheel(m, p), FormOptions(drop=("hub_x",), cosine="1-c"))
+
+
+def wheel_options(form, **kw) -> VerifyOptions:
+    """The exact reductions of the wheel's programs: mirror symmetry and λ_T = ±μ."""
+    return VerifyOptions(symmetry=reflection(form, MIRROR), friction="vertices", **kw)
 
 
 def initial_sets(p: RimlessWheelParams = FLAT):
@@ -129,22 +148,25 @@ def _slice_figure(ctx, form, results, p):
 def run(ctx: StudyRun) -> None:
     p = FLAT
     system = spoke_wheel(2, p)
-    form = polynomial_form(system, FormOptions(drop=("hub_x",)))
+    form = wheel_form(2, p)
     G_I0, G_O0 = initial_sets(p)
-    iters = 1 if ctx.quick else 6
-    options = VerifyOptions(max_iters=iters, rel_tol=1e-2)
+    iters = 2 if ctx.quick else 6
+    options = wheel_options(form, max_iters=iters, rel_tol=1e-2)
     ctx.parameters.update(mass=p.mass, inertia=p.inertia, spoke_length=p.spoke_length,
                           mu=p.mu, alternations=iters, G_O0=np.diag(G_O0).tolist(),
                           G_I0=np.diag(G_I0).tolist(), energy_level=energy_level(p))
     results, times = {}, {}
     stages = (("quadratic", 2),) if ctx.quick else (("quadratic", 2), ("quartic", 4))
     if ctx.quick:
-        ctx.notes.append("--quick runs the quadratic V only: the quartic programs need about "
-                         "10 GB and minutes per step with Clarabel on this machine")
+        ctx.notes.append("--quick runs the quadratic V only; the quartic alternation takes "
+                         "minutes (see docs/verify.md)")
     for name, degree in stages:
         t0 = time.perf_counter()
+        # the quartic's contact conditions get degree-6 certificates (contact_boost): at
+        # the balanced degree 4 the alternation stays at energy
         opts = options if degree == 2 else replace(
-            options, max_iters=2, solve=SolveOptions(raise_on_failure=False, time_limit_s=1800))
+            options, max_iters=6, rel_tol=1e-3, contact_boost=2,
+            solve=SolveOptions(raise_on_failure=False, time_limit_s=900))
         res = verify_region(form, degree=degree, G_I0=G_I0, G_O0=G_O0, options=opts)
         times[name] = time.perf_counter() - t0
         results[name] = res

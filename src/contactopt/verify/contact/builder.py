@@ -53,6 +53,9 @@ class Pieces:
     boost: int = 0
     v_basis_vars: tuple | None = None
     trace_bound: float | None = None     # G_I a decision: Trace(G_I) ≤ bound, no objective
+    symmetry: object = None              # a Reflection (.symmetry): invariant V, G, u
+    friction: str = "indeterminate"      # or "vertices" (planar): see contact_claims
+    contact_boost: int = 0               # raise the contact conditions' top degree by this
 
 
 @dataclass
@@ -67,14 +70,19 @@ class Built:
     u: tuple | None
     xi: list
     trivial: tuple = ()       # conditions whose polynomial is identically zero
+    images: tuple = ()        # (condition, the condition it is the mirror image of)
 
 
-def quadratic(G, xi: Sequence[Poly], prog: SosProgram | None = None):
-    """ξᵀ G ξ for a matrix G, or for a PSD decision handle."""
+def quadratic(G, xi: Sequence[Poly], prog: SosProgram | None = None, zero=()):
+    """ξᵀ G ξ for a matrix G, or for a PSD decision handle (entries (i, j) in ``zero``
+    left out: constrained to 0)."""
     n = len(xi)
     total = Poly.constant(0.0, xi[0].vars)
+    zero = set(zero)
     for i in range(n):
         for j in range(n):
+            if (i, j) in zero:
+                continue
             if prog is not None:
                 total = total + (xi[i] * xi[j]) * prog.psd_entry(G, i, j)
             elif G[i, j] != 0.0:
@@ -82,9 +90,10 @@ def quadratic(G, xi: Sequence[Poly], prog: SosProgram | None = None):
     return total
 
 
-def lyapunov_basis(form: PolynomialForm, degree: int, vars: Sequence[str] | None = None):
+def lyapunov_basis(form: PolynomialForm, degree: int, vars: Sequence[str] | None = None,
+                   symmetry=None):
     """Monomials of V up to ``degree`` in the state, at most linear in each s (the rest is
-    redundant modulo s² + c² = 1), without the constant."""
+    redundant modulo s² + c² = 1), without the constant; R-even only with a reflection."""
     vars = form.vars if vars is None else tuple(vars)
     basis = monomial_basis(len(vars), degree, 1)
     for _, s, _c in form.trig:
@@ -93,6 +102,8 @@ def lyapunov_basis(form: PolynomialForm, degree: int, vars: Sequence[str] | None
     full = np.zeros((basis.shape[0], len(form.vars)), dtype=np.int64)
     for k, v in enumerate(vars):
         full[:, form.vars.index(v)] = basis[:, k]
+    if symmetry is not None:
+        full = full[symmetry.parity(form.vars, full) == 0]
     return full
 
 
@@ -114,7 +125,8 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
                  for z, p in zip(coefs, pieces.V)), Poly.constant(0.0, form.vars))
     elif isinstance(pieces.V, (int, np.integer)):
         V = prog.new_free_poly(form.vars, int(pieces.V),
-                               basis=lyapunov_basis(form, int(pieces.V), pieces.v_basis_vars),
+                               basis=lyapunov_basis(form, int(pieces.V), pieces.v_basis_vars,
+                                                    pieces.symmetry),
                                name="V")
         if pieces.positivity is not None:
             prog.add_equality(_origin_value(form, V), name="V(0) = 0")
@@ -124,33 +136,51 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
     else:
         V = pieces.V.with_vars(tuple(dict.fromkeys(form.vars + pieces.V.vars)))
     V_decision = V.lin is not None
-    G_O, g_O = _quadratic_piece(prog, pieces.G_O, xi, "G_O")
-    G_I, g_I = _quadratic_piece(prog, pieces.G_I, xi, "G_I")
-    u = _feedback(prog, form, pieces.u)
+    R = pieces.symmetry
+    G_O, g_O = _quadratic_piece(prog, pieces.G_O, xi, "G_O", R)
+    G_I, g_I = _quadratic_piece(prog, pieces.G_I, xi, "G_I", R)
+    u = _feedback(prog, form, pieces.u, R)
+    if R is not None:
+        _require_invariant(form, R, pieces, V, u)
     outer = [] if g_O is None else [(OUTER, 1.0 - g_O)]
     deg = pieces.degrees
 
-    def add(claim: Claim, bilinear_label: str | None = None, g: Poly | None = None):
-        if bilinear_label is None and claim.target.lin is None and claim.target.is_zero(0.0):
+    def add(claim: Claim, *bilinear: tuple[str, Poly]):
+        """Impose ``claim``; each (label, g) in ``bilinear`` is a decision set whose
+        multiplier is held fixed (``Pieces.fixed[claim.name]``: the multiplier, or a
+        mapping label → multiplier when there are several)."""
+        if not bilinear and claim.target.lin is None and claim.target.is_zero(0.0):
             trivial.append(claim.name)     # 0 ≥ 0: holds exactly (energy in free flight)
             return
         pairs = []
-        if bilinear_label is not None:
-            if claim.name not in fixed:
-                raise ModelError(f"{claim.name}: the set '{bilinear_label}' is a decision "
+        for label, g in bilinear:
+            given = fixed.get(claim.name)
+            sigma = given.get(label) if isinstance(given, Mapping) else given
+            if sigma is None:
+                raise ModelError(f"{claim.name}: the set '{label}' is a decision "
                                  "and so is its multiplier; give the multiplier in "
                                  "Pieces.fixed (bilinear alternation, 3.4.3)")
-            pairs = [(fixed[claim.name], g)]
+            pairs.append((sigma, g))
         imposed[claim.name] = impose(prog, claim, name=f"c{len(imposed)}", fixed=pairs,
-                                     degrees=deg, boost=_boost(claim, pairs, pieces))
+                                     degrees=deg, boost=_boost(claim, pairs, pieces),
+                                     symmetry=R)
 
-    def add_on_outer(claim: Claim):
+    def add_on_outer(claim: Claim, *bilinear: tuple[str, Poly]):
         if G_O is not None and not isinstance(pieces.G_O, np.ndarray):
-            add(claim, OUTER, 1.0 - g_O)
+            add(claim, (OUTER, 1.0 - g_O), *bilinear)
         else:
-            add(claim.with_region(outer))
+            add(claim.with_region(outer), *bilinear)
 
-    for claim in lyapunov_claims(form, V, u):
+    images = []
+    claims = lyapunov_claims(form, V, u, pieces.friction)
+    by_key = {(c.contact, c.slip): c for c in claims if c.contact is not None}
+    for claim in claims:
+        if R is not None and claim.contact is not None:
+            k = claim.contact
+            image = (R.contacts[k], int(R.tangent[k] * claim.slip))
+            if image < (k, claim.slip):    # the mirror image of an imposed condition
+                images.append((claim.name, by_key[image].name))
+                continue
         add_on_outer(claim)
     pos_norm = positivity_norm(form)
     if pieces.positivity == "region":
@@ -171,20 +201,24 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
                                  "Pieces.fixed")
             claim = Claim(name, V - 1.0 - fixed[name] * (g_O - 1.0), admissible(form),
                           trig_equalities(form))
-            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg)
+            imposed[name] = impose(prog, claim, name=f"c{len(imposed)}", degrees=deg,
+                                   symmetry=R)
     if g_I is not None:
         if isinstance(pieces.G_I, np.ndarray):
             add(Claim("V <= 1 on G_I (Algorithm 6.1)", 1.0 - V,
                       admissible(form) + ((INNER, 1.0 - g_I),), trig_equalities(form)))
         else:
+            # on G_O too (C lies in it): a quadratic g_I can then dominate a quartic V;
+            # G_I ⪰ G_O keeps the inner set inside G_O (linear in both matrices)
             name = "g_I >= 1 outside Omega_1 (6.25)"
-            claim = Claim(name, g_I - 1.0, admissible(form) + ((OUTSIDE, V - 1.0),),
-                          trig_equalities(form))
             if V_decision:
-                add(Claim(name, g_I - 1.0, admissible(form), trig_equalities(form)),
-                    OUTSIDE, V - 1.0)
+                add_on_outer(Claim(name, g_I - 1.0, admissible(form), trig_equalities(form)),
+                             (OUTSIDE, V - 1.0))
             else:
-                add(claim)
+                add_on_outer(Claim(name, g_I - 1.0, admissible(form) + ((OUTSIDE, V - 1.0),),
+                                   trig_equalities(form)))
+            if G_O is not None:
+                _inside_outer(prog, G_I, G_O, len(xi))
             if pieces.trace_bound is None:
                 prog.minimize(_trace(prog, G_I, len(xi)))
             else:
@@ -193,7 +227,53 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
     for k, sets in enumerate(pieces.unsafe):
         add(Claim(f"V > 1 on the unsafe set {k} (6.26)", V - 1.0 - pieces.unsafe_margin,
                   admissible(form) + tuple(sets), trig_equalities(form)))
-    return Built(prog, imposed, V, g_O, g_I, G_O, G_I, u, xi, tuple(trivial))
+    return Built(prog, imposed, V, g_O, g_I, G_O, G_I, u, xi, tuple(trivial), tuple(images))
+
+
+def _inside_outer(prog, G_I, G_O, n: int):
+    """G_I − G_O ⪰ 0, i.e. {g_I < 1} ⊆ {g_O < 1} (G_I a decision, G_O a matrix or one)."""
+    D = prog.new_psd_matrix(n, name="G_I - G_O")
+    for i in range(n):
+        for j in range(i, n):
+            gO = prog.psd_entry(G_O, i, j) if not isinstance(G_O, np.ndarray) else \
+                float(G_O[i, j])
+            prog.add_equality(prog.psd_entry(D, i, j) - prog.psd_entry(G_I, i, j) + gO,
+                              name=f"G_I - G_O [{i},{j}]")
+
+
+def _odd_coordinates(xi, R) -> list[int]:
+    return [k for k, x in enumerate(xi) if R.parity(x.vars, x.exps).any()]
+
+
+def _require_invariant(form, R, pieces: Pieces, V: Poly, u):
+    """With a reflection, every fixed piece must be R-invariant (u equivariant), or the
+    mirror conditions would not follow from the imposed ones."""
+    if V.lin is None and not R.invariant(V):
+        raise ModelError("the given V is not invariant under the reflection; drop "
+                         "Pieces.symmetry or symmetrize V")
+    xi = form.coordinates()
+    odd = _odd_coordinates(xi, R)
+    for name, G in (("G_O", pieces.G_O), ("G_I", pieces.G_I)):
+        if isinstance(G, np.ndarray) or (G is not None and not isinstance(G, str)):
+            G = np.asarray(G, float)
+            even = [k for k in range(len(xi)) if k not in odd]
+            if np.abs(G[np.ix_(odd, even)]).max(initial=0.0) > 1e-12 * max(
+                    1.0, float(np.abs(G).max())):
+                raise ModelError(f"{name} couples R-odd and R-even coordinates; it is not "
+                                 "invariant under the reflection")
+    if u is not None and not isinstance(pieces.u, (int, np.integer)):
+        for a, ua in enumerate(u):
+            if ua.lin is None and not _equivariant(R, ua, a):
+                raise ModelError(f"the feedback law u{a} is not equivariant under the "
+                                 "reflection")
+    if pieces.unsafe:
+        raise ModelError("Pieces.symmetry with unsafe sets is not supported")
+
+
+def _equivariant(R, ua: Poly, a: int) -> bool:
+    d = R.apply(ua) - R.inputs[a] * ua
+    scale = max(1.0, float(np.abs(ua.const).max()) if ua.nterms else 0.0)
+    return d.nterms == 0 or float(np.abs(d.const).max()) <= 1e-9 * scale
 
 
 def positivity_norm(form: PolynomialForm) -> Poly:
@@ -224,17 +304,27 @@ def _boost(claim: Claim, fixed_pairs, pieces: Pieces) -> int:
     what lets energy-like V use the gaps' curvature (φ ≈ α|θ| − θ²/2)."""
     labels = {label for label, _ in claim.ineqs + claim.eqs}
     on_region = bool(labels & {OUTER, "ball", INNER, OUTSIDE, BOUNDARY}) or bool(fixed_pairs)
-    return pieces.boost if on_region and claim.target.degree <= 2 else 0
+    boost = pieces.boost if on_region and claim.target.degree <= 2 else 0
+    return max(boost, pieces.contact_boost) if claim.contact is not None else boost
 
 
-def _quadratic_piece(prog, G, xi, name):
+def _quadratic_piece(prog, G, xi, name, R=None):
     if G is None:
         return None, None
     if isinstance(G, str):
         if G != DECISION:
             raise ModelError(f"{name} must be None, a matrix or DECISION, got {G!r}")
         handle = prog.new_psd_matrix(len(xi), name=name)
-        return handle, quadratic(handle, xi, prog)
+        zero = []
+        if R is not None:                  # invariant: no R-odd × R-even entries
+            odd = _odd_coordinates(xi, R)
+            for i in odd:
+                for j in range(len(xi)):
+                    if j not in odd:
+                        prog.add_equality(prog.psd_entry(handle, i, j),
+                                          name=f"{name}[{i},{j}] = 0 (reflection)")
+                        zero += [(i, j), (j, i)]
+        return handle, quadratic(handle, xi, prog, zero)
     G = np.asarray(G, float)
     if G.shape != (len(xi), len(xi)):
         raise ModelError(f"{name} must be {len(xi)} × {len(xi)} (the coordinates ξ), got "
@@ -246,12 +336,17 @@ def _trace(prog, handle, n):
     return sum((prog.psd_entry(handle, i, i) for i in range(n)), Poly.constant(0.0))
 
 
-def _feedback(prog, form, u):
+def _feedback(prog, form, u, R=None):
     if u is None or form.nu == 0:
         return None
     if isinstance(u, (int, np.integer)):
-        return tuple(prog.new_free_poly(form.vars, int(u), min_degree=1, name=f"u{a}")
-                     for a in range(form.nu))
+        out = []
+        for a in range(form.nu):
+            basis = monomial_basis(len(form.vars), int(u), 1)
+            if R is not None:              # equivariant: u_a ∘ R = ρ_a u_a
+                basis = basis[R.parity(form.vars, basis) == (0 if R.inputs[a] > 0 else 1)]
+            out.append(prog.new_free_poly(form.vars, int(u), basis=basis, name=f"u{a}"))
+        return tuple(out)
     u = tuple(u)
     if len(u) != form.nu:
         raise ModelError(f"the feedback law has {len(u)} entries for {form.nu} inputs")

@@ -100,11 +100,13 @@ def project_psd(result) -> tuple[np.ndarray, float]:
 
 
 def certify(result, imposed: dict, options: CheckOptions | None = None,
-            trivial: tuple = ()) -> CertificateCheck:
+            trivial: tuple = (), images: tuple = ()) -> CertificateCheck:
     """Check ``result`` (an SosResult) condition by condition; ``imposed`` maps a
     condition's name to its :class:`~.conditions.Imposed`. The Gram matrices are first
     projected onto the PSD cone (:func:`project_psd`); the check then recomputes every
-    identity residual at the projected point."""
+    identity residual at the projected point. ``images`` lists (condition, the imposed
+    condition it mirrors, relative R-odd part of V): such a condition passes when its
+    original passes and V is invariant (odd part ≤ 1e-9, see :mod:`.symmetry`)."""
     options = CheckOptions() if options is None else options
     x, clipped = project_psd(result)
     x_solver = result.x
@@ -120,22 +122,32 @@ def certify(result, imposed: dict, options: CheckOptions | None = None,
         passed = all(i.passed for i in items)
         details = [f"{i.name}: {i.detail}" for i in items if not i.passed and i.detail]
         eigs = []
-        own = _blocks(handle.sos)
-        labels = list(imp.multipliers)
-        for k, gram in enumerate(own + list(handle.sigma_grams)):
+        own = [(None, g) for g in _blocks(handle.sos)]
+        mult = [(label, g) for label, gs in imp.grams for g in gs]
+        for label, gram in own + mult:
             if gram.size:
                 eigs.append(float(np.linalg.eigvalsh(gram.matrix(x_solver))[0]))
             ev = np.linalg.eigvalsh(gram.matrix(result.x)) if gram.size else np.zeros(1)
-            if k >= len(own) and ev[0] < -options.psd_tol * (1.0 + max(float(ev[-1]), 0.0)):
+            if label is not None and ev[0] < -options.psd_tol * (1.0 + max(float(ev[-1]),
+                                                                         0.0)):
                 passed = False
-                j = k - len(own)
-                label = labels[j] if j < len(labels) else str(j)
                 details.append(f"multiplier of '{label}' has eigenvalue {ev[0]:.3g}")
+        if imp.symmetrized > 1e-9:
+            passed = False
+            details.append(f"the data are not invariant under the reflection (odd part "
+                           f"{imp.symmetrized:.3g})")
         residual = max((i.residual for i in items), default=0.0)
         out.append(ConditionCheck(name, bool(passed), min(eigs) if eigs else 0.0,
                                   float(residual), "; ".join(details)))
     out += [ConditionCheck(name, True, float("inf"), 0.0, "identically zero: holds exactly")
             for name in trivial]
+    by_name_out = {c.name: c for c in out}
+    for name, original, odd in images:
+        ref = by_name_out.get(original)
+        ok = ref is not None and ref.passed and odd <= 1e-9
+        out.append(ConditionCheck(name, bool(ok), ref.margin if ref else float("nan"),
+                                  ref.residual if ref else float("nan"),
+                                  f"mirror image of '{original}' (V's odd part {odd:.3g})"))
     rest = [i for k, i in by_name.items() if k not in used]
     for item in rest:
         margin = item.min_eig if np.isfinite(item.min_eig) else -item.residual

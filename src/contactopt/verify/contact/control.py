@@ -36,7 +36,9 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
                       options: VerifyOptions | None = None) -> Verification:
     """Algorithm 6.1 from the feedback law ``u0`` (one Poly per input) and G_I0, G_O0."""
     options = VerifyOptions() if options is None else options
-    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost)
+    common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
+                  symmetry=options.symmetry, friction=options.friction,
+                  contact_boost=options.contact_boost)
     history = []
 
     def record(step, res, check, t0):

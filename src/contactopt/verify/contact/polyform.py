@@ -21,7 +21,7 @@ velocities stay.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
@@ -53,8 +53,12 @@ class FormOptions:
     contacts: tuple | None = None
     q0: tuple | None = None
     inertia: str = "taylor"
+    cosine: str = "c"
 
     def __post_init__(self):
+        if self.cosine not in ("c", "1-c"):
+            raise ModelError(f"FormOptions.cosine must be 'c' (c = cos θ̃) or '1-c' "
+                             f"(w = 1 − cos θ̃, zero at the equilibrium), got {self.cosine!r}")
         if self.inertia not in ("taylor", "constant"):
             raise ModelError(f"FormOptions.inertia must be 'taylor' or 'constant', got "
                              f"{self.inertia!r}")
@@ -95,6 +99,12 @@ class PolynomialForm:
     energy: Poly
     nu: int = 0
     notes: tuple = field(default_factory=tuple)
+    cos_shift: bool = False        # the cosine indeterminates are w = 1 − cos θ̃
+
+    def circle_label(self, k: int) -> str:
+        """The label of the k-th circle equality (s² + c² = 1, or s² + w² = 2w)."""
+        _, s, c = self.trig[k]
+        return f"{s}^2 + {c}^2 = 2 {c}" if self.cos_shift else f"{s}^2 + {c}^2 = 1"
 
     @property
     def vars(self) -> tuple:
@@ -114,7 +124,7 @@ class PolynomialForm:
         out = []
         for v in self.pos_vars:
             p = self.var(v)
-            out.append(1.0 - p if v in trig_c else p)
+            out.append(1.0 - p if v in trig_c and not self.cos_shift else p)
         return out + [self.var(v) for v in self.vel_vars]
 
     def values(self, q, v) -> np.ndarray:
@@ -127,7 +137,8 @@ class PolynomialForm:
             name, d = self.q_names[k], q[:, k] - self.q0[k]
             if name in trig:
                 s, c = trig[name]
-                cols[s], cols[c] = np.sin(d), np.cos(d)
+                cols[s] = np.sin(d)
+                cols[c] = 2.0 * np.sin(0.5 * d) ** 2 if self.cos_shift else np.cos(d)
             else:
                 cols[_pos_name(name)] = d
         for k, name in enumerate(self.q_names):
@@ -162,7 +173,49 @@ def polynomial_form(system, options: FormOptions | None = None) -> PolynomialFor
         raise ModelError(f"FormOptions.drop names {unknown}, which are not coordinates of "
                          f"{system.name!r} ({', '.join(system.q_names)})")
     builder = _TrigBuilder if options.mode == "trig" else _TaylorBuilder
-    return builder(system, options, q0, keep).build()
+    form = builder(system, options, q0, keep).build()
+    return shift_cosines(form) if options.cosine == "1-c" and form.trig else form
+
+
+def _cos_names(form: PolynomialForm) -> dict:
+    return {c: f"w_{name}" for name, _, c in form.trig}
+
+
+def _to_shifted(p: Poly, names: dict, vars: tuple) -> Poly:
+    """p with every c replaced by 1 − w, written over ``vars``."""
+    p = p.subs({c: 1.0 - variable(w, tuple(dict.fromkeys(p.vars + (w,))))
+                for c, w in names.items() if c in p.vars})
+    return clean(p.with_vars(vars))
+
+
+def shift_cosines(form: PolynomialForm) -> PolynomialForm:
+    """The same form in w = 1 − cos θ̃ instead of c = cos θ̃ (``FormOptions(cosine="1-c")``):
+    every indeterminate is then zero at the equilibrium, so the monomials of V and of the
+    Gram bases are small near it instead of nearly collinear (c, c², c³ ≈ 1), which keeps
+    the SDPs well conditioned. Same polynomials, an affine change of variables: the circle
+    becomes s² + w² = 2w, ẇ = s θ̇, and ξ of g_I, g_O uses w itself."""
+    if form.cos_shift or not form.trig:
+        return form
+    names = _cos_names(form)
+    vars = tuple(names.get(v, v) for v in form.vars)
+    pos = tuple(names.get(v, v) for v in form.pos_vars)
+    conv = lambda p: _to_shifted(p, names, vars)  # noqa: E731
+    rates = tuple(-conv(r) if v in names else conv(r) for v, r in zip(form.pos_vars,
+                                                                      form.rates))
+    return replace(form, pos_vars=pos,
+                   trig=tuple((n, s, names[c]) for n, s, c in form.trig), rates=rates,
+                   denominator=conv(form.denominator),
+                   drift=tuple(conv(p) for p in form.drift),
+                   actuation=tuple(tuple(conv(p) for p in row) for row in form.actuation),
+                   phi=tuple(conv(p) for p in form.phi),
+                   normal=tuple(tuple(conv(p) for p in row) for row in form.normal),
+                   tangent=tuple(tuple(tuple(conv(p) for p in r) for r in rows)
+                                 for rows in form.tangent),
+                   jn_v=tuple(conv(p) for p in form.jn_v),
+                   jt_v=tuple(tuple(conv(p) for p in rows) for rows in form.jt_v),
+                   equalities=tuple(conv(h) for h in form.equalities),
+                   energy=conv(form.energy), cos_shift=True,
+                   notes=form.notes + ("cosines shifted: w = 1 - cos",))
 
 
 def polynomial_of(system, expr_fn, what: str, options: FormOptions | None = None) -> Poly:
@@ -187,7 +240,11 @@ def polynomial_of(system, expr_fn, what: str, options: FormOptions | None = None
     b._names(b._detect(ca.vertcat(ca.vec(ex.H), ex.C, ex.phi, ca.vec(ex.Jn), ca.vec(ex.Jt),
                                   ex.energy)))
     expr = ca.densify(ca.vec(expr_fn(ex.q, ex.v)))
-    return clean(b.convert(what, expr)[0])
+    p = clean(b.convert(what, expr)[0])
+    if options.cosine == "1-c" and b.trig:
+        names = {c: f"w_{name}" for name, _, c in b.trig}
+        p = _to_shifted(p, names, tuple(names.get(v, v) for v in b.vars))
+    return p
 
 
 def _contact_rows(system, names) -> list:
@@ -466,4 +523,5 @@ def _top_terms(p: Poly, count: int = 3) -> str:
     return "highest terms " + " + ".join(parts)
 
 
-__all__ = ["FormOptions", "PolynomialForm", "polynomial_form", "polynomial_of"]
+__all__ = ["FormOptions", "PolynomialForm", "polynomial_form", "polynomial_of",
+           "shift_cosines"]

@@ -16,8 +16,8 @@ import numpy as np
 from ...sos import Poly, SolveOptions
 from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisect
 from ...sos.options import CheckOptions, SolveStatus, _FromDict
-from .builder import (DECISION, Pieces, boundary_multiplier, build, outside_multiplier,
-                      program_size, region_multiplier)
+from .builder import (BOUNDARY, DECISION, OUTER, OUTSIDE, Pieces, boundary_multiplier,
+                      build, outside_multiplier, program_size, region_multiplier)
 from .certify import certify
 from .polyform import PolynomialForm
 from .result import Verification
@@ -41,6 +41,9 @@ class VerifyOptions(_FromDict):
     rel_tol: float = 1e-2
     checkpoint_dir: str | None = None
     verbose: bool = False
+    symmetry: object = None      # a symmetry.Reflection of the form: smaller, lossless SDPs
+    friction: str = "indeterminate"   # "vertices": planar λ_T at ±μ (conditions.contact_claims)
+    contact_boost: int = 0       # raise the top degree of the contact conditions (6.11)
 
 
 def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
@@ -48,10 +51,20 @@ def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
     built = build(form, pieces, name=name)
     build_s = time.perf_counter() - t0
     res = built.prog.solve(options.solve)
-    check = certify(res, built.imposed, options.check, built.trivial)
+    images = ()
+    if built.images:
+        V = res.value(built.V) if built.V.lin is not None else built.V
+        scale = max(float(np.abs(V.const).max()) if V.nterms else 0.0, 1e-300)
+        odd = pieces.symmetry.odd_part(V) / scale
+        images = tuple((name, original, odd) for name, original in built.images)
+    check = certify(res, built.imposed, options.check, built.trivial, images)
     if check.x is not None:
         res = replace(res, x=check.x)      # values from the PSD-projected certificate
     return built, res, check, build_s
+
+
+def _passed(res, check) -> bool:
+    return res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE) and check.verified
 
 
 def _value(res, expr):
@@ -66,7 +79,9 @@ def verify_global(form: PolynomialForm, V: Poly | int = 2,
     options = VerifyOptions() if options is None else options
     pieces = Pieces(V=V, positivity="ball", epsilon=options.epsilon,
                     ball_radius=options.ball_radius, degrees=options.degrees,
-                    boost=options.boost, u=None if u is None else tuple(u))
+                    boost=options.boost, u=None if u is None else tuple(u),
+                    symmetry=options.symmetry, friction=options.friction,
+                    contact_boost=options.contact_boost)
     built, res, check, build_s = _solve(form, pieces, options, "global (6.22)")
     Vn = res.value(built.V) if built.V.lin is not None else built.V
     return Verification("global (6.22)", form.name, Vn if res.success or
@@ -88,27 +103,36 @@ def _unpack(prefix: str, state: dict) -> Poly:
 
 
 def _multiplier_state(built, res) -> dict:
-    """The multipliers of the bilinear products, to hold fixed in step B (3.4.3)."""
+    """The multipliers of the bilinear products, to hold fixed in step B (3.4.3): of G_O
+    (every condition on G_O), of V − 1 (g_I ≥ 1 outside Ω_1) and of g_O = 1."""
     out = {}
     names = sorted(built.imposed)
     for k, name in enumerate(names):
         imp = built.imposed[name]
-        if "(G_O)" in " ".join(imp.multipliers):
-            sigma = region_multiplier(imp, res.x)
-        elif name.startswith("V >= 1 on the boundary"):
-            sigma = boundary_multiplier(imp, res.x)
-        elif name.startswith("g_I >= 1 outside"):
-            sigma = outside_multiplier(imp, res.x)
-        else:
-            continue
-        _pack(f"m{k}", sigma, out)
+        if OUTER in imp.multipliers:
+            _pack(f"m{k}_outer", region_multiplier(imp, res.x), out)
+        if OUTSIDE in imp.multipliers:
+            _pack(f"m{k}_outside", outside_multiplier(imp, res.x), out)
+        if name.startswith("V >= 1 on the boundary"):
+            _pack(f"m{k}_boundary", boundary_multiplier(imp, res.x), out)
     out["names"] = np.array(names)
     return out
 
 
 def _fixed_from_state(state: dict) -> dict:
+    """Pieces.fixed from a multiplier state: condition → multiplier, or → {set label:
+    multiplier} when it has two bilinear sets."""
     names = [str(n) for n in state["names"]]
-    return {n: _unpack(f"m{k}", state) for k, n in enumerate(names) if f"m{k}_e" in state}
+    out = {}
+    for k, n in enumerate(names):
+        found = {label: _unpack(f"m{k}_{tag}", state) for tag, label in
+                 (("outer", OUTER), ("outside", OUTSIDE), ("boundary", BOUNDARY))
+                 if f"m{k}_{tag}_e" in state}
+        if len(found) == 1:
+            out[n] = next(iter(found.values()))
+        elif found:
+            out[n] = found
+    return out
 
 
 def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: np.ndarray,
@@ -121,7 +145,8 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
     feedback law, verifying the closed loop (6.27)."""
     options = VerifyOptions() if options is None else options
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
-                  u=None if u is None else tuple(u))
+                  u=None if u is None else tuple(u), symmetry=options.symmetry,
+                  friction=options.friction, contact_boost=options.contact_boost)
     history = []
     if V0 is None:
         built, res, check, _ = _solve(form, Pieces(V=degree, G_O=G_O0, G_I=G_I0, **common),
@@ -135,11 +160,32 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
                                         "or a different G_O0")
         V0 = res.value(built.V)
 
+    def solve_step(pieces: Pieces, name: str, previous: float):
+        """Solve a step (min Trace(G_I)); if its certificate fails the check (an
+        interior-point solver ends at the boundary of feasibility, often inaccurately),
+        solve it again backed off: Trace(G_I) ≤ (1 + final_margin)·(the optimum, or the
+        previous trace), no objective, whose solution is interior."""
+        built, res, check, _ = _solve(form, pieces, options, name)
+        if _passed(res, check):
+            return built, res, check
+        best_t = res.objective if res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE)\
+            and np.isfinite(res.objective) else previous
+        if not np.isfinite(best_t):
+            return built, res, check
+        bound = max(best_t, 0.0) * (1.0 + options.final_margin)
+        history.append({"step": f"{name}: backed off", "trace_bound": bound,
+                        "first": check.summary()[:200]})
+        b2, r2, c2, _ = _solve(form, replace(pieces, trace_bound=bound), options,
+                               name + " backed off")
+        return (b2, r2, c2) if _passed(r2, c2) else (built, res, check)
+
     def step_a(state):
         V = _unpack("V", state)
-        built, res, check, _ = _solve(form, Pieces(V=V, G_O=state["G_O"], G_I=DECISION,
-                                                   **common), options, "step A (6.25)")
-        ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE) and check.verified
+        built, res, check = solve_step(Pieces(V=V, G_O=state["G_O"], G_I=DECISION, **common),
+                                       "step A (6.25)",
+                                       float(np.trace(state.get("G_I", np.full((1, 1),
+                                                                               np.inf)))))
+        ok = _passed(res, check)
         new = dict(state)
         if ok:
             new.update(_multiplier_state(built, res))
@@ -150,10 +196,10 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
 
     def step_b(state):
         fixed = _fixed_from_state(state)
-        built, res, check, _ = _solve(form, Pieces(V=degree, G_O=DECISION, G_I=DECISION,
-                                                   fixed=fixed, **common), options,
-                                      "step B (6.25)")
-        ok = res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE) and check.verified
+        built, res, check = solve_step(Pieces(V=degree, G_O=DECISION, G_I=DECISION,
+                                              fixed=fixed, **common), "step B (6.25)",
+                                       float(np.trace(state["G_I"])))
+        ok = _passed(res, check)
         new = dict(state)
         if ok:
             _pack("V", res.value(built.V), new)
@@ -211,7 +257,8 @@ def verify_region_bisection(form: PolynomialForm, *, degree, shape: np.ndarray,
     options = VerifyOptions() if options is None else options
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
                   unsafe_margin=options.unsafe_margin, positivity=positivity,
-                  unsafe=tuple(unsafe))
+                  unsafe=tuple(unsafe), symmetry=options.symmetry,
+                  friction=options.friction, contact_boost=options.contact_boost)
     shape = np.asarray(shape, float)
 
     def feasible(rho):
