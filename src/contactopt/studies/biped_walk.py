@@ -1,0 +1,312 @@
+"""biped-walk: a periodic walking gait of the 5.4.1 underactuated biped (toe/heel feet,
+passive ankle springs and dampers, back joint; model ``toe-heel-biped``) by hybrid DIRCON
+(5.1.2), with single and double support.
+
+The half gait (two modes, mirrored every step, closed through a third impact):
+
+0. ``left_flat`` — single support on the left foot flat: the toe sticking, the heel
+   holding only its normal row (``"left_heel/normal"``: toe and heel both sticking give
+   four rows of rank three, and the toe-against-heel null direction of the collocation
+   corrections γ̄ and forces λ̄, which no friction cone bounds, was measured to run off to
+   |γ̄| ~ 1e15, J(q_c)ᵀγ̄ then being an arbitrary velocity correction); the right foot
+   swings and clears the ground by 3 cm at the mode's middle knot;
+1. ``double`` — after the right heel strikes (an inelastic impact, (5.10)–(5.11), whose
+   impulse acts on the new active set; the left heel lifts at that instant): double
+   support on the left toe and the right heel;
+2. the right toe strikes at the last knot N (:func:`add_toe_strike`): the impact (5.11)
+   onto the right foot flat, whose post-impact state is the mirror image M x₀ of the
+   first state (the pelvis moved forward by the step), the left toe lifting.
+
+Constraints (5.4.1): the step (the right toe lands STEP ahead of the left toe), a half
+period in [T_MIN, T_MAX] (a minimum average speed STEP / T_MAX, linear in the
+durations), effort limits |u| ≤ 300 N·m, |v| ≤ 10, pelvis pitch within ±0.3 rad, knees
+≥ KNEE_MIN = 0.3 rad (with 0.1 rad a nearly straight stance knee made the re-integration
+error of the last single-support interval 10 rad/s), guards (lifted contacts and joint
+limits φ ≥ 0 at every knot), friction |λ_T| ≤ μ λ_N on knot forces and impulses (the
+polyhedral cone, in the plane exactly the cone of 5.1.1, with linear rows that keep LICQ
+where a force vanishes). Cost (5.4.1): ∫ uᵀu dt (Simpson's rule on the spline) +
+10⁻⁴ Σ_k ‖v̇_k‖², v̇_k = f̄(x_k, u_k, λ_k) at the knots.
+
+The gait is solved from a stride guess (:func:`stride_guess`: poses interpolated from a
+toe-strike pose to its mirror image one step ahead, white-noise inputs). Robustness
+(5.5), measured separately: solves from the constant standing pose with white-noise
+inputs (σ = 1 N·m) and the stance forces at body weight; ``seeds_converged`` of 5 (1 in
+``--quick``); a converged seed with a lower cost replaces the gait. Cost of transport
+(5.4.1): ∫ Σ_j |u_j q̇_j| dt / (M g d) over the actuated joints (the passive ankles do no
+actuator work), on the spline sampled every millisecond.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..control import cost_of_transport
+from ..pipeline.gait import gait_spec
+from ..robots import build_model
+from ..trajopt.dircon import DirconProblem, Mode
+from ..trajopt.manifold import NORMAL_ONLY, ActiveSet
+from .contract import Study, StudyRun
+
+STEP = 0.4                      # m, stance toe to stance toe
+T_MIN, T_MAX = 0.35, 0.8        # s, half period: average speed ≥ 0.5 m/s
+CLEARANCE = 0.03                # m, swing foot above the ground mid single support
+KNOTS = (10, 5)                 # single and double support
+QUICK_KNOTS = (10, 5)           # the gait solve is short: --quick only tries fewer seeds
+ACCEL_WEIGHT = 1e-4
+KNEE_MIN = 0.3                  # rad: a nearly straight stance knee is a fast mode
+FEET = ("left_toe", "left_heel", "right_toe", "right_heel")
+
+
+def modes(knots=KNOTS) -> list[Mode]:
+    return [Mode("left_flat", ("left_toe", "left_heel" + NORMAL_ONLY), knots[0], (0.2, T_MAX)),
+            Mode("double", ("left_toe", "right_heel"), knots[1], (0.03, 0.4))]
+
+
+def build_gait(system, *, knots=KNOTS) -> DirconProblem:
+    """The periodic half-gait problem of the module docstring (not yet seeded)."""
+    # planar: the polyhedral cone |λ_T| ≤ μ λ_N is the friction cone exactly, and its linear
+    # rows keep LICQ where a force vanishes (the quadratic cone's gradient is zero there)
+    prob = DirconProblem(system, modes(knots), friction="polyhedral",
+                         name="toe-heel biped walk")
+    p, names = prob.program, system.q_names
+    prob.set_total_duration(T_MIN, T_MAX)
+    p.set_bounds("offset:0", 0.0, 0.0)                        # left toe at x = 0
+    lo, hi = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
+    i = {n: names.index(n) for n in names}
+    lo[i["pelvis_z"]], lo[i["pelvis_pitch"]], hi[i["pelvis_pitch"]] = 0.5, -0.3, 0.3
+    lo[i["left_knee"]] = lo[i["right_knee"]] = KNEE_MIN
+    prob.bound("q", lo, hi)
+    prob.bound("v", -10.0, 10.0)
+    mid = prob.knots(0)[knots[0] // 2]
+    swing = [system.contacts[[c.name for c in system.contacts].index(f)].index
+             for f in ("right_toe", "right_heel")]
+    p.add_constraint("clearance", lambda view: system.sym.phi(view.q)[swing] - CLEARANCE,
+                     lower=0.0, upper=np.inf, knots=[mid])
+    add_toe_strike(prob)
+    prob.add_running_cost("effort", lambda view: ca.sumsqr(view.u))
+    p.add_cost("acceleration", lambda view: ACCEL_WEIGHT * ca.sumsqr(view.vdot))
+    return prob
+
+
+def toe_strike_set(system) -> ActiveSet:
+    """The rows the right toe's impact acts on: the right foot flat (toe sticking, heel
+    normal only), the mirror image of mode 0's set."""
+    return ActiveSet(system, ("right_toe", "right_heel" + NORMAL_ONLY), where="toe strike")
+
+
+def add_toe_strike(prob: DirconProblem) -> None:
+    """The periodic closure through the right toe's impact (5.10)–(5.11) at the last knot
+    N: q₀ = M q_N (x free), H(q_N)(M v₀ − v_N) = J_s(q_N)ᵀ Λ with Λ in the friction cone,
+    the right toe STEP ahead of the left one. With q₀ on mode 0's manifold this puts the
+    right foot flat on the ground at N (touchdown) and the post-impact velocity on its
+    manifold; the left toe lifts (φ ≥ 0 is a guard of mode 0 at the mirrored knots)."""
+    s, p = prob.system, prob.program
+    a = toe_strike_set(s)
+    p.add_variables("impulse:toe_strike", a.size, "global",
+                    lower=[0.0 if r.kind == "normal" else -np.inf for r in a.rows])
+    M = ca.DM(gait_spec(s).mirror_matrix())
+    N = prob.n_knots - 1
+    q0, v0, qN, vN = p.var("q", 0), p.var("v", 0), p.var("q", N), p.var("v", N)
+    imp = p.var("impulse:toe_strike")
+    # x is free (the walk moves); z is left out too: mode 0's flat-foot rows at knot 0
+    # and mode 1's right-heel row at N already fix it, and imposing it as well would make
+    # the equality Jacobian rank deficient (IPOPT then stalls in restoration; measured)
+    rows = [k for k, n in enumerate(s.q_names) if n not in ("pelvis_x", "pelvis_z")]
+    p.add_constraint("toe_strike:q", (q0 - ca.mtimes(M, qN))[rows], knots=0)
+    p.add_constraint("toe_strike:v", ca.mtimes(s.sym.mass_matrix(qN), ca.mtimes(M, v0) - vN)
+                     - ca.mtimes(a.jacobian(qN).T, imp), knots=0)
+    n, t = a.index("right_toe:n"), a.index("right_toe:t")
+    mu = a.rows[t].mu
+    p.add_constraint("toe_strike:friction", ca.vertcat(mu * imp[n] - imp[t],
+                                                       mu * imp[n] + imp[t]),
+                     lower=0.0, upper=np.inf, knots=0)             # (5.1.1), planar
+    p.add_constraint("step", a.position(qN)[a.index("right_toe:t")] - prob.offset(0)[0],
+                     lower=STEP, upper=STEP, knots=0)
+
+
+def toe_strike_residuals(system, result) -> dict:
+    """The closure's residuals recomputed with the model's numeric functions (NumPy):
+    configuration, impact momentum balance, friction cone, step, and the post-impact
+    state on the right-flat manifold (position and velocity)."""
+    a = toe_strike_set(system)
+    M = gait_spec(system).mirror_matrix()
+    lam = result.program.values["impulse:toe_strike"].ravel()
+    q0, v0, qN, vN = result.q[0], result.v[0], result.q[-1], result.v[-1]
+    rows = [k for k, n in enumerate(system.q_names) if n != "pelvis_x"]
+    t = a.index("right_toe:t")
+    normal = [k for k, r in enumerate(a.rows) if r.kind == "normal"]
+    pos = a.position_num(qN)
+    pos[t] -= result.pieces[0].offset[0] + STEP
+    mu = a.rows[t].mu
+    return {"toe_strike:q": float(np.abs((q0 - M @ qN)[rows]).max()),
+            "toe_strike:v": float(np.abs(system.mass_matrix(qN) @ (M @ v0 - vN)
+                                         - a.jacobian_num(qN).T @ lam).max()),
+            "toe_strike:friction": float(max(0.0, abs(lam[t]) - mu * lam[a.index(
+                "right_toe:n")], -min(lam[normal]))),
+            "toe_strike:touchdown": float(np.abs(pos).max()),
+            "toe_strike:post_velocity": float(np.abs(a.jacobian_num(qN) @ (M @ v0)).max())}
+
+
+def seed_gait(prob: DirconProblem, rng, noise: float = 1.0) -> None:
+    """Constant standing pose, white-noise inputs, body weight on the stance contacts."""
+    s = prob.system
+    prob.seed(rng, noise=noise, durations=[0.45, 0.1])
+    weight = s.parameters.gravity * s.parameters.total_mass
+    for j, m in enumerate(prob.modes):
+        g = np.zeros(prob.program.block(f"lambda:{j}").size)
+        for f in prob.sets[j].active:
+            g[prob.sets[j].index(f"{f}:n")] = weight / len(m.active)
+        for block in (f"lambda:{j}", f"lambda_c:{j}"):
+            prob.program.set_guess(block, g)
+
+
+def stride_guess(system) -> np.ndarray:
+    """n_knots × nq poses from the toe-strike pose (left foot flat at x = 0, the right toe
+    on the ground behind) linearly to its mirror image one step ahead: a kinematic guess
+    (``guided=True``), not the 5.5 seed."""
+    from ..control import touch_down
+
+    n = system.q_names
+    q = system.nominal_q.copy()
+    for name, val in (("left_hip", -0.25), ("left_knee", 0.2), ("right_hip", 0.3),
+                      ("right_knee", 0.5), ("right_ankle", 0.2)):
+        q[n.index(name)] = val
+    q[n.index("left_ankle")] = -(q[n.index("left_hip")] + q[n.index("left_knee")])
+    q = touch_down(system, q, ("left_toe", "left_heel", "right_toe"),
+                   ("pelvis_z", "left_ankle", "right_hip"))
+    ia = ActiveSet(system, ("left_toe",))
+    q[n.index("pelvis_x")] -= ia.position_num(q)[1]
+    qb = gait_spec(system).mirror_matrix() @ q
+    qb[n.index("pelvis_x")] += STEP
+    return q, qb
+
+
+def solve_gait(system, rng, *, knots=KNOTS, options=None, guided: bool = False):
+    prob = build_gait(system, knots=knots)
+    seed_gait(prob, rng)
+    if guided:
+        qa, qb = stride_guess(system)
+        w = np.linspace(0.0, 1.0, prob.n_knots)[:, None]
+        prob.program.set_guess("q", (1 - w) * qa + w * qb)
+    t0 = time.perf_counter()
+    result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
+    return result, time.perf_counter() - t0
+
+
+def sample_half_gait(result, dt: float):
+    """(t, q, v, u, active) of the half gait on each mode's spline every ``dt``, each
+    mode's last knot kept exactly (the heel strike follows at the same time; the last
+    sample is the state just before the toe strike)."""
+    from ..pipeline.execute import _half_gait_samples
+
+    return _half_gait_samples(result, dt)
+
+
+def step_length(system, result) -> float:
+    a = toe_strike_set(system)
+    return float(a.position_num(result.q[-1])[a.index("right_toe:t")]
+                 - result.pieces[0].offset[0])
+
+
+def nominal_cost_of_transport(system, result, dt: float = 1e-3) -> float:
+    t, q, v, u, _ = sample_half_gait(result, dt)
+    return cost_of_transport(system, t, q, v, u[:-1])
+
+
+def run(ctx: StudyRun) -> None:
+    import matplotlib.pyplot as plt
+
+    system = build_model("toe-heel-biped")
+    n_seeds = 1 if ctx.quick else 5
+    knots = QUICK_KNOTS if ctx.quick else KNOTS
+    ctx.parameters.update(knots_per_mode=list(knots), step_length=STEP,
+                          half_period=[T_MIN, T_MAX], clearance=CLEARANCE, seeds=n_seeds,
+                          knee_min=KNEE_MIN, cost=f"∫ uᵀu dt + {ACCEL_WEIGHT:g} Σ‖v̇_k‖²",
+                          friction="polyhedral |λ_T| ≤ μλ_N (exact in the plane)",
+                          ankle="10 N·m/rad, 2 N·m·s/rad")
+    # the gait: from the stride guess (poses from the toe-strike pose to its mirror image)
+    best, wall = solve_gait(system, np.random.default_rng(ctx.seed), knots=knots,
+                            guided=True)
+    ctx.metric("gait_status", best.status.value)
+    # robustness (5.5): constant standing pose, white-noise inputs
+    converged = 0
+    for seed in range(n_seeds):
+        r, w = solve_gait(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots)
+        converged += int(r.success)
+        ctx.metric(f"seed_{seed}_status", r.status.value)
+        ctx.metric(f"seed_{seed}_cost", r.objective)
+        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
+        ctx.metric(f"seed_{seed}_solve_wall_time_s", w)
+        if r.success and r.objective < best.objective:
+            best, wall = r, w
+    ctx.metric("seeds_converged", converged)
+    ctx.metric("seeds_tried", n_seeds)
+    ctx.check("gait_converged", best.success, f"IPOPT status {best.status.value}")
+    if not best.success:
+        best.save(ctx.out / "failed_last_iterate")
+    chk = best.check()
+    cot = nominal_cost_of_transport(system, best)
+    half = float(best.t[best.pieces[-1].knots[-1]] - best.t[0])
+    ctx.metric("cost", best.objective)
+    ctx.metric("cost_of_transport", cot)
+    ctx.metric("cost_of_transport_thesis", 0.139)
+    ctx.metric("half_period_s", half)
+    ctx.metric("double_support_s", float(best.t[best.pieces[-1].knots[-1]]
+                                         - best.t[best.pieces[-1].knots[0]]))
+    ctx.metric("speed_mps", STEP / half)
+    ctx.metric("step_length", step_length(system, best))
+    ctx.metric("solve_time_s", best.program.solve_time_s)
+    ctx.metric("solve_wall_time_s", wall)
+    ctx.metric("load_average", list(os.getloadavg()))
+    ctx.metric("iterations", best.program.iterations)
+    ctx.metric("dynamics_residual", chk.dynamics_residual)
+    ctx.metric("max_manifold_violation", chk.manifold_violation)
+    ctx.metric("spline_manifold_violation", chk.spline_violation)
+    ctx.metric("integration_error", chk.integration_error)
+    ctx.metric("open_loop_integration_error", chk.open_loop_error)
+    ctx.metric("residuals", chk.residuals)
+    ctx.check("residuals_recomputed", chk.passed,
+              f"max recomputed residual {max(chk.residuals.values()):.2e}")
+    closure = toe_strike_residuals(system, best)
+    ctx.metric("toe_strike_residuals", closure)
+    ctx.check("toe_strike_recomputed", max(closure.values()) < 1e-6,
+              f"periodic closure through the toe strike, recomputed: max residual "
+              f"{max(closure.values()):.2e}")
+    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
+              f"max |φ − c| at knots {chk.manifold_violation:.2e}")
+    ctx.check("step_length", abs(ctx.metrics["step_length"] - STEP) < 1e-6,
+              f"stance toe moved {ctx.metrics['step_length']:.6f} m")
+    tol = 5e-2 if ctx.quick else 1e-2
+    ctx.check("integration_error", chk.integration_error is not None
+              and chk.integration_error < tol,
+              f"every interval re-integrated by DOP853 from its knot under the constrained "
+              f"dynamics: max one-step state error {chk.integration_error:.2e} (bound "
+              f"{tol:g}; open loop over a mode {chk.open_loop_error:.2e})")
+    best.save(ctx.out / "gait")
+    _plot(ctx, best, plt)
+
+
+def _plot(ctx, result, plt) -> None:
+    t = np.linspace(result.t[0], result.t[-1], 400)
+    Q, _, U = result.interpolate(t)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for i, n in enumerate(result.q_names[2:], start=2):
+        axes[0].plot(t, Q[:, i], label=n)
+    axes[0].set(xlabel="t (s)", ylabel="angle (rad)", title="pitch and joints (cubic spline)")
+    for i, n in enumerate(result.system.actuator_names):
+        axes[1].plot(t, U[:, i], label=n)
+    axes[1].set(xlabel="t (s)", ylabel="torque (N·m)", title="inputs (first-order hold)")
+    for ax in axes:
+        for p in result.pieces[1:]:
+            ax.axvline(result.t[p.knots[0]], color="k", lw=0.5, ls=":")
+        ax.legend(fontsize=7)
+    ctx.figure(fig, "gait", "the periodic half gait; dotted lines: heel strike, toe strike")
+
+
+STUDY = Study(name="biped-walk",
+              description="periodic toe/heel gait of the 5.4.1 passive-ankle biped by "
+                          "hybrid DIRCON, single and double support", run=run)
