@@ -51,3 +51,17 @@ def test_interval_error_is_zero_on_a_true_motion_and_sees_a_perturbation():
     q[6, 0] += 1e-3
     errors = interval_errors(system, t, q, v, lambda k, tt: u, modes)
     assert errors[5] == pytest.approx(1e-3, rel=1e-4) and errors[6] > 1e-4
+
+
+def test_refinement_step_bound_sets_knots_and_bounds_h():
+    from contactopt.pipeline.modes import ModeSegment
+    from contactopt.pipeline.refine import RefineSettings, dircon_modes
+
+    segs = [ModeSegment(("right_foot",), 0, 2, 0.30), ModeSegment(("left_foot",), 2, 3, 0.05)]
+    coarse = dircon_modes(segs, RefineSettings())
+    assert [m.knots for m in coarse] == [5, 3]
+    fine = dircon_modes(segs, RefineSettings(max_step=0.02))
+    # 0.30 s needs 15 steps of at most 0.02 s; the short mode keeps its 2 per step
+    assert [m.knots for m in fine] == [16, 4]
+    for seg, mode in zip(segs, fine):
+        assert seg.duration / (mode.knots - 1) <= 0.02 + 1e-12

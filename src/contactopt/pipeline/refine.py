@@ -31,12 +31,15 @@ class RefineSettings:
     min_knots: int = 3
     max_iter: int = 2000
     clearance: float = 0.02       # swing feet clear the ground by this at mid-mode
+    max_step: float | None = None  # bound on every DIRCON step h (more knots where needed)
 
 
 def dircon_modes(segments: list[ModeSegment], settings: RefineSettings) -> list[Mode]:
     modes = []
     for j, seg in enumerate(segments):
         knots = max(settings.min_knots, settings.knots_per_step * seg.steps + 1)
+        if settings.max_step:
+            knots = max(knots, int(np.ceil(seg.duration / settings.max_step - 1e-9)) + 1)
         name = f"{j}:" + ("+".join(seg.feet) if seg.feet else "flight")
         modes.append(Mode(name, seg.feet, knots, (0.5 * seg.duration, 2.0 * seg.duration)))
     return modes
@@ -61,7 +64,8 @@ def _resample(cito, segments, prob) -> dict:
 def refine_problem(system, spec: GaitSpec, cito, segments: list[ModeSegment],
                    settings: RefineSettings = RefineSettings()) -> DirconProblem:
     modes = dircon_modes(segments, settings)
-    prob = DirconProblem(system, modes, name=f"walk-pipeline dircon {system.name}")
+    prob = DirconProblem(system, modes, name=f"walk-pipeline dircon {system.name}",
+                         step_bounds=(0.0, settings.max_step) if settings.max_step else None)
     p = prob.program
     umax = spec.effort_limit
     prob.bound("u", -umax, umax)
@@ -95,7 +99,9 @@ def refine_problem(system, spec: GaitSpec, cito, segments: list[ModeSegment],
         p.set_guess(block, values)
     weight = sum(b.mass for b in system.tree.bodies) * system.tree.gravity
     for j, (seg, a) in enumerate(zip(segments, prob.sets)):
-        p.set_guess(f"h:{j}", seg.duration / (prob.modes[j].knots - 1))
+        b = p.block(f"h:{j}")
+        p.set_guess(f"h:{j}", np.clip(seg.duration / (prob.modes[j].knots - 1), b.lower,
+                                      b.upper))
         for block in (f"lambda:{j}", f"lambda_c:{j}"):
             size = p.block(block).size
             if not size:
