@@ -1,0 +1,29 @@
+"""biped-walk-tracked --quick: the 5.4.1 toe/heel gait tracked over two steps by the QP
+controller on the constrained/jump LQR in the time stepper (about 1–3 min: the gait solve
+and the LQR design), hence slow. The model itself is tested cheaply in
+tests/trajopt_dircon/test_biped_walk.py."""
+import json
+
+import numpy as np
+import pytest
+
+from contactopt.studies import biped_walk_tracked as bwt
+from contactopt.studies.contract import StudyRun
+
+
+@pytest.mark.slow
+def test_biped_walk_tracked_quick(tmp_path):
+    run = StudyRun(study=bwt.STUDY.name, out=tmp_path / "track", quick=True)
+    bwt.STUDY.run(run)
+    m = json.loads(run.write().read_text())
+    assert m["checks"]["gait_dynamically_feasible"] and m["gait_worst_residual"] < 1e-6
+    assert m["steps_completed"] == m["heel_strikes_planned"] == 2
+    assert m["checks"]["pelvis_stays_up"] and m["qp_failures"] == 0
+    assert m["lqr_jumps"] == 3                 # heel strike, toe strike, heel strike
+    assert m["distance_nominal_m"] == pytest.approx(0.8, abs=1e-9)
+    # measured +8.4% over two steps (the 3% goal is not met: see docs/control.md)
+    assert 0.0 < m["cost_of_transport_increase"] < 0.15
+    assert m["max_pitch_error_rad"] < 0.3
+    assert m["qp_solve_time_median_s"] < 5e-4
+    assert np.isfinite(m["qp_solve_time_p99_s"])
+    assert m["success"] == all(m["checks"].values())
