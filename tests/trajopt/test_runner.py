@@ -2,8 +2,15 @@
 planar kinematics, energy conservation, Jacobians by finite differences."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+
+from contactopt.cli import main
+from contactopt.trajopt import ContactImplicitResult
+from contactopt.trajopt.costs import symmetry_map
+from contactopt.studies.runner import SWAP
 
 from contactopt.model.validation import passive_energy_drift, without_dampers
 from contactopt.robots import build_model
@@ -78,3 +85,74 @@ def test_energy_conserved_with_dampers_off_and_lost_with_them():
     assert free.max_kinetic_energy > 1.0
     damped = passive_energy_drift(SYSTEM, q0, v0, duration=0.5, h=1e-3)
     assert damped.relative_drift > 1e-4
+
+
+def _run(out, quick=True):
+    code = main(["run", "runner", "--out", str(out)] + (["--quick"] if quick else []))
+    return code, json.loads((out / "metrics.json").read_text())
+
+
+def _independent_checks(out, m):
+    """From the saved trajectories alone: speed, symmetry, clutch, cost of transport,
+    modes, and the variants' terrain and end states."""
+    best = ContactImplicitResult.load(out / "runner_min_cot", system=SYSTEM)
+    speed = (best.q[-1, 0] - best.q[0, 0]) / np.sum(best.h)
+    assert speed >= 9.0 - 1e-6 and speed == pytest.approx(m["speed_mps"], rel=1e-9)
+    S = symmetry_map(SYSTEM, SWAP)
+    gap = np.r_[best.q[-1] - S @ best.q[0], best.v[-1] - S @ best.v[0]][1:]
+    assert np.max(np.abs(gap)) < 1e-6
+    # (4.22) by hand: hip power only, over m g d
+    hips = [SYSTEM.v_names.index(j) for j in MOTORS]
+    cols = motor_columns(SYSTEM)
+    work = sum(best.h[k] * np.sum(np.abs(best.u[k, cols] * best.v[k + 1, hips]))
+               for k in range(best.N))
+    mass = sum(b.mass for b in SYSTEM.tree.bodies)
+    cot = work / (mass * 9.81 * (best.q[-1, 0] - best.q[0, 0]))
+    assert cot == pytest.approx(m["cost_of_transport"], rel=1e-9)
+    assert cot < m["initial_cost_of_transport"]
+    modes = {tuple(row) for row in best.lambda_n > 1e-6}
+    assert len(modes) == m["distinct_modes_visited"] >= 2
+    report = best.check()
+    assert report.passed and report.resim_max_state_error < 1e-4
+    # the knee channels carry exactly the clutched spring: u = −c K (q − q₀), c ∈ {0, 1}
+    for side in ("left", "right"):
+        c = best.program.values[f"clutch_{side}_knee"].ravel()
+        assert np.all(np.minimum(np.abs(c), np.abs(c - 1)) < 1e-6)
+        knee = best.q[1:, SYSTEM.q_names.index(f"{side}_knee")] - P.clutch_neutral
+        u = best.u[:, SYSTEM.actuator_names.index(f"{side}_knee")]
+        np.testing.assert_allclose(u, -c * P.clutch_stiffness * knee, atol=1e-6)
+        assert np.all(np.abs(np.diff(c) * knee[1:]) < 1e-6)
+    stride = 2 * (best.q[-1, 0] - best.q[0, 0])
+    for kind, (dx, dz) in (("up", (0.0, 0.2)), ("down", (0.0, -0.2)), ("gap", (0.4, 0.0))):
+        if not m[f"{kind}_success"]:
+            continue
+        # one stride on: the gait's first state again (4.23 twice), moved onto the ground
+        res = ContactImplicitResult.load(out / f"runner_{kind}")
+        np.testing.assert_allclose(res.q[0], best.q[0], atol=1e-9)
+        np.testing.assert_allclose(res.v[-1], best.v[0], atol=1e-6)
+        np.testing.assert_allclose(res.q[-1, 1:] - best.q[0, 1:], np.r_[dz, np.zeros(11)],
+                                   atol=1e-6)
+        assert res.q[-1, 0] >= best.q[0, 0] + stride + dx - 1e-6
+        assert (res.q[-1, 0] - res.q[0, 0]) / np.sum(res.h) >= 9.0 - 1e-6
+
+
+@pytest.mark.slow
+def test_runner_quick(tmp_path):
+    """The quick study: about 4-6 min under today's load (5 solves of a 13-DOF,
+    22-row program), hence slow."""
+    code, m = _run(tmp_path)
+    assert m["success"] and code == 0, m["checks"]
+    assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
+    assert m["resim_max_state_error"] < 1e-4
+    assert m["iterations"] > 0 and m["solve_time_s"] > 0
+    for name in ("runner_frames.png", "runner_modes.png", "runner_gait.gif"):
+        assert (tmp_path / name).exists()
+    _independent_checks(tmp_path, m)
+
+
+def test_cost_of_transport_refuses_an_actuator_column_the_model_lacks():
+    from contactopt.errors import ModelError
+    from contactopt.trajopt.costs import cost_of_transport
+
+    with pytest.raises(ModelError, match=r"actuator columns \[7\]"):
+        cost_of_transport(SYSTEM, None, "torso_x", [7])

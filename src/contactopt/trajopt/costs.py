@@ -29,9 +29,12 @@ def _coordinate(system, name: str) -> int:
 
 def add_cost_of_transport(problem, coordinate: str, *, weight: float = 1.0,
                           name: str = "cost_of_transport",
-                          contact_work: bool = False) -> None:
+                          contact_work: bool = False, actuators=None) -> None:
     """Add (4.22) with nonnegative power slacks; d is ``q_N[coordinate] − q_0[coordinate]``
-    (keep it positive, e.g. with the minimum travel (4.24)).
+    (keep it positive, e.g. with the minimum travel (4.24)). ``actuators`` (B column
+    indices, default all) selects the motors whose work counts: a channel that carries a
+    passive element, such as a clutched spring (:mod:`contactopt.trajopt.clutch`), is no
+    motor and does no mechanical work of the robot's actuators.
 
     ``contact_work`` also charges the positive work of the normal forces,
     ``Σ h_k max(0, λ_N,k ∘ J_N(q_k) v_k)``, as the term ``<name>:contact_work``. A rigid
@@ -52,11 +55,12 @@ def add_cost_of_transport(problem, coordinate: str, *, weight: float = 1.0,
         extra = ca.sum1(ca.vertcat(*[p.var("h", k) * ca.sum1(p.var("contact_work_slack", k))
                                      for k in steps]))
         p.add_cost(f"{name}:contact_work", weight * extra / (mg * distance), knots=0)
-    p.add_variables("power_slack", s.nu, steps, lower=0.0)
-    Bt = ca.DM(s.B.T)
+    cols = _actuator_columns(s, actuators)
+    p.add_variables("power_slack", len(cols), steps, lower=0.0)
+    Bt = ca.DM(s.B[:, cols].T)
 
     def power(view):
-        return view.u * ca.mtimes(Bt, view.v)
+        return ca.vertcat(*[view.u[c] for c in cols]) * ca.mtimes(Bt, view.v)
 
     p.add_constraint("power_slack:positive", lambda view: view.power_slack - power(view),
                      lower=0.0, upper=np.inf, knots=steps)
@@ -67,10 +71,22 @@ def add_cost_of_transport(problem, coordinate: str, *, weight: float = 1.0,
     p.add_cost(name, weight * work / (mg * distance), knots=0)
 
 
-def cost_of_transport(system, traj, coordinate: str) -> float:
-    """(4.22) on a trajectory: Σ h_k Σ_i |u_k,i (Bᵀ v_k)_i| / (m g d)."""
+def _actuator_columns(system, actuators) -> list[int]:
+    cols = list(range(system.nu)) if actuators is None else [int(c) for c in actuators]
+    bad = [c for c in cols if not 0 <= c < system.nu]
+    if bad:
+        raise ModelError(f"cost of transport: actuator columns {bad} are outside "
+                         f"0…{system.nu - 1} of model {system.name!r}")
+    return cols
+
+
+def cost_of_transport(system, traj, coordinate: str, actuators=None) -> float:
+    """(4.22) on a trajectory: Σ h_k Σ_i |u_k,i (Bᵀ v_k)_i| / (m g d) over the selected
+    actuator columns (default all)."""
     i = _coordinate(system, coordinate)
-    work = sum(traj.h[k - 1] * np.sum(np.abs(traj.u[k - 1] * (system.B.T @ traj.v[k])))
+    cols = _actuator_columns(system, actuators)
+    B = system.B[:, cols]
+    work = sum(traj.h[k - 1] * np.sum(np.abs(traj.u[k - 1, cols] * (B.T @ traj.v[k])))
                for k in range(1, traj.N + 1))
     d = traj.q[-1, i] - traj.q[0, i]
     return float(work / (total_mass(system) * system.tree.gravity * d))

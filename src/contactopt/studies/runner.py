@@ -1,0 +1,398 @@
+"""runner: a periodic running gait of a FastRunner-class runner at ≥ 9 m/s that minimizes
+the mechanical cost of transport, and its step and gap variants (thesis 4.2.4).
+
+Built like ``flamingo-walk``: a half gait under the left/right symmetry (4.23) with a
+minimum speed in place of the minimum stride (4.24): ``x_N − x_0 ≥ v_min Σ h_k``, so
+speed = stride / period ≥ v_min. Per-step time steps with the pairing (4.20). The knee
+clutches (4.25)–(4.26) (:mod:`contactopt.trajopt.clutch`) connect the suspensory spring.
+
+Stages:
+
+1. *initial gait*: a kinematic running half step (left stance over the first part, a
+   flight phase, torso at constant height and speed; :func:`kinematic_half_step`) tracked
+   by the contact-implicit program (4.1)–(4.7): a dynamically consistent gait whose
+   contact sequence comes from the guess;
+2. *optimized gait*: the same program minimizing the mechanical cost of transport (4.22)
+   of the two hip motors (the clutch channels are springs, not motors), with the
+   backward-Euler contact work charged like actuator work as in ``flamingo-walk``,
+   warm started from stage 1;
+3. *variants*: one full stride (two half gaits) onto a 0.2 m step, one down a 0.2 m
+   step and one across a gap (terrain :class:`~contactopt.model.PiecewiseFlat`), each
+   starting exactly at the optimized gait's first state and ending at its state one
+   stride on, moved onto the new ground (Figures 4-8, 4-9), warm started from the
+   optimized gait and its mirror image (:func:`solve_variant`).
+
+Checks are independent of the solver: residuals recomputed from the model, inputs
+re-simulated by the implicit time-stepping step, clutch conditions, symmetry and speed
+read off the answer, the cost of transport recomputed.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..model import PiecewiseFlat
+from ..robots.runner import RunnerParams, motor_columns, runner
+from ..trajopt import ContactImplicitProblem, Relaxation
+from ..trajopt.clutch import add_clutch, clutch_residuals, clutch_state
+from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
+from ..trajopt.trajectory import worst_check_metrics
+from .contract import Study, StudyRun
+from .flamingo_walk import leg_angles
+
+SIDES = ("left", "right")
+JOINTS = ("hip", "knee", "front_toe", "middle_toe", "back_toe")
+SWAP = {f"left_{j}": f"right_{j}" for j in JOINTS}
+FOOT_HEIGHT = 0.09       # shank end above the ground with the toes at rest (chosen here)
+
+
+def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 0.88,
+                        stance: float = 0.45, reach: float = 0.35, lift: float = 0.15):
+    """Knot poses of a running half step (left touchdown to right touchdown): the torso
+    moves ``stride`` at ``height``, zero pitch; the left shank end is planted at ``reach``
+    ahead of the hip over the first ``stance`` fraction, then lifts behind; the right one
+    swings from the trailing pose to touchdown. Toes at rest; first and last poses are
+    mirror images, so (4.23) holds exactly."""
+    p = system.parameters
+    n = system.q_names
+    trail = (-reach - (1 - stance) * stride * 0.5, FOOT_HEIGHT + lift)
+    qs = []
+    for s in np.linspace(0.0, 1.0, n_steps + 1):
+        q = np.zeros(system.nq)
+        x = stride * s
+        q[n.index("torso_x")], q[n.index("torso_z")] = x, height
+        planted = reach                   # world x of the left foot in stance
+        if s <= stance:
+            left = (planted - x, FOOT_HEIGHT)
+        else:
+            r = (s - stance) / (1 - stance)
+            start = planted - stance * stride
+            left = (start + r * (trail[0] - start), FOOT_HEIGHT + lift * np.sin(0.5 * np.pi * r))
+        right = (trail[0] + s * (reach - trail[0]),
+                 trail[1] + s * (FOOT_HEIGHT - trail[1]) + 0.1 * np.sin(np.pi * s))
+        for side, (dx, fz) in (("left", left), ("right", right)):
+            hip, knee = leg_angles(dx, fz - height, p.thigh_length, p.shank_length)
+            q[n.index(f"{side}_hip")], q[n.index(f"{side}_knee")] = hip, knee
+        qs.append(q)
+    return np.array(qs)
+
+
+def gait_problem(system, n_steps, speed, duration, *, periodic=True):
+    """Half-gait program: symmetry (4.23) (if ``periodic``), speed ≥ ``speed``, per-step
+    h within [0.5, 1.5] × the mean (as flamingo-walk), the two knee clutches."""
+    h_mean = 0.5 * (duration[0] + duration[1]) / n_steps
+    prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step",
+                                  step_bounds=(0.5 * h_mean, 1.5 * h_mean))
+    p, N = prob.program, n_steps
+    if periodic:
+        S = symmetry_map(system, SWAP)
+        rows = [i for i, name in enumerate(system.q_names) if name != "torso_x"]
+        prob.add_periodicity(q_map=S, v_map=S, q_rows=rows)
+    total = ca.sum1(ca.vertcat(*[p.var("h", k) for k in range(1, N + 1)]))
+    p.add_constraint("speed", p.var("q", N)[0] - p.var("q", 0)[0] - speed * total,
+                     lower=0.0, upper=np.inf, knots=0)
+    par = system.parameters
+    clutches = [add_clutch(prob, f"{side}_knee", stiffness=par.clutch_stiffness,
+                           neutral=par.clutch_neutral) for side in SIDES]
+    # keep the torso upright and above the ground (linear guides, as 4.2.4 says helps)
+    n = system.q_names
+    lo, up = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
+    lo[n.index("torso_z")], up[n.index("torso_z")] = 0.6, 1.3
+    lo[n.index("torso_pitch")], up[n.index("torso_pitch")] = -0.5, 0.5
+    prob.bound("q", lo, up)
+    return prob, clutches
+
+
+def guess_from_poses(system, prob, q_nom, duration, stance):
+    N = prob.N
+    h = duration / N
+    v = np.vstack([np.diff(q_nom, axis=0)[:1] / h, np.diff(q_nom, axis=0) / h])
+    lam = np.zeros((N, system.n_contacts))
+    weight = sum(b.mass for b in system.tree.bodies) * system.tree.gravity
+    on = np.arange(1, N + 1) <= stance * N
+    lam[on, :3] = weight / (3 * stance)       # the left toes carry the stance impulse
+    prob.set_initial_guess(q=q_nom, v=v, lambda_n=lam, h=np.full(N, h))
+
+
+def active_modes(result, tol: float = 1e-6) -> list[tuple[bool, ...]]:
+    """Per step: which of the 22 unilateral rows (6 toe contacts, 16 joint limits) carry
+    force: the discrete mode of 4.2.4."""
+    return [tuple(bool(x) for x in row) for row in result.lambda_n > tol]
+
+
+def solve_initial(system, n_steps, speed, duration, stance, options):
+    T = 0.5 * (duration[0] + duration[1])
+    q_nom = kinematic_half_step(system, n_steps, speed * T, stance=stance)
+    prob, clutches = gait_problem(system, n_steps, speed, duration)
+    guess_from_poses(system, prob, q_nom, T, stance)
+    Q = ca.DM(q_nom[1:].T)
+    p = prob.program
+    W = np.r_[0.0, 10.0, 10.0, np.ones(system.nq - 3)]
+    p.add_cost("track", lambda view: ca.sumsqr(ca.DM(np.sqrt(W))
+                                               * (view.q - Q[:, view.knot - 1])),
+               knots=range(1, n_steps + 1))
+    p.add_cost("effort", lambda view: 1e-5 * view.h * ca.sumsqr(view.u),
+               knots=range(1, n_steps + 1))
+    return prob.solve(options), clutches, q_nom
+
+
+def solve_efficient(system, n_steps, speed, duration, start, options):
+    prob, clutches = gait_problem(system, n_steps, speed, duration)
+    prob.set_initial_guess(start)
+    for c in clutches:
+        prob.program.set_guess(c.block, clutch_state(c, start)[:, None])
+    add_cost_of_transport(prob, "torso_x", contact_work=True,
+                          actuators=motor_columns(system))
+    prob.program.add_cost("regularization", lambda view: 1e-6 * view.h * ca.sumsqr(view.u),
+                          knots=range(1, n_steps + 1))
+    return prob.solve(options), clutches
+
+
+STEP_HEIGHT, GAP_WIDTH, GAP_STRETCH = 0.2, 0.3, 0.4     # m (chosen here; thesis 20 cm)
+
+
+def toe_tips_x(system, q) -> np.ndarray:
+    """World x of the six toe tips at q."""
+    p, R = system.body_poses(q)
+    names = [b.name for b in system.tree.bodies]
+    return np.array([(p[names.index(c.constraint.body)]
+                      + R[names.index(c.constraint.body)] @ c.constraint.point)[0]
+                     for c in system.contacts[:6]])
+
+
+def _mirror(system, gait) -> dict:
+    """The gait's second half: the first half with legs swapped (4.23), moved forward by
+    its travel; blocks of N steps as for a warm start."""
+    S = symmetry_map(system, SWAP)
+    travel = gait.q[-1, 0] - gait.q[0, 0]
+    q = gait.q @ S.T
+    q[:, 0] += travel
+    n_c = system.n_contacts
+    rows = np.r_[3:6, 0:3, 14:22, 6:14]          # contacts and limits, left ↔ right
+    assert n_c == rows.size
+    cols = [system.actuator_names.index(n.replace("left", "@").replace("right", "left")
+                                        .replace("@", "right"))
+            for n in system.actuator_names]
+    d = np.r_[6:12, 0:6]                         # λ_D of the toes (2 per contact)
+    return {"q": q, "v": gait.v @ S.T, "u": gait.u[:, cols],
+            "lambda_n": gait.lambda_n[:, rows], "lambda_d": gait.lambda_d[:, d],
+            "gamma": gait.gamma[:, np.r_[3:6, 0:3]], "lambda_eq": gait.lambda_eq,
+            "h": gait.h[:, None]}
+
+
+def variant_terrain(kind: str, system, gait):
+    """Piecewise ground for a variant over one full stride, and the final state's shift.
+
+    ``up``/``down``: a step of ±0.2 m whose edge lies midway between the toes that carry
+    force in the first stance (left) and in the second (right, on the new ground);
+    the stride's final state is raised/lowered with the ground. ``gap``: a 0.3 m gap
+    centred on the second stance's toes; the final state moves at least 0.4 m forward,
+    so the stride must lengthen to bridge it (Figure 4-9)."""
+    far = 100.0
+    second = _mirror(system, gait)
+
+    def stance_x(q, lam):
+        xs = [toe_tips_x(system, q[k + 1])[lam[k, :6] > 1e-6] for k in range(len(lam))]
+        xs = [x for x in xs if x.size]
+        return np.concatenate(xs) if xs else np.array([q[0, 0]])
+
+    first = stance_x(gait.q, gait.lambda_n)
+    land = stance_x(second["q"], second["lambda_n"])
+    if kind in ("up", "down"):
+        edge = 0.5 * (first.max() + land.min())
+        dz = STEP_HEIGHT if kind == "up" else -STEP_HEIGHT
+        return PiecewiseFlat(((-far, edge, 0.0), (edge, far, dz))), (0.0, dz)
+    mid = 0.5 * (land.min() + land.max())
+    return (PiecewiseFlat(((-far, mid - GAP_WIDTH / 2, 0.0),
+                           (mid + GAP_WIDTH / 2, far, 0.0))), (GAP_STRETCH, 0.0))
+
+
+def solve_variant(kind, n_steps, speed, duration, gait, options):
+    """One full stride (two half gaits, 2N steps) from the optimized gait's first state
+    to the same state one stride on, moved onto the new ground (:func:`variant_terrain`),
+    warm started from the gait and its mirror image.
+
+    The final pose and velocity are the gait's (z shifted with the ground) except the
+    torso's x, which is free (``gap``: at least 0.4 m beyond): measured, a half gait
+    alone cannot change height — its stance comes first and a ballistic flight with a
+    fixed final velocity drops at most v²/(2g)·… (about 5 cm here) — so the second
+    stance, on the new ground, has to do it."""
+    terrain, (dx, dz) = variant_terrain(kind, gait.system, gait)
+    system = runner(terrain=terrain)
+    N = 2 * n_steps
+    prob, clutches = gait_problem(system, N, speed, (2 * duration[0], 2 * duration[1]),
+                                  periodic=False)
+    second = _mirror(gait.system, gait)
+    guess = {name: np.vstack([gait.resampled(n_steps)[name],
+                              second[name][1:] if name in ("q", "v") else second[name]])
+             for name in second}
+    q_end = second["q"][-1].copy()
+    q_end[1] += dz
+    prob.set_initial_state(q=gait.q[0], v=gait.v[0])
+    prob.set_final_state(v=second["v"][-1])
+    lo, up = q_end.copy(), q_end.copy()
+    lo[0], up[0] = (q_end[0] + dx if dx else -np.inf), np.inf
+    prob.bound("q", lo, up, knots=N)
+    stance = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
+    k_lift = int(stance.max()) + 1 if stance.size else 0
+    ramp = np.clip((np.arange(N + 1) - k_lift) / max(n_steps - k_lift, 1), 0.0, 1.0)
+    guess["q"][:, 0] += dx * ramp
+    guess["q"][:, 1] += dz * ramp
+    prob.set_initial_guess(**guess)
+    for c, other in zip(clutches, clutches[::-1]):
+        prob.program.set_guess(c.block, np.r_[clutch_state(c, gait),
+                                              clutch_state(other, gait)][:, None])
+    add_cost_of_transport(prob, "torso_x", contact_work=True,
+                          actuators=motor_columns(system))
+    return prob.solve(options), clutches, system
+
+
+def _modes_figure(system, initial, best):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=False)
+    names = [c.name.replace("limit:", "") for c in system.contacts]
+    for ax, r, title in ((axes[0], initial, "initial gait"), (axes[1], best, "optimized gait")):
+        pat = r.lambda_n > 1e-6
+        ax.imshow(pat.T, aspect="auto", interpolation="nearest", cmap="Greys",
+                  extent=(r.t[0], r.t[-1], len(names) - 0.5, -0.5))
+        ax.set_yticks(range(len(names)), names, fontsize=6)
+        ax.set(xlabel="t [s]", title=f"{title}: {len(set(active_modes(r)))} distinct modes "
+                                     "(black: row carries force)")
+    fig.tight_layout()
+    return fig
+
+
+def _frames_figure(system, result, title):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..viz.model_plot import draw_model
+
+    fig, ax = plt.subplots(figsize=(12, 3.4))
+    for k in range(0, result.N + 1, max(1, result.N // 8)):
+        draw_model(system, result.q[k], ax=ax, show_contacts=False)
+    ax.set_aspect("equal")
+    x = result.q[:, 0]
+    ax.set(title=title, xlabel="x [m]", ylabel="z [m]", xlim=(x.min() - 1.0, x.max() + 1.0),
+           ylim=(-0.4, 1.6))
+    fig.tight_layout()
+    return fig
+
+
+def _check_result(ctx, system, label, result, clutches, report):
+    ctx.check(f"{label}: solved, residuals ≤ 1e-6 (recomputed)", result.success
+              and report.passed, f"status {result.status.value}; dynamics "
+              f"{report.dynamics_residual:.1e}, complementarity "
+              f"{report.complementarity_residual:.1e}")
+    ctx.check(f"{label}: re-simulated steps reproduce the states",
+              report.resim_max_state_error is not None
+              and report.resim_max_state_error < 1e-4, report.resim_note)
+    worst = max(max(clutch_residuals(c, result).values()) for c in clutches)
+    ctx.check(f"{label}: clutch (4.25)-(4.26) and spring torque hold (recomputed)",
+              worst <= 1e-6, f"worst {worst:.1e}")
+    return result.success and report.passed and worst <= 1e-6 and \
+        report.resim_max_state_error is not None and report.resim_max_state_error < 1e-4
+
+
+def run(ctx: StudyRun) -> None:
+    speed, stance = 9.0, 0.45
+    n_steps, duration = (10, (0.18, 0.26)) if ctx.quick else (16, (0.16, 0.30))
+    ctx.parameters.update(n_steps=n_steps, min_speed_mps=speed, duration_bounds_s=duration,
+                          model="FastRunner-class runner built here (no public model)")
+    system = runner()
+    # the cold start relaxes from ε = 1 (clutches free to switch, test_clutch.py); warm
+    # starts from a strictly feasible gait need only a short schedule (measured: the full
+    # one took > 13 min for the cost-of-transport stage, ε = 1e-3 → 0 about 35 s)
+    cold = {"raise_on_failure": False, "progress": not ctx.quick,
+            "strategy": Relaxation(schedule=(1.0, 0.1, 1e-2, 1e-4, 0.0))}
+    warm = {**cold, "strategy": Relaxation(schedule=(1e-3, 0.0)), "max_iter": 1500}
+    initial, clutches, _ = solve_initial(system, n_steps, speed, duration, stance, cold)
+    best, clutches2 = solve_efficient(system, n_steps, speed, duration, initial, warm)
+    initial.save(ctx.out / "runner_initial")
+    best.save(ctx.out / "runner_min_cot")
+    reports = {"initial gait": initial.check(), "optimized gait": best.check()}
+    S = symmetry_map(system, SWAP)
+    for (label, r), cl in zip((("initial gait", initial), ("optimized gait", best)),
+                              (clutches, clutches2)):
+        _check_result(ctx, system, label, r, cl, reports[label])
+        gap = np.r_[r.q[-1] - S @ r.q[0], r.v[-1] - S @ r.v[0]]
+        gap[0] = 0.0
+        ctx.check(f"{label}: half-gait symmetry (4.23) holds", np.max(np.abs(gap)) < 1e-6,
+                  f"max gap {np.max(np.abs(gap)):.1e}")
+        v = (r.q[-1, 0] - r.q[0, 0]) / np.sum(r.h)
+        ctx.check(f"{label}: speed ≥ {speed} m/s (stride / period)", v >= speed - 1e-6,
+                  f"{v:.3f} m/s")
+    motors = motor_columns(system)
+    cot0 = cost_of_transport(system, initial, "torso_x", motors)
+    cot = cost_of_transport(system, best, "torso_x", motors)
+    posed = best.program.costs.get("cost_of_transport", np.nan)
+    ctx.check("cost of transport (4.22) recomputed equals the slack form",
+              abs(cot - posed) <= 1e-6 + 1e-4 * abs(cot),
+              f"recomputed {cot:.6f}, slack form {posed:.6f}")
+    ctx.check("cost of transport reduced from the initial gait", cot < cot0,
+              f"{cot0:.4f} → {cot:.4f}")
+    modes0, modes = active_modes(initial), active_modes(best)
+    ctx.metric("speed_mps", (best.q[-1, 0] - best.q[0, 0]) / np.sum(best.h))
+    ctx.metric("stride_m", 2 * (best.q[-1, 0] - best.q[0, 0]))
+    ctx.metric("period_s", 2 * float(np.sum(best.h)))
+    ctx.metric("distinct_modes_visited", len(set(modes)))
+    ctx.metric("initial_distinct_modes_visited", len(set(modes0)))
+    ctx.metric("mode_steps_differing_from_initial",
+               int(sum(a != b for a, b in zip(modes0, modes))))
+    ctx.metric("possible_modes", 2 ** system.n_contacts)
+    ctx.metric("cost_of_transport", cot)
+    ctx.metric("initial_cost_of_transport", cot0)
+    ctx.metric("contact_positive_work_cost",
+               best.program.costs.get("cost_of_transport:contact_work", 0.0))
+    ctx.metric("clutch_engaged_steps", {c.joint: int(np.sum(clutch_state(c, best) > 0.5))
+                                        for c in clutches2})
+    iterations = initial.program.iterations + best.program.iterations
+    solve_time = initial.program.solve_time_s + best.program.solve_time_s
+    for kind in ("up", "down", "gap"):
+        res, cl, vsys = solve_variant(kind, n_steps, speed, duration, best, warm)
+        res.save(ctx.out / f"runner_{kind}")
+        rep = res.check()
+        reports[kind] = rep
+        ok = _check_result(ctx, vsys, f"variant {kind}", res, cl, rep)
+        _, (dx, dz) = variant_terrain(kind, system, best)
+        end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(system.nq - 2)],
+                    res.v[-1] - best.v[0], res.q[0] - best.q[0]]
+        travel = res.q[-1, 0] - res.q[0, 0]
+        ends = ctx.check(f"variant {kind}: starts on the gait, ends one stride on at the new "
+                         "ground height", np.max(np.abs(end)) < 1e-6
+                         and travel >= 2 * (best.q[-1, 0] - best.q[0, 0]) + dx - 1e-6,
+                         f"max state gap {np.max(np.abs(end)):.1e}, travel {travel:.3f} m")
+        fast = ctx.check(f"variant {kind}: speed ≥ {speed} m/s", travel / np.sum(res.h)
+                         >= speed - 1e-6, f"{travel / np.sum(res.h):.3f} m/s")
+        ok = ok and ends and fast
+        ctx.metric(f"{kind}_success", bool(ok))
+        ctx.metric(f"{kind}_cost_of_transport",
+                   cost_of_transport(vsys, res, "torso_x", motors))
+        iterations += res.program.iterations
+        solve_time += res.program.solve_time_s
+        ctx.figure(_frames_figure(vsys, res, f"variant {kind}"), f"runner_{kind}_frames",
+                   f"Variant {kind}: the half gait over the changed terrain (Figures 4-8, 4-9).")
+    for name, value in worst_check_metrics(reports.values()).items():
+        ctx.metric(name, value)
+    ctx.metric("iterations", iterations)
+    ctx.metric("solve_time_s", solve_time)
+    ctx.figure(_frames_figure(system, best, "optimized half gait"), "runner_frames",
+               "Motion frames of the optimized half gait (cf. Figure 4-6).")
+    ctx.figure(_modes_figure(system, initial, best), "runner_modes",
+               "Active contacts and joint limits per step, initial vs optimized (Figure 4-7).")
+    ctx.animation(system, best.t, best.q, "runner_gait", "The optimized half gait.")
+    ctx.notes.append("FastRunner-class model built here (no public model); the four-bar "
+                     "legs are serial chains. Thesis: over 20 mph, 15 of over 4 million "
+                     "modes visited.")
+
+
+STUDY = Study(name="runner",
+              description="FastRunner-class runner: periodic gait at ≥ 9 m/s minimizing "
+                          "cost of transport, step and gap variants (4.2.4)",
+              run=run)
