@@ -1,10 +1,9 @@
 """The variable-height and impact models through (O1)/(O2); the limits said in words."""
 import pytest
 
-from contactopt.errors import ModelError
 from contactopt.robots.capture_models import (impact_capture, lipm_capture,
                                               variable_height_capture)
-from contactopt.verify.capture.inner import InnerOptions, balancing_inner, stepping_inner
+from contactopt.verify.capture.inner import InnerOptions, balancing_inner
 from contactopt.verify.capture.outer import OuterOptions, balancing_outer, stepping_outer
 from contactopt.verify.capture.slices import Slice, area, basin_rows
 
@@ -30,14 +29,6 @@ def test_impact_outer_one_step_uses_the_implicit_impulse(vh_outer0):
     claim = [c for c in o1.certificate.claims if c.name == "step_linkage"][0]
     assert len(claim.eqs) == 1      # h(x, s, Λ) = 0 enters as an equality (7.8)
     assert area(basin_rows([o0, o1], SL), SL) >= area(basin_rows([o0], SL), SL)
-
-
-def test_impact_inner_stepping_says_program_R_is_missing():
-    model = impact_capture()
-    fake = balancing_outer(lipm_capture(), OuterOptions(degree=2))
-    with pytest.raises(ModelError, match="program \\(R\\)"):
-        stepping_inner(model, fake.__class__(**{**fake.__dict__, "kind": "inner"}),
-                       fake.__class__(**{**fake.__dict__, "kind": "inner"}))
 
 
 def test_alternation_stopped_early_keeps_the_last_feasible_iterate_and_says_so():

@@ -24,17 +24,20 @@ def test_capture_lipm_quick_runs_and_passes_its_checks(tmp_path):
 
 
 @pytest.mark.slow
-def test_capture_lipm_full_outer_within_2pct_and_sound(tmp_path):
-    """The full study (about 8 minutes on 2 shared cores). Its overall ``success`` is false
-    while the N ≥ 1 inner basins miss the 2 % target (docs/capture.md); everything else
-    must hold."""
+def test_capture_lipm_full_within_2pct_and_sound(tmp_path):
+    """The full study (about 14 minutes on 2 shared cores). Measured: inner 99.6 / 97.7 /
+    98.6 % and outer 100.0 % of the exact areas for N = 0, 1, 2; the 1-step inner basin
+    misses the 2 % target by 0.3 % (a stalled alternation, docs/capture.md), so it is the
+    one check allowed to fail; everything else must hold."""
     main(["run", "capture-lipm", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     failed = {k for k, ok in metrics["checks"].items() if not ok}
-    assert failed <= {"inner_within_2pct_1", "inner_within_2pct_2"}, failed
+    assert failed <= {"inner_within_2pct_1"}, failed
     for N in (0, 1, 2):
         exact = metrics[f"exact_area_{N}"]
         assert abs(metrics[f"outer_area_{N}"] - exact) <= 0.02 * exact
-    assert abs(metrics["inner_area_0"] - metrics["exact_area_0"]) <= 0.02 * metrics["exact_area_0"]
+        assert metrics[f"inner_area_{N}"] >= 0.97 * exact
+    for N in (0, 2):
+        assert metrics[f"inner_area_{N}"] >= 0.98 * metrics[f"exact_area_{N}"]
     assert metrics["policy_capture_rate_inside_inner"] == 1.0
     assert metrics["captured_outside_outer"] == 0

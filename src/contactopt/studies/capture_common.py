@@ -87,7 +87,7 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     steps = 1
     if ctx.quick and quick_inner_steps is not None:
         inner_steps = quick_inner_steps
-    inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 6)
+    inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4)
     outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5)
     fixed = {k: 0.0 for k in range(model.n) if k not in (0, model.states.index("xd"))}
     sl = Slice((0, model.states.index("xd")), slice_box[0], slice_box[1], fixed,
@@ -97,9 +97,11 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     ins, outs, reports = run_model(ctx, model, steps, inner, outer, sl,
                                    samples=60 if ctx.quick else 300, inner_steps=inner_steps)
     if len(ins) < steps + 1:
-        ctx.notes.append(f"inner basins computed for N <= {len(ins) - 1} only: "
-                         + ("program (R) for impacts is not implemented"
-                            if model.has_impacts else "see the log"))
+        ctx.notes.append(f"inner basins computed for N <= {len(ins) - 1} only"
+                         + (" (--quick)" if ctx.quick else ""))
+    for N in range(len(ins), inner_steps + 1):
+        ctx.check(f"inner_certificate_{N}", False,
+                  f"the inner {N}-step basin could not be built (see the notes)")
     for N, ob in enumerate(outs):
         if N >= len(ins):
             from ..verify.capture.slices import area, basin_rows

@@ -24,8 +24,12 @@ def run(ctx: StudyRun) -> None:
     p = LipmParams()
     model = lipm_capture(p)
     steps = 1 if ctx.quick else 2
-    inner = InnerOptions(radius=6.0, max_iters=3 if ctx.quick else 10,
-                         time_degree=2 if ctx.quick else 4, rel_tol=1e-2 if ctx.quick else 1e-3)
+    # full: a long ball (the barriers must be long along the stable direction), degree 4 in
+    # t, and the step condition of Appendix 7.A at degree 8 (q_V = (1 + zᵀz)³; see
+    # verify/capture/linkage.py); quick: the cheap degree-2 condition
+    inner = InnerOptions(radius=6.0 if ctx.quick else 10.0, max_iters=3 if ctx.quick else 12,
+                         time_degree=2 if ctx.quick else 4, rel_tol=1e-2 if ctx.quick else 1e-3,
+                         linkage_degree=2 if ctx.quick else 8)
     outer = OuterOptions(degree=4 if ctx.quick else 6, radius=1.5)
     sl = Slice(BOX.axes, BOX.lower, BOX.upper, rows=200 if ctx.quick else 1200)
     ctx.parameters.update({"model": model.name, **model.parameters, "steps": steps,

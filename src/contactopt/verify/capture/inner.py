@@ -42,7 +42,7 @@ from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisec
 from ...sos.monomials import monomial_basis
 from ...sos.options import SolveStatus, _FromDict
 from .basin import Basin
-from .linkage import StepLinkage
+from .linkage import GoalOptions, StepLinkage
 from .model import TIME_VAR, CaptureModel
 from .terms import (ball, coefficients_on, ellipsoid_integral, lie, on_basis, time_interval,
                     tv_basis)
@@ -55,6 +55,9 @@ class InnerOptions(_FromDict):
     time_degree: int = 2             # degree of V_N, S_N in t (N ≥ 1)
     switching_degree: int = 2        # degree of S in the state
     multiplier_degree: int = 2       # q_I, σ_{I,·}
+    linkage_degree: int = 2          # degree of the three step conditions of Appendix 7.A
+    linkage_products: bool = False   # add σ·g₁g₂ to the two-condition sets of Appendix 7.A
+    goal_degree: int = 4             # program (R) (impact models): S-procedure degree
     max_iters: int = 6
     rel_tol: float = 1e-2            # ε of Algorithm 7.1
     bisection_rel_tol: float = 1e-2
@@ -94,7 +97,7 @@ class _Setup:
 
 # ---- the program (A), (B) and the certificate share one builder -------------------------
 def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | None = None,
-             name: str) -> tuple[SosProgram, dict]:
+             name: str, certify: bool = False) -> tuple[SosProgram, dict]:
     """Build the program with the given fixed pieces (None: a decision polynomial)."""
     m, o, vars = st.model, st.options, st.vars
     xs = m.states
@@ -134,7 +137,7 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
         sigs.append(sk)
     _safety(prog, st, V, gamma)
     if st.timed:
-        st.linkage.add(prog, V, gamma)
+        st.linkage.add(prog, V, gamma, certify=certify)
     if "V" in free:
         if not st.timed:
             eps = o.psd_margin
@@ -336,7 +339,7 @@ def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0:
     name = f"{st.model.name}.inner{kind_steps}.certificate"
     attempts = [{}] + ([{"q": fixed[0], "sig": fixed[1]}] if fixed is not None else [])
     for extra in attempts:
-        prog, h = _program(st, V=V, S=S, name=name, **extra)
+        prog, h = _program(st, V=V, S=S, name=name, certify=True, **extra)
         res = prog.solve(st.options.solve)
         gamma = float(res.value(h["gamma"]))
         report = res.check(st.options.check)
@@ -348,6 +351,9 @@ def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0:
         msg += ": " + report.summary()
     degrees = {"V_x": st.options.x_degree, "V_t": st.options.time_degree if st.timed else 0,
                "S": st.options.switching_degree, "multipliers": st.options.multiplier_degree,
+               **({"step_condition": max(st.options.linkage_degree, 2)} if st.timed else {}),
+               **({"goal_R": st.options.goal_degree}
+                  if st.timed and st.linkage.goal is not None else {}),
                "sos_max": max(c.expr.degree for c in res.sos_constraints)}
     return Basin("inner", kind_steps, st.model.name, st.model.states, source.scale, V, 1.0,
                  st.options.radius, res, report, tuple(S), degrees,
@@ -431,7 +437,9 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     m = model.normalized()
     xs = m.states
     vars = xs + (TIME_VAR,)
-    linkage = StepLinkage.build(m, previous, options.multiplier_degree)
+    linkage = StepLinkage.build(m, previous, options.linkage_degree, options.linkage_products,
+                                GoalOptions(degree=options.goal_degree,
+                                            solve=options.solve))
     st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree),
                 tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
     state = _initial_funnel(st, [previous, balancing] if previous.steps > 0 else [balancing])

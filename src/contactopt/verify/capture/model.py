@@ -178,6 +178,12 @@ class CaptureModel:
             part = Poly(h.vars, h.exps[rows] - np.eye(len(h.vars), dtype=np.int64)[k_lam] * k,
                         h.const[rows])
             coeffs[:, deg - k] = part.evaluate(pts)
+        if deg == 1:                      # affine in Λ (massless-leg impacts): one root
+            if np.any(np.abs(coeffs[:, 0]) < 1e-12):
+                i = int(np.argmin(np.abs(coeffs[:, 0])))
+                raise ModelError(f"{self.name}: h = 0 does not determine the impulse at "
+                                 f"state {x[i]}")
+            return -coeffs[:, 1] / coeffs[:, 0]
         for i in range(x.shape[0]):
             roots = np.roots(np.trim_zeros(coeffs[i], "f")) if np.any(coeffs[i, :-1]) else []
             real = [r.real for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9]

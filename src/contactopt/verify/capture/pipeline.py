@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import ModelError
 from .basin import Basin
 from .frames import inertia_frame
 from .inner import InnerOptions, balancing_inner, stepping_inner
@@ -48,7 +49,9 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: Outer
               out: Path | None = None, log=print, inner_steps: int | None = None
               ) -> tuple[list, list]:
     """Outer and inner basins for N = 0 … ``steps`` (inner ones up to ``inner_steps``);
-    saved (and re-loaded) under ``out``."""
+    saved (and re-loaded) under ``out``. An inner basin that cannot be built (a
+    ModelError, e.g. program (R) certifying only an empty goal) ends the inner chain; the
+    reason is logged and the chain is shorter (callers report it as a failed check)."""
     inner_steps = steps if inner_steps is None else inner_steps
     outs, ins = [], []
     for N in range(steps + 1):
@@ -63,8 +66,13 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: Outer
         opts = replace(inner, frame=inertia_frame(ob))
         if inner.checkpoint_dir:
             opts = replace(opts, checkpoint_dir=str(Path(inner.checkpoint_dir) / f"inner{N}"))
-        ib = balancing_inner(model, opts) if N == 0 else stepping_inner(model, ins[-1], ins[0],
-                                                                        opts)
+        try:
+            ib = balancing_inner(model, opts) if N == 0 else stepping_inner(model, ins[-1],
+                                                                            ins[0], opts)
+        except ModelError as err:      # e.g. program (R) with an empty goal: said, not hidden
+            log(f"[{model.name}] inner N={N}: not built: {err}")
+            inner_steps = N - 1
+            continue
         ib = _persist(ib, out, f"inner{N}")
         ins.append(ib)
         log(f"[{model.name}] inner N={N}: {ib.message} ({time.perf_counter() - t0:.1f} s)")
