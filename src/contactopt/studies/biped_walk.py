@@ -30,14 +30,13 @@ where a force vanishes). Cost (5.4.1): ∫ uᵀu dt (Simpson's rule on the splin
 The gait is solved from a stride guess (:func:`stride_guess`: poses interpolated from a
 toe-strike pose to its mirror image one step ahead, white-noise inputs). Robustness
 (5.5), measured separately: solves from the constant standing pose with white-noise
-inputs (σ = 1 N·m) and the stance forces at body weight; ``seeds_converged`` of 5 (1 in
-``--quick``); a converged seed with a lower cost replaces the gait. Cost of transport
+inputs (σ = 1 N·m) and the stance forces at body weight, each given SEED_MAX_ITER
+IPOPT iterations; ``seeds_converged`` of 5 (1 in ``--quick``); a converged seed with a lower cost replaces the gait. Cost of transport
 (5.4.1): ∫ Σ_j |u_j q̇_j| dt / (M g d) over the actuated joints (the passive ankles do no
 actuator work), on the spline sampled every millisecond.
 """
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 
@@ -57,6 +56,7 @@ CLEARANCE = 0.03                # m, swing foot above the ground mid single supp
 KNOTS = (10, 5)                 # single and double support
 QUICK_KNOTS = (10, 5)           # the gait solve is short: --quick only tries fewer seeds
 ACCEL_WEIGHT = 1e-4
+SEED_MAX_ITER = 800             # a white-noise seed "converges" within this many iterations
 KNEE_MIN = 0.3                  # rad: a nearly straight stance knee is a fast mode
 FEET = ("left_toe", "left_heel", "right_toe", "right_heel")
 
@@ -235,13 +235,14 @@ def run(ctx: StudyRun) -> None:
     # robustness (5.5): constant standing pose, white-noise inputs
     converged = 0
     for seed in range(n_seeds):
-        r, w = solve_gait(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots)
+        r, w = solve_gait(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots,
+                          options={"max_iter": SEED_MAX_ITER})
         converged += int(r.success)
         ctx.metric(f"seed_{seed}_status", r.status.value)
         ctx.metric(f"seed_{seed}_cost", r.objective)
         ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
         ctx.metric(f"seed_{seed}_solve_wall_time_s", w)
-        if r.success and r.objective < best.objective:
+        if r.success and (not best.success or r.objective < best.objective):
             best, wall = r, w
     ctx.metric("seeds_converged", converged)
     ctx.metric("seeds_tried", n_seeds)
@@ -280,7 +281,7 @@ def run(ctx: StudyRun) -> None:
               f"max |φ − c| at knots {chk.manifold_violation:.2e}")
     ctx.check("step_length", abs(ctx.metrics["step_length"] - STEP) < 1e-6,
               f"stance toe moved {ctx.metrics['step_length']:.6f} m")
-    tol = 5e-2 if ctx.quick else 1e-2
+    tol = 1e-2
     ctx.check("integration_error", chk.integration_error is not None
               and chk.integration_error < tol,
               f"every interval re-integrated by DOP853 from its knot under the constrained "
