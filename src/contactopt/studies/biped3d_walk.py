@@ -23,7 +23,7 @@ has a vanishing gradient at zero force, which degenerates at every lift-off). Gu
 φ = 0 is already implied (:func:`add_guards`).
 
 Cost: effort ∫ uᵀu dt (5.4.3: "the objective was to minimize effort") plus, as for the
-5.4.1 walker, a small acceleration penalty (1e-3 ∫ ‖v̇_joints‖² dt: the light feet make the
+5.4.1 walker, a small acceleration penalty (1e-2 ∫ ‖v̇_joints‖² dt: the light feet make the
 swing ankle's dynamics fast, and without it the optimal inputs excite them between knots
 where collocation cannot follow — measured: one-step re-integration errors of 1e2), and a
 small regularization of the knot forces (1e-4 ∫ ‖λ‖² dt) that picks one of the statically
@@ -51,9 +51,11 @@ from .contract import Study, StudyRun
 SPEED = 1.1            # m/s, lower bound on the average forward speed
 CLEARANCE = 0.03       # m, swing-foot corners at mid-swing
 KNOTS = (10, 5)        # knots per mode (full run)
-QUICK_KNOTS = (6, 3)
+QUICK_KNOTS = (8, 4)
 FORCE_REG = 1e-4
-ACCEL_PENALTY = 1e-3
+ACCEL_PENALTY = 1e-2
+JOINT_RATE_LIMIT = 8.0   # rad/s
+KNEE_MIN = 0.1           # rad
 JOINT_BOUNDS = {"hip_yaw": 0.3, "hip_roll": 0.35, "ankle_roll": 0.35,
                 "hip_pitch": 1.2, "ankle_pitch": 0.9}
 
@@ -65,17 +67,24 @@ def walk_modes(knots=KNOTS) -> list[Mode]:
 
 
 def bound_joints(prob: DirconProblem, extra=None) -> tuple[np.ndarray, np.ndarray]:
-    """Box bounds on the leg joints and on the base's roll/pitch/yaw quaternion entries."""
+    """Box bounds on the leg joints (knees ≥ KNEE_MIN: a straightening stance knee locked
+    against its limit within one coarse interval, one-step error 1.2 rad/s), the base's
+    roll/pitch/yaw quaternion entries and the joint rates (|q̇_j| ≤ JOINT_RATE_LIMIT: without it the halt spun the light hip-yaw and
+    ankle links at 30–45 rad/s between coarse knots)."""
     s = prob.system
     lo, hi = np.full(s.nq, -np.inf), np.full(s.nq, np.inf)
     for i, n in enumerate(s.q_names):
         for key, b in {**JOINT_BOUNDS, **(extra or {})}.items():
             if n.endswith(key):
                 lo[i], hi[i] = -b, b
+    for side in ("left", "right"):  # keep the knees off the straight-leg singularity
+        lo[s.q_names.index(f"{side}_knee")] = KNEE_MIN
     for n in ("pelvis_qx", "pelvis_qy", "pelvis_qz"):
         i = s.q_names.index(n)
         lo[i], hi[i] = -0.2, 0.2
     prob.program.set_bounds("q", lo, hi)
+    vmax = np.r_[np.full(6, np.inf), np.full(s.nv - 6, JOINT_RATE_LIMIT)]
+    prob.program.set_bounds("v", -vmax, vmax)
     return lo, hi
 
 
@@ -162,11 +171,15 @@ def add_effort_cost(prob: DirconProblem) -> None:
 
 
 def seed_walk(prob: DirconProblem, rng, noise: float = 1.0, speed: float = SPEED) -> None:
-    """Constant standing pose (moved forward at the target speed), white-noise inputs,
-    the weight shared by the active corners (5.5)."""
-    s = prob.system
+    """The constant standing pose, white-noise inputs (5.5), forces at body weight."""
     durations = [np.mean(m.bounds()) for m in prob.modes]
     prob.seed(rng, noise=noise, durations=durations)
+    seed_forces(prob)
+
+
+def seed_forces(prob: DirconProblem) -> None:
+    """Knot and collocation forces guessed as the weight shared by the active normals."""
+    s = prob.system
     weight = s.parameters.total_mass * s.parameters.gravity
     for j in range(len(prob.modes)):
         a = prob.sets[j]
@@ -252,7 +265,7 @@ def run(ctx: StudyRun) -> None:
     n_seeds = 1 if ctx.quick else 5
     knots = QUICK_KNOTS if ctx.quick else KNOTS
     ctx.parameters.update(knots_per_mode=list(knots), min_speed_mps=SPEED, seeds=n_seeds,
-                          cost="∫ uᵀu + 1e-3 ‖v̇_joints‖² dt + 1e-4 ∫ ‖λ‖² dt",
+                          cost="∫ uᵀu + 1e-2 ‖v̇_joints‖² dt + 1e-4 ∫ ‖λ‖² dt",
                           friction="polyhedral, 4 directions, μ = 1",
                           clearance_m=CLEARANCE, modes="left flat stance; right flat + "
                           "left toe double support; mirrored")
@@ -311,8 +324,8 @@ def report_gait(ctx, system, best, wall, knots) -> None:
     ctx.check("quaternion_norm", g["quaternion_norm_error"] < (1e-4 if fine else 1e-3),
               f"max |‖quat‖ − 1| at knots {g['quaternion_norm_error']:.2e} (pinned at "
               f"knot 0, O(h⁴) elsewhere)")
-    # quick: 6 + 3 knots (h ≈ 0.06 s, 0.02 s): measured 0.29 in the rear ankle's rate
-    ctx.check("integration_error", chk.integration_error < (2e-2 if fine else 0.5),
+    # quick (8 + 4 knots, h ≈ 0.04 s): measured 0.076
+    ctx.check("integration_error", chk.integration_error < (2e-2 if fine else 0.1),
               f"every interval re-integrated by DOP853 from its knot: max one-step state "
               f"error {chk.integration_error:.2e} (open loop over a mode: "
               f"{chk.open_loop_error:.2e})")
