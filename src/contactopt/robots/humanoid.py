@@ -154,7 +154,7 @@ def planar_humanoid(p: HumanoidParams = HumanoidParams(), **options) -> ContactS
     return system.with_options(nominal_q=crouch_pose(system), **options)
 
 
-def crouch_pose(system, *, x_feet: float = -0.05, hand_x: float = 0.55, pitch: float = 1.0,
+def crouch_pose(system, *, x_feet: float = -0.15, hand_x: float = 0.50, pitch: float = 1.0,
                 knee: float = 1.3) -> np.ndarray:
     """A crouch on the ground before the step: both feet flat at ankle x ``x_feet``, the
     legs folded by ``knee``, the body leaning by ``pitch`` and the hand on the step's top
@@ -222,5 +222,6 @@ def contact_points(system, q) -> dict[str, np.ndarray]:
     return out
 
 
-__all__ = ["FOOT_CONTACTS", "HumanoidParams", "SmoothStep", "contact_points", "crouch_pose", "stance_pose",
+__all__ = ["FOOT_CONTACTS", "HumanoidParams", "SmoothStep", "contact_points", "crouch_pose",
+           "stance_pose",
            "planar_humanoid"]

@@ -1,0 +1,372 @@
+"""climb-step: the planar humanoid climbs a 0.3 m step with its hand, by hybrid DIRCON
+through five contact modes (thesis 5.4.2, method 5.1.2).
+
+The mode sequence (MODELS.md's published schedule of N = [5, 4, 4, 6, 5] knots):
+
+0. ``crouch`` — both feet flat on the ground, the hand on the step's top;
+1. ``right_swing`` — the right foot lifts and swings up (left foot and hand hold);
+2. ``right_up`` — the right foot lands flat on the step (inelastic impact (5.10)–(5.11));
+3. ``left_swing`` — the left foot lifts and swings up (right foot and hand hold);
+4. ``stand`` — the left foot lands on the step and the hand lets go; the motion ends at
+   rest in static balance (v = 0 and v̇ = 0 at the last knot).
+
+It starts at rest in the model's crouch (:func:`~contactopt.robots.humanoid.crouch_pose`).
+Swing clearance (5.4.2 "constraints were used to enforce swing clearance"): early in a
+swing the foot is lifted and still behind the step's edge, late in it the toe and heel are
+6 cm above the step's top; landed feet and the hand sit at least 5 cm beyond the edge.
+Every inactive contact and the knee limits are guards (φ ≥ 0 at knots). Cost: effort,
+∫ 0.01 uᵀu + vᵀv dt (the velocity term regularizes as in the five-link problem); total
+duration at most 2.9 s (the thesis: under 3 s); |u| ≤ 300 N·m, |v| ≤ 10.
+
+Transcription choices: friction by the polyhedral cone μλ_N ± λ_T ≥ 0, which in the plane
+*is* the friction cone, and which keeps its gradient at λ = 0, where μ²λ_N² ≥ λ_T²
+(5.1.1) is degenerate — here the impulses of the two lift-offs are zero and an unloaded
+hand would be too (with the quadratic cone IPOPT stalled at a feasible point). A flat
+foot holds its toe sticking and its heel by its normal row only (``"heel/normal"``): the
+toe's and heel's tangent rows of a flat sole coincide (runs with them did not converge;
+not isolated from the other changes). The planning model smooths the step's edge over
+5 mm (:func:`planning_model`); the plan is re-evaluated on the sharp step.
+
+The plan (:func:`plan_climb`) is solved on a coarse schedule (4, 3, 3, 4, 4) from q
+linear between the crouch and a pose on the step, with white-noise inputs; the full run
+refines it onto the published (5, 4, 4, 6, 5). Robustness (5.5, full run only): five
+solves of the coarse schedule from the constant crouch and white-noise inputs
+(``seeds_converged``).
+"""
+from __future__ import annotations
+
+import os
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..robots import build_model
+from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, planar_humanoid,
+                               stance_pose)
+from ..trajopt.dircon import DirconProblem, Mode
+from .contract import Study, StudyRun
+
+KNOTS = (5, 4, 4, 6, 5)
+COARSE_KNOTS = (4, 3, 3, 4, 4)
+MAX_DURATION = 2.9
+CLEARANCE = 0.06
+EDGE_MARGIN = 0.05
+SMOOTHING = 0.005
+IPOPT = {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 10,
+         "acceptable_constr_viol_tol": 1e-9}
+LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
+
+
+def foot(points) -> tuple[str, str]:
+    """A flat foot's active names: the toe sticks, the heel holds only its normal row (a
+    flat sole's toe and heel tangent rows coincide; J keeps full row rank)."""
+    return points[0], points[1] + "/normal"
+
+
+def planning_model(**options):
+    """The humanoid with the step's edge smoothed over 5 mm (SmoothStep) for IPOPT; every
+    contact of the plan rests ≥ 5 cm (10 widths) from the edge, where the two terrains
+    agree to 1e-9 m: :func:`sharp_step_gaps` measures it on the sharp model."""
+    return planar_humanoid(HumanoidParams(step_smoothing=SMOOTHING), **options)
+
+
+def sharp_step_gaps(sharp, result) -> tuple[float, float]:
+    """On the sharp-step model: the worst |φ| of the active contacts and the most
+    negative φ of the inactive ones, over the knots of ``result``."""
+    index = {c.name: c.index for c in sharp.contacts}
+    active_gap, inactive_gap = 0.0, np.inf
+    for piece in result.pieces:
+        rows = [index[a.split("/")[0]] for a in piece.active]
+        others = [c.index for c in sharp.contacts if c.index not in rows]
+        for k in piece.knots:
+            phi = sharp.phi(result.q[k])
+            active_gap = max(active_gap, float(np.abs(phi[rows]).max(initial=0.0)))
+            inactive_gap = min(inactive_gap, float(phi[others].min(initial=np.inf)))
+    return active_gap, inactive_gap
+
+
+def modes(knots=KNOTS) -> list[Mode]:
+    left, right = foot(LEFT), foot(RIGHT)
+    both = left + right
+    spec = [("crouch", both + (HAND,), (0.2, 0.8)),
+            ("right_swing", left + (HAND,), (0.2, 0.8)),
+            ("right_up", both + (HAND,), (0.1, 0.6)),
+            ("left_swing", right + (HAND,), (0.2, 0.8)),
+            ("stand", both, (0.2, 0.8))]
+    return [Mode(name, active, n, dur) for (name, active, dur), n in zip(spec, knots)]
+
+
+def point_function(system, names) -> ca.Function:
+    """q ↦ the world positions (3 × len(names)) of the named point contacts (symbolic)."""
+    q = ca.SX.sym("q", system.nq)
+    p, R = system.sym.body_poses(q)
+    bodies = system.tree.body_names()
+    cols = []
+    for name in names:
+        c = next(c.constraint for c in system.contacts if c.name == name)
+        i = bodies.index(c.body)
+        cols.append(p[:, i] + ca.mtimes(R[:, 3 * i:3 * i + 3], ca.DM(c.point)))
+    return ca.Function("points", [q], [ca.horzcat(*cols)])
+
+
+def build_climb(system, knots=KNOTS) -> DirconProblem:
+    """The problem of the module docstring (not yet seeded)."""
+    par = system.parameters
+    prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step")
+    p = prob.program
+    prob.set_total_duration(0.5, MAX_DURATION)
+    prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
+    prob.bound("v", -10.0, 10.0)
+    beyond = par.step_x + EDGE_MARGIN
+    # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent rows)
+    for j, mode in enumerate(prob.modes):
+        names = [prob.sets[j].rows[i].source for i in prob.relative[j]]
+        on_step = [i for i, n in enumerate(names)
+                   if n == HAND or (j >= 2 and n in RIGHT) or (j == 4 and n in LEFT)]
+        if on_step:   # a toe beyond the edge by the foot's length keeps its heel there too
+            lower = [beyond if names[i] == HAND else beyond + par.toe + par.heel
+                     for i in on_step]
+            p.add_constraint(f"beyond_edge:{mode.name}", prob.offset(j)[on_step],
+                             lower=np.array(lower), upper=np.inf, knots=0)
+    pts = point_function(system, LEFT + RIGHT)
+    lift, above = 0.05, par.step_height + CLEARANCE
+    behind = par.step_x - EDGE_MARGIN
+
+    def swing(j, cols, early, late):
+        ks = prob.knots(j)
+        for local in early:
+            k = ks[local]
+            P = pts(p.var("q", k))[:, cols]
+            p.add_constraint(f"swing_lift:{k}", P[2, :].T, lower=lift, upper=np.inf, knots=0)
+            p.add_constraint(f"swing_behind:{k}", P[0, :].T, lower=-np.inf, upper=behind,
+                             knots=0)
+        for local in late:
+            k = ks[local]
+            P = pts(p.var("q", k))[:, cols]
+            p.add_constraint(f"swing_clear:{k}", P[2, :].T, lower=above, upper=np.inf,
+                             knots=0)
+
+    n1, n3 = prob.modes[1].knots, prob.modes[3].knots
+    swing(1, [2, 3], [1] if n1 > 3 else [], [n1 - 2])
+    swing(3, [0, 1], [1], list(range(max(2, n3 - 3), n3 - 1)))
+    # at rest in static balance at the end: v = v̇ = 0 on the base and the arm; the feet's
+    # manifold rows then fix the legs (bounding all of v would leave zero-gradient rows)
+    last, n = prob.n_knots - 1, system.q_names
+    rest = [n.index(c) for c in ("pelvis_x", "pelvis_z", "pelvis_pitch", "shoulder", "elbow")]
+    lo, hi = np.full(system.nv, -10.0), np.full(system.nv, 10.0)
+    lo[rest] = hi[rest] = 0.0
+    prob.bound("v", lo, hi, knots=[last])
+    lo, hi = np.full(system.nv, -np.inf), np.full(system.nv, np.inf)
+    lo[rest] = hi[rest] = 0.0
+    prob.bound("vdot", lo, hi, knots=[last])
+    prob.add_running_cost("effort", lambda view: 0.01 * ca.sumsqr(view.u)
+                          + ca.sumsqr(view.v))
+    return prob
+
+
+def final_guess(system) -> np.ndarray:
+    """A guess of the end pose: standing on the step's top, the arm lowered."""
+    return stance_pose(system, x_feet=system.parameters.step_x + 0.17, knee=0.6, pitch=0.2,
+                       arm=(0.0, -0.3))
+
+
+def seed_climb(prob: DirconProblem, rng, noise: float = 1.0, *,
+               interpolate: bool = False) -> None:
+    """Constant crouch (5.5) — or, with ``interpolate``, q linear from the crouch to
+    :func:`final_guess` — white-noise inputs, the weight shared by the stance contacts."""
+    s = prob.system
+    prob.seed(rng, noise=noise, durations=[0.5, 0.5, 0.3, 0.6, 0.5])
+    if interpolate:
+        prob.program.set_guess("q", np.linspace(s.nominal_q, final_guess(s), prob.n_knots))
+    weight = s.parameters.gravity * s.parameters.total_mass
+    for j in range(len(prob.modes)):
+        normals = [i for i, r in enumerate(prob.sets[j].rows) if r.kind == "normal"]
+        for block in (f"lambda:{j}", f"lambda_c:{j}"):
+            g = np.zeros(prob.program.block(block).size)
+            g[normals] = weight / len(normals)
+            prob.program.set_guess(block, g)
+
+
+def seed_from(prob: DirconProblem, coarse) -> None:
+    """Mesh refinement: seed every block from a solved coarser climb (same modes) — q, v,
+    u, v̇ from its cubic interpolation per mode at the new knots, the steps from its mode
+    durations, the knot forces from its first-order hold, offsets as they were."""
+    p = prob.program
+    Q, V, U, A = (np.zeros((prob.n_knots, n)) for n in (prob.system.nq, prob.system.nv,
+                                                        prob.system.nu, prob.system.nv))
+    for j, piece in enumerate(coarse.pieces):
+        ks, cks = prob.knots(j), list(piece.knots)
+        t0, t1 = coarse.t[cks[0]], coarse.t[cks[-1]]
+        ts = np.linspace(t0, t1, len(ks))
+        inner = ts[1:-1]
+        Qi, Vi, Ui = coarse.interpolate(inner) if inner.size else (np.zeros((0, 1)),) * 3
+        for arr, knot_vals, mid in ((Q, coarse.q, Qi), (V, coarse.v, Vi), (U, coarse.u, Ui)):
+            arr[ks[0]], arr[ks[-1]] = knot_vals[cks[0]], knot_vals[cks[-1]]
+            if inner.size:
+                arr[list(ks[1:-1])] = mid
+        for i, k in enumerate(ks):
+            A[k] = [np.interp(ts[i], coarse.t[cks], coarse.vdot[cks, c])
+                    for c in range(prob.system.nv)]
+        lam = np.array([np.interp(ts, coarse.t[cks], piece.lam[:, c])
+                        for c in range(piece.lam.shape[1])]).T
+        p.set_guess(f"lambda:{j}", lam)
+        p.set_guess(f"lambda_c:{j}", 0.5 * (lam[:-1] + lam[1:]))
+        p.set_guess(f"offset:{j}", piece.offset)
+        b = p.block(f"h:{j}")
+        b.guess[:] = np.clip((t1 - t0) / (len(ks) - 1), b.lower, b.upper)
+    p.set_guess("q", Q)
+    p.set_guess("v", V)
+    p.set_guess("u", U)
+    p.set_guess("vdot", A)
+
+
+def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
+                options=None):
+    """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
+    prob = build_climb(system, knots)
+    seed_climb(prob, rng, interpolate=interpolate)
+    if coarse is not None:
+        seed_from(prob, coarse)
+    t0 = time.perf_counter()
+    result = prob.solve({"raise_on_failure": False, "max_iter": 3000,
+                         "plugin_options": IPOPT, **(options or {})})
+    return result, time.perf_counter() - t0
+
+
+def climb_summary(system, result) -> dict:
+    """Independent numbers from the knots: heights, where the feet and hand are."""
+    par = system.parameters
+    first, last = contact_points(system, result.q[0]), contact_points(system, result.q[-1])
+    feet_end = np.array([last[c] for c in FOOT_CONTACTS])
+    feet_start = np.array([first[c] for c in FOOT_CONTACTS])
+    z = system.q_names.index("pelvis_z")
+    return {"final_height_gain": float(result.q[-1, z] - result.q[0, z]),
+            "feet_height_gain": float(feet_end[:, 2].mean() - feet_start[:, 2].mean()),
+            "feet_on_step": bool(np.all(np.abs(feet_end[:, 2] - par.step_height) < 1e-6)
+                                 and np.all(feet_end[:, 0] > par.step_x)),
+            "hand_x": float(first[HAND][0]),
+            "final_foot_x": feet_end[:, 0].tolist()}
+
+
+def plan_climb(system, seed: int, *, quick: bool):
+    """The plan: the coarse schedule COARSE_KNOTS from q seeded linearly from the crouch
+    to a pose on the step (white-noise inputs), then (unless ``quick``) refined onto the
+    published schedule KNOTS from it. Returns (result, wall time, coarse result)."""
+    rng = np.random.default_rng(seed)
+    coarse, wall = solve_climb(system, rng, knots=COARSE_KNOTS, interpolate=True)
+    if quick or not coarse.success:
+        return coarse, wall, coarse
+    fine, wall_fine = solve_climb(system, rng, knots=KNOTS, coarse=coarse)
+    return fine, wall + wall_fine, coarse
+
+
+def run(ctx: StudyRun) -> None:
+    system = planning_model(jit=True)
+    sharp = build_model("planar-humanoid")
+    knots = COARSE_KNOTS if ctx.quick else KNOTS
+    n_seeds = 0 if ctx.quick else 5
+    ctx.parameters.update(knots_per_mode=list(knots), coarse_knots=list(COARSE_KNOTS),
+                          modes=[m.name for m in modes(knots)], seeds=n_seeds,
+                          max_duration=MAX_DURATION, cost="∫ 0.01 uᵀu + vᵀv dt",
+                          friction="polyhedral μλ_N ± λ_T ≥ 0 (exact in the plane)",
+                          step=f"{system.parameters.step_height} m at x = "
+                               f"{system.parameters.step_x} m", edge_smoothing_m=SMOOTHING)
+    best, wall, coarse = plan_climb(system, ctx.seed, quick=ctx.quick)
+    ctx.metric("coarse_status", coarse.status.value)
+    ctx.metric("coarse_iterations", coarse.program.iterations)
+    # robustness (5.5): constant crouch, white-noise inputs, on the coarse schedule
+    converged = 0
+    for seed in range(n_seeds):
+        r, w = solve_climb(system, np.random.default_rng(ctx.seed + 1 + seed),
+                           knots=COARSE_KNOTS)
+        converged += int(r.success)
+        ctx.metric(f"seed_{seed}_status", r.status.value)
+        ctx.metric(f"seed_{seed}_cost", r.objective)
+        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
+        ctx.metric(f"seed_{seed}_wall_time_s", w)
+    ctx.metric("seeds_converged", converged)
+    ctx.metric("seeds_tried", n_seeds)
+    if not best.success:
+        best.save(ctx.out / "failed_last_iterate")
+    chk = best.check()
+    summary = climb_summary(system, best)
+    ctx.metric("modes", len(best.pieces))
+    ctx.metric("duration_s", best.duration)
+    ctx.metric("cost", best.objective)
+    for key, value in summary.items():
+        ctx.metric(key, value)
+    ctx.metric("solve_time_s", best.program.solve_time_s)
+    ctx.metric("solve_wall_time_s", wall)
+    ctx.metric("build_time_s", best.program.build_time_s)
+    ctx.metric("load_average", list(os.getloadavg()))
+    ctx.metric("iterations", best.program.iterations)
+    ctx.metric("dynamics_residual", chk.dynamics_residual)
+    ctx.metric("max_manifold_violation", chk.manifold_violation)
+    ctx.metric("spline_manifold_violation", chk.spline_violation)
+    ctx.metric("integration_error", chk.integration_error)
+    ctx.metric("open_loop_integration_error", chk.open_loop_error)
+    ctx.metric("residuals", chk.residuals)
+    active_gap, inactive_gap = sharp_step_gaps(sharp, best)
+    ctx.metric("sharp_step_active_gap_m", active_gap)
+    ctx.metric("sharp_step_min_inactive_gap_m", inactive_gap)
+    ctx.check("solved", best.success, f"IPOPT status {best.status.value}")
+    ctx.check("residuals_recomputed", chk.passed,
+              f"max recomputed residual {max(chk.residuals.values()):.2e}")
+    ctx.check("five_modes", len(best.pieces) == 5, f"{len(best.pieces)} modes")
+    ctx.check("under_3_s", best.duration < 3.0, f"duration {best.duration:.3f} s")
+    ctx.check("hand_used", summary["hand_x"] > system.parameters.step_x,
+              f"hand on the step's top at x = {summary['hand_x']:.3f} m")
+    ctx.check("feet_on_step", summary["feet_on_step"],
+              f"final toe/heel x {np.round(summary['final_foot_x'], 3).tolist()}, "
+              f"feet raised {summary['feet_height_gain']:.4f} m")
+    ctx.check("valid_on_sharp_step", active_gap < 1e-6 and inactive_gap > -1e-6,
+              f"knots re-evaluated on the sharp step: active |φ| ≤ {active_gap:.1e} m, "
+              f"inactive φ ≥ {inactive_gap:.3f} m")
+    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
+              f"max |φ| at knots {chk.manifold_violation:.2e}")
+    tol = 5e-2 if ctx.quick else 1e-2
+    ctx.check("integration_error", chk.integration_error < tol,
+              f"every interval re-integrated by DOP853 from its knot: max one-step state "
+              f"error {chk.integration_error:.2e} (open loop over a mode: "
+              f"{chk.open_loop_error:.2e})")
+    best.save(ctx.out / "climb")
+    _plot(ctx, system, best)
+
+
+def _plot(ctx, system, result) -> None:
+    import matplotlib.pyplot as plt
+
+    par = system.parameters
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    ax = axes[0]
+    ax.plot([-1.0, par.step_x, par.step_x, 1.2], [0, 0, par.step_height, par.step_height],
+            "k", lw=2)
+    frames = np.linspace(result.t[0], result.t[-1], 9)
+    Q, _, _ = result.interpolate(frames)
+    for i, q in enumerate(Q):
+        pos, R = system.body_poses(q)
+        color = plt.cm.viridis(i / (len(Q) - 1))
+        for b, body in enumerate(system.tree.bodies):
+            for shape in body.shapes:
+                if shape[0] != "segment":
+                    continue
+                a = pos[b] + R[b] @ np.asarray(shape[1], float)
+                e = pos[b] + R[b] @ np.asarray(shape[2], float)
+                ax.plot([a[0], e[0]], [a[2], e[2]], color=color, lw=1.5)
+    ax.set(aspect="equal", xlabel="x (m)", ylabel="z (m)",
+           title="key frames (dark: start, light: end)")
+    t = np.linspace(result.t[0], result.t[-1], 300)
+    Qs, _, _ = result.interpolate(t)
+    for i, n in enumerate(system.q_names):
+        axes[1].plot(t, Qs[:, i], label=n, lw=1)
+    for piece in result.pieces[1:]:
+        axes[1].axvline(result.t[piece.knots[0]], color="k", lw=0.5, ls=":")
+    axes[1].set(xlabel="t (s)", ylabel="m, rad", title="coordinates; dotted: mode changes")
+    axes[1].legend(fontsize=6, ncol=2)
+    ctx.figure(fig, "climb", "The climb (cf. Figure 5-5): key frames and coordinates.")
+
+
+STUDY = Study(name="climb-step",
+              description="planar humanoid climbs a 0.3 m step with a hand contact through "
+                          "5 contact modes by hybrid DIRCON (5.4.2)", run=run)
