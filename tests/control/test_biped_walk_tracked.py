@@ -21,7 +21,7 @@ def test_biped_walk_tracked_quick(tmp_path):
     assert m["checks"]["pelvis_stays_up"] and m["qp_failures"] == 0
     assert m["lqr_jumps"] == 3                 # heel strike, toe strike, heel strike
     assert m["distance_nominal_m"] == pytest.approx(0.8, abs=1e-9)
-    # measured +8.4% over two steps (the 3% goal is not met: see docs/control.md)
+    # measured +6.3% over two steps (the 3% goal is not met: see docs/control.md)
     assert 0.0 < m["cost_of_transport_increase"] < 0.15
     assert m["max_pitch_error_rad"] < 0.3
     assert m["qp_solve_time_median_s"] < 5e-4

@@ -9,7 +9,9 @@ every mode's last knot kept; a half gait ends just before the right toe's impact
 next begins at the mirrored post-impact state, both at the same time (a duplicated knot:
 the jump Riccati equation crosses it with the linearized impact map). LQR weights of 5.4.1:
 Q = 100 on positions, 1 on velocities, R = 0.01. Simulated at h = 0.5 ms with the
-controller at 2 kHz. ``--quick`` solves the gait on the coarse mesh and tracks two steps.
+controller at 2 kHz and its phase reset at impacts (``resync_window`` = 50 ms: without it
+the walker fell after the first step, one of four heel strikes landing; with it all four
+land, measured on the same gait). ``--quick`` solves the gait on the coarse mesh and tracks two steps.
 
 Cost of transport (5.4.1): ∫ Σ_j |u_j q̇_j| dt / (M g d) over the actuated joints, for
 the nominal (the chained samples) and for the executed run (the simulator's inputs).
@@ -28,6 +30,7 @@ from .biped_walk import KNOTS, QUICK_KNOTS, sample_half_gait, solve_gait
 from .contract import Study, StudyRun
 
 DT, H, RATE = 0.005, 5e-4, 2000.0
+RESYNC = 0.05                   # s, the QP's phase reset at planned impacts (QPOptions)
 Q_POS, Q_VEL, R_IN = 100.0, 1.0, 0.01
 
 
@@ -106,7 +109,7 @@ def run(ctx: StudyRun) -> None:
     steps = 2 if ctx.quick else 4
     ctx.parameters.update(model=system.name, knots=list(knots), h=H, control_rate_hz=RATE,
                           Q=f"{Q_POS:g} (q), {Q_VEL:g} (v)", R=R_IN, steps=steps,
-                          sample_dt=DT)
+                          sample_dt=DT, resync_window_s=RESYNC)
     for attempt in range(3):          # the biped-walk stride guess, new noise if needed
         gait, wall = solve_gait(system, np.random.default_rng(ctx.seed + attempt),
                                 knots=knots, guided=True)
@@ -126,7 +129,8 @@ def run(ctx: StudyRun) -> None:
     lqr = design_lqr(system, nominal, state_weight(system, Q_POS, Q_VEL), R_IN)
     ctx.metric("lqr_design_time_s", time.perf_counter() - start)
     start = time.perf_counter()
-    res = run_closed_loop(system, QPController(system, lqr), nominal, control_rate=RATE, h=H)
+    res = run_closed_loop(system, QPController(system, lqr, resync_window=RESYNC), nominal,
+                          control_rate=RATE, h=H)
     ctx.metric("closed_loop_wall_time_s", time.perf_counter() - start)
     res.save(ctx.out / "executed")
     err = res.position_error()
