@@ -304,11 +304,16 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
     nlp = assemble(program, strategy)
     stage: dict = {"index": 0, "parameter": 0.0}
     if options.progress:
-        stage["inf"] = lambda x: max(
-            [v for k, v in group_residuals(nlp, x[:nlp.n_program]).items()
-             if k not in _comp_names(nlp)] + [0.0])
-        stage["compl"] = lambda x: _complementarity(group_residuals(nlp, x[:nlp.n_program]),
-                                                    nlp)
+        seen: dict = {}
+
+        def residuals(x):   # one evaluation per iterate for both numbers
+            if seen.get("x") is not x:
+                seen["x"], seen["res"] = x, group_residuals(nlp, x[:nlp.n_program])
+            return seen["res"]
+
+        stage["inf"] = lambda x: max([v for k, v in residuals(x).items()
+                                      if k not in _comp_names(nlp)] + [0.0])
+        stage["compl"] = lambda x: _complementarity(residuals(x), nlp)
     key = _structure_key(nlp, options.solver)
     solver = _make_solver(nlp, options, stage, cache=_DERIVATIVES.get(key))
     _remember_derivatives(key, solver)
