@@ -136,18 +136,38 @@ def _independent_checks(out, m):
         assert (res.q[-1, 0] - res.q[0, 0]) / np.sum(res.h) >= 9.0 - 1e-6
 
 
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """The quick study, run once: about 10 min under today's load (5 solves of a
+    13-DOF, 22-row program, two of them 20 steps long), hence the tests are slow."""
+    out = tmp_path_factory.mktemp("runner")
+    code, m = _run(out)
+    return out, code, m
+
+
+GAIT_CHECKS = ("initial gait", "optimized gait", "cost of transport")
+
+
 @pytest.mark.slow
-def test_runner_quick(tmp_path):
-    """The quick study: about 4-6 min under today's load (5 solves of a 13-DOF,
-    22-row program), hence slow."""
-    code, m = _run(tmp_path)
-    assert m["success"] and code == 0, m["checks"]
-    assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
-    assert m["resim_max_state_error"] < 1e-4
+def test_runner_quick_gait(quick_run):
+    out, code, m = quick_run
+    gait = {k: v for k, v in m["checks"].items() if k.startswith(GAIT_CHECKS)}
+    assert len(gait) >= 10 and all(gait.values()), gait
+    assert m["speed_mps"] >= 9.0 - 1e-6
     assert m["iterations"] > 0 and m["solve_time_s"] > 0
     for name in ("runner_frames.png", "runner_modes.png", "runner_gait.gif"):
-        assert (tmp_path / name).exists()
-    _independent_checks(tmp_path, m)
+        assert (out / name).exists()
+    _independent_checks(out, m)
+
+
+@pytest.mark.slow
+def test_runner_quick_variants(quick_run):
+    """Known failure (reported): the step and gap strides do not converge yet."""
+    out, code, m = quick_run
+    assert all(m[f"{kind}_success"] for kind in ("up", "down", "gap")), m["checks"]
+    assert m["success"] and code == 0
+    assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
+    assert m["resim_max_state_error"] < 1e-4
 
 
 def test_cost_of_transport_refuses_an_actuator_column_the_model_lacks():

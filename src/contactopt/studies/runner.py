@@ -312,6 +312,9 @@ def run(ctx: StudyRun) -> None:
     cold = {"raise_on_failure": False, "progress": not ctx.quick,
             "strategy": Relaxation(schedule=(1.0, 0.1, 1e-2, 1e-4, 0.0))}
     warm = {**cold, "strategy": Relaxation(schedule=(1e-3, 0.0)), "max_iter": 1500}
+    # the variants' 2N-step programs do not converge within these limits (measured:
+    # down 4331 iterations / 555 s at 1500 per stage); quick bounds their cost
+    variant = {**warm, "max_iter": 300 if ctx.quick else 1500}
     initial, clutches, _ = solve_initial(system, n_steps, speed, duration, stance, cold)
     best, clutches2 = solve_efficient(system, n_steps, speed, duration, initial, warm)
     initial.save(ctx.out / "runner_initial")
@@ -355,7 +358,7 @@ def run(ctx: StudyRun) -> None:
     iterations = initial.program.iterations + best.program.iterations
     solve_time = initial.program.solve_time_s + best.program.solve_time_s
     for kind in ("up", "down", "gap"):
-        res, cl, vsys = solve_variant(kind, n_steps, speed, duration, best, warm)
+        res, cl, vsys = solve_variant(kind, n_steps, speed, duration, best, variant)
         res.save(ctx.out / f"runner_{kind}")
         rep = res.check()
         reports[kind] = rep
@@ -380,6 +383,9 @@ def run(ctx: StudyRun) -> None:
                    f"Variant {kind}: the half gait over the changed terrain (Figures 4-8, 4-9).")
     for name, value in worst_check_metrics(reports.values()).items():
         ctx.metric(name, value)
+    gait_reports = [reports["initial gait"], reports["optimized gait"]]
+    for name, value in worst_check_metrics(gait_reports).items():
+        ctx.metric(f"gait_{name}", value)     # the two periodic gaits without the variants
     ctx.metric("iterations", iterations)
     ctx.metric("solve_time_s", solve_time)
     ctx.figure(_frames_figure(system, best, "optimized half gait"), "runner_frames",
