@@ -25,7 +25,7 @@ import time
 from _table import report
 
 from contactopt.robots import bean_bag
-from contactopt.studies.rimless_wheel_lyapunov import (initial_sets, spoke_wheel, wheel_form,
+from contactopt.studies.rimless_wheel_lyapunov import (initial_sets, wheel_form,
                                                        wheel_options)
 from contactopt.verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_global
 from contactopt.verify.contact.builder import DECISION, Pieces, program_size
@@ -82,7 +82,7 @@ def main() -> None:
                                                     fixed=fixed, **common), wopts, "B")
         rows.append(_row(f"{prefix}_step_b", built, res, check, b, time.perf_counter() - t0))
     for m in ((2, 3) if args.quick else (2, 3, 4, 5, 6)):
-        f = polynomial_form(spoke_wheel(m), FormOptions(drop=("hub_x",)))
+        f = wheel_form(m)
         t0 = time.perf_counter()
         built, res, check, b = _solve(f, Pieces(V=f.energy, positivity="ball",
                                                 ball_radius=0.3, boost=2), opts, f"m{m}")

@@ -129,3 +129,18 @@ def test_gram_basis_bound_modulo_the_circle_is_lossless():
     res = prog.solve()
     assert res.objective == pytest.approx(-math.sqrt(2), abs=1e-6)
     assert all(g.basis[:, 0].max() <= 1 for g in prog.sos_constraints[0].grams)
+
+
+def test_balancing_robot_reflection_needs_an_equivariant_feedback_law():
+    from contactopt.robots import balancing_robot
+    form = polynomial_form(balancing_robot(), FormOptions(mode="taylor", degree=3,
+                                                          drop=("hub_x",), inertia="constant"))
+    R = reflection(form, [v for v in form.vars if v not in ("hub_z", "v_hub_z")])
+    assert R.contacts == (1, 0) and R.inputs == (-1.0,)       # the torque changes sign
+    G = np.eye(len(form.vars))
+    pd = (-10.0 * form.var("torso") - form.var("v_torso"),)
+    built = build(form, Pieces(V=2, G_O=G, G_I=10 * G, u=pd, symmetry=R, friction="vertices"))
+    assert len(built.images) == 2                             # the right foot's conditions
+    with pytest.raises(ModelError, match="not equivariant"):
+        build(form, Pieces(V=2, G_O=G, G_I=10 * G, u=(form.var("v_hub_z"),), symmetry=R,
+                           friction="vertices"))

@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
-from ..verify.contact import FormOptions, VerifyOptions, polynomial_form, verify_global
+from ..verify.contact import VerifyOptions, verify_global
 from .contract import Study, StudyRun
-from .rimless_wheel_lyapunov import spoke_wheel
+from .rimless_wheel_lyapunov import wheel_form
 
 
 def run(ctx: StudyRun) -> None:
@@ -32,7 +32,7 @@ def run(ctx: StudyRun) -> None:
     rows = []
     for m in ms:
         t0 = time.perf_counter()
-        form = polynomial_form(spoke_wheel(m), FormOptions(drop=("hub_x",)))
+        form = wheel_form(m)            # w = 1 − cos θ: better conditioned than cos θ
         form_s = time.perf_counter() - t0
         res = verify_global(form, form.energy, options)
         size = res.size

@@ -263,17 +263,11 @@ def _require_invariant(form, R, pieces: Pieces, V: Poly, u):
                                  "invariant under the reflection")
     if u is not None and not isinstance(pieces.u, (int, np.integer)):
         for a, ua in enumerate(u):
-            if ua.lin is None and not _equivariant(R, ua, a):
+            if ua.lin is None and not R.equivariant(ua, R.inputs[a]):
                 raise ModelError(f"the feedback law u{a} is not equivariant under the "
                                  "reflection")
     if pieces.unsafe:
         raise ModelError("Pieces.symmetry with unsafe sets is not supported")
-
-
-def _equivariant(R, ua: Poly, a: int) -> bool:
-    d = R.apply(ua) - R.inputs[a] * ua
-    scale = max(1.0, float(np.abs(ua.const).max()) if ua.nterms else 0.0)
-    return d.nterms == 0 or float(np.abs(d.const).max()) <= 1e-9 * scale
 
 
 def positivity_norm(form: PolynomialForm) -> Poly:

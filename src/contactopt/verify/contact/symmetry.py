@@ -74,6 +74,10 @@ class Reflection:
         scale = max(1.0, float(np.abs(p.const).max()) if p.nterms else 0.0)
         return d.nterms == 0 or float(np.abs(d.const).max()) <= tol * scale
 
+    def equivariant(self, p: Poly, sign: float, tol: float = 1e-9) -> bool:
+        """Whether p ∘ R = sign · p (a feedback law of an input with sign ``sign``)."""
+        return _close(self.apply(p), sign * p, tol)
+
     def odd_part(self, p: Poly) -> float:
         """The largest coefficient of p's R-odd part (0 for an invariant polynomial)."""
         if p.nterms == 0:
