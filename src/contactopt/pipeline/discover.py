@@ -29,6 +29,8 @@ class DiscoverySettings:
 
 
 def half_gait_problem(system, spec: GaitSpec, settings: DiscoverySettings):
+    """The discovery program: a contact-implicit half gait with mirror periodicity (4.23),
+    minimum travel (4.24), effort cost, pitch and input bounds, from a standing guess."""
     N = settings.steps
     h_mean = float(np.mean(settings.duration)) / N
     prob = ContactImplicitProblem(system, N, duration=settings.duration, time_steps="per_step",

@@ -110,6 +110,7 @@ def touchdowns_completed(system, spec: GaitSpec, execution: Execution,
 
 
 def planned_touchdowns(nominal: Nominal) -> int:
+    """Number of transitions in the nominal at which a contact becomes active."""
     return sum(1 for ti in nominal.transition_times()
                if nominal.active_at(ti + 1e-9).contact_names()
                - nominal.active_at(ti - 1e-9).contact_names())

@@ -29,12 +29,15 @@ class GaitSpec:
     u_mirror: tuple[int, ...]
 
     def mirror_matrix(self) -> np.ndarray:
+        """Permutation (with signs) mapping q and v to their left/right mirror image (4.23)."""
         return np.eye(len(self.q_mirror))[list(self.q_mirror)]
 
     def input_mirror_matrix(self) -> np.ndarray:
+        """Permutation mapping the inputs to their mirror image."""
         return np.eye(len(self.u_mirror))[list(self.u_mirror)]
 
     def mirror_foot(self, name: str) -> str:
+        """Name of the contact on the other foot."""
         return _swap(name)
 
 

@@ -24,6 +24,7 @@ class ModeSegment:
 
     @property
     def steps(self) -> int:
+        """Number of contact-implicit steps in the segment."""
         return self.stop - self.start
 
 

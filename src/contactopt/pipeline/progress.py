@@ -67,10 +67,12 @@ class ProgressBoard:
 
     # ------------------------------------------------------------------ stages
     def begin(self, stage: str, note: str = "") -> None:
+        """Start a stage's row on the board."""
         self.rows[stage] = _Row(stage, time.perf_counter(), note=note)
         self._show(stage, force=True)
 
     def end(self, stage: str, status: str, note: str = "") -> None:
+        """Mark a stage finished with its status."""
         row = self.rows[stage]
         row.status, row.ended = status, time.perf_counter()
         if note:
@@ -100,6 +102,7 @@ class ProgressBoard:
         return report
 
     def history(self, stage: str) -> list[dict]:
+        """Every iteration recorded for a stage (for the report's convergence plots)."""
         return list(self.rows[stage].history) if stage in self.rows else []
 
     # ------------------------------------------------------------------ display

@@ -35,6 +35,8 @@ class RefineSettings:
 
 
 def dircon_modes(segments: list[ModeSegment], settings: RefineSettings) -> list[Mode]:
+    """DIRCON modes for the discovered segments: knots per mode from the segment's steps
+    (and the optional bound on the step), duration bounds around the discovered ones."""
     modes = []
     for j, seg in enumerate(segments):
         knots = max(settings.min_knots, settings.knots_per_step * seg.steps + 1)
@@ -63,6 +65,8 @@ def _resample(cito, segments, prob) -> dict:
 
 def refine_problem(system, spec: GaitSpec, cito, segments: list[ModeSegment],
                    settings: RefineSettings = RefineSettings()) -> DirconProblem:
+    """The hybrid DIRCON program on the discovered mode sequence, warm-started from the
+    discovered trajectory, with the same periodicity, travel and cost as the discovery."""
     modes = dircon_modes(segments, settings)
     prob = DirconProblem(system, modes, name=f"walk-pipeline dircon {system.name}",
                          step_bounds=(0.0, settings.max_step) if settings.max_step else None)

@@ -65,6 +65,7 @@ class Biped3DParams:
 
     @property
     def total_mass(self) -> float:
+        """Mass of the whole robot (kg)."""
         return self.pelvis_mass + 2 * (self.yaw_link_mass + self.roll_link_mass
                                        + self.thigh_mass + self.shin_mass + self.talus_mass
                                        + self.foot_mass)

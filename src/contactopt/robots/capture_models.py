@@ -38,6 +38,7 @@ class LipmParams:
 
     @property
     def omega(self) -> float:
+        """Natural frequency √(g / z₀) of the pendulum."""
         return math.sqrt(self.gravity / self.height)
 
 

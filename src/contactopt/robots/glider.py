@@ -32,12 +32,15 @@ class VerticalWall:
     x: float = 0.0
 
     def distance(self, p, planar: bool):
+        """Distance of point p from the wall (positive in front of it), the normal and
+        tangents."""
         n = np.array([-1.0, 0.0, 0.0])
         T = np.array([[0.0], [0.0], [1.0]]) if planar else np.array([[0, 0], [0, 1.0],
                                                                       [1.0, 0]])
         return self.x - p[0], n, T
 
     def height_at(self, x: np.ndarray) -> np.ndarray:
+        """A wall has no ground height: NaN everywhere (nothing to draw as terrain)."""
         return np.full_like(np.asarray(x, float), np.nan)
 
 

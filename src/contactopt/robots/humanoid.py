@@ -74,6 +74,7 @@ class HumanoidParams:
 
     @property
     def total_mass(self) -> float:
+        """Mass of the whole robot (kg)."""
         return (self.pelvis_mass + self.torso_mass + self.upper_arm_mass + self.forearm_mass
                 + 2 * (self.thigh_mass + self.shin_mass + self.foot_mass))
 
@@ -93,11 +94,13 @@ class SmoothStep:
             raise ModelError(f"smooth step: width must be positive, got {self.width}")
 
     def distance(self, p, planar: bool):
+        """Height of p above a tanh-smoothed step (for planning), the normal and tangents."""
         h = 0.5 * self.height * (1 + ca.tanh((p[0] - self.x_step) / self.width))
         n = np.array([0.0, 0.0, 1.0])
         return p[2] - h, n, _tangents(n, planar)
 
     def height_at(self, x: np.ndarray) -> np.ndarray:
+        """Smoothed step height under each x."""
         x = np.asarray(x, float)
         return 0.5 * self.height * (1 + np.tanh((x - self.x_step) / self.width))
 

@@ -68,6 +68,7 @@ class ToeHeelBipedParams:
 
     @property
     def total_mass(self) -> float:
+        """Mass of the whole robot (kg)."""
         return (self.pelvis_mass + self.torso_mass
                 + 2 * (self.thigh_mass + self.shank_mass + self.foot_mass))
 

@@ -73,6 +73,7 @@ class Relaxation(_Strategy):
     name = "relaxation"
 
     def reformulate(self, name, G, H, G0, H0, p):
+        """Slack reformulation (4.14)–(4.17): α = G, β = H, α, β ≥ 0, αβ ≤ ε."""
         a, b, s, lo, up, x0 = self._slacks(name, G, H, G0, H0, 0.0)
         n = G.numel()
         g = ca.vertcat(a - G, b - H, a * b - p)
@@ -88,6 +89,7 @@ class ExactPenalty(_Strategy):
     name = "exact-penalty"
 
     def reformulate(self, name, G, H, G0, H0, p):
+        """Elastic mode: α = G, β = H, α, β ≥ 0, with ρ αᵀβ added to the cost."""
         a, b, s, lo, up, x0 = self._slacks(name, G, H, G0, H0, 0.0)
         n = G.numel()
         return Reformulated(s, lo, up, x0, ca.vertcat(a - G, b - H), np.zeros(2 * n),
@@ -108,6 +110,7 @@ class FischerBurmeister(_Strategy):
                              "not differentiable at ε = 0); end the schedule at e.g. 1e-14")
 
     def reformulate(self, name, G, H, G0, H0, p):
+        """Smoothed Fischer–Burmeister: α + β − √(α² + β² + 2μ) = 0."""
         a, b, s, lo, up, x0 = self._slacks(name, G, H, G0, H0, -np.inf)
         n = G.numel()
         x0 = np.maximum(x0, 1e-3)

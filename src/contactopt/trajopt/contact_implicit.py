@@ -210,12 +210,16 @@ class ContactImplicitProblem:
             self.program.fix("v", _vec("v", v, s.nv, knot), knot)
 
     def set_initial_state(self, q=None, v=None) -> None:
+        """Fix q and/or v at the first knot."""
         self.set_state(0, q, v)
 
     def set_final_state(self, q=None, v=None) -> None:
+        """Fix q and/or v at the last knot."""
         self.set_state(self.N, q, v)
 
     def bound(self, block: str, lower=None, upper=None, knots: KnotSpec = None) -> None:
+        """Simple bounds on a variable block (fixed values are kept; see
+        TrajectoryProgram.set_bounds)."""
         self.program.set_bounds(block, lower, upper, knots)
 
     def symbol(self, block: str, offset: int = 0) -> ca.SX:
@@ -232,6 +236,7 @@ class ContactImplicitProblem:
             p.add_cost(name, p.symbol("h") * ca.SX(term), knots=range(1, self.N + 1))
 
     def add_final_cost(self, name: str, term: Term) -> None:
+        """A cost term evaluated at the last knot only."""
         self.program.add_cost(name, term, knots=self.N)
 
     def add_min_travel(self, coordinate: str, distance: float) -> None:

@@ -17,6 +17,7 @@ from ..errors import ModelError
 
 
 def total_mass(system) -> float:
+    """Sum of the bodies' masses (the m of the cost of transport (4.22))."""
     return float(sum(b.mass for b in system.tree.bodies))
 
 

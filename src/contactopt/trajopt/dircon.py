@@ -56,6 +56,7 @@ class Mode:
     relative: tuple[str, ...] | None = None
 
     def bounds(self) -> tuple[float, float]:
+        """The mode's duration bounds (lo, hi), validated."""
         lo, hi = ((self.duration, self.duration) if np.isscalar(self.duration)
                   else tuple(map(float, self.duration)))
         if not 0 < lo <= hi:
@@ -104,6 +105,7 @@ class DirconProblem:
         return [active.index(r) for r in mode.relative]
 
     def mode_index(self, mode) -> int:
+        """Index of a mode given by position or name."""
         if isinstance(mode, (int, np.integer)):
             if not -len(self.modes) <= mode < len(self.modes):
                 raise DimensionError(f"mode {mode} is outside 0…{len(self.modes) - 1}")
@@ -119,6 +121,7 @@ class DirconProblem:
         return range(self.starts[j], self.starts[j] + self.modes[j].knots)
 
     def mode_of(self, knot: int) -> int:
+        """The mode a knot belongs to."""
         return int(np.searchsorted(self.starts, knot, side="right") - 1)
 
     def _declare(self) -> None:
@@ -351,12 +354,16 @@ class DirconProblem:
                 self.program.fix(label, arr, knot)
 
     def set_initial_state(self, q=None, v=None) -> None:
+        """Fix q and/or v at the first knot."""
         self.set_state(0, q, v)
 
     def set_final_state(self, q=None, v=None) -> None:
+        """Fix q and/or v at the last knot."""
         self.set_state(self.n_knots - 1, q, v)
 
     def bound(self, block: str, lower=None, upper=None, knots=None) -> None:
+        """Simple bounds on a variable block (fixed values are kept; see
+        TrajectoryProgram.set_bounds)."""
         self.program.set_bounds(block, lower, upper, knots)
 
     def set_total_duration(self, lower: float, upper: float) -> None:
@@ -410,6 +417,7 @@ class DirconProblem:
             self.program.set_guess(name, arr)
 
     def add_final_cost(self, name: str, term) -> None:
+        """A cost term evaluated at the last knot only."""
         self.program.add_cost(name, term, knots=self.n_knots - 1)
 
     def add_periodicity(self, name: str = "periodic", *, q_map=None, v_map=None,

@@ -37,6 +37,7 @@ class DirconCheck:
 
     @property
     def passed(self) -> bool:
+        """True when every recomputed residual is within tolerance."""
         return max(self.residuals.values(), default=0.0) <= self.tol
 
 
@@ -73,6 +74,8 @@ def constrained_acceleration(system, a: ActiveSet, q, v, u):
 
 
 def check_result(result, system, *, tol: float = 1e-6, integrate: bool = True) -> DirconCheck:
+    """Recompute a DIRCON result's residuals from its values and integrate each mode's
+    constrained dynamics with DOP853 to measure the true integration error and drift."""
     from .dircon import DirconProblem
 
     problem = DirconProblem(system, result.modes, projection=result.projection,

@@ -57,6 +57,8 @@ class DirconResult(FromProgram):
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_program(cls, raw: ProgramResult, problem) -> "DirconResult":
+        """Split a solved program into per-mode pieces (times, states, inputs, forces,
+        impulses)."""
         val = raw.values
         pieces, t, t0 = [], [], 0.0
         for j, m in enumerate(problem.modes):
@@ -76,9 +78,11 @@ class DirconResult(FromProgram):
 
     @property
     def duration(self) -> float:
+        """Total duration of the trajectory."""
         return float(self.t[-1] - self.t[0])
 
     def piece(self, mode) -> ModePiece:
+        """The piece of a mode given by name or position."""
         for p in self.pieces:
             if p.name == mode:
                 return p

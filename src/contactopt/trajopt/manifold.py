@@ -86,9 +86,11 @@ class ActiveSet:
 
     @property
     def size(self) -> int:
+        """Number of active constraint rows."""
         return len(self.rows)
 
     def index(self, row_name: str) -> int:
+        """Position of a named row among the active rows."""
         for i, r in enumerate(self.rows):
             if r.name == row_name:
                 return i
@@ -149,12 +151,15 @@ class ActiveSet:
 
     # ------------------------------------------------------------------ numerics
     def position_num(self, q) -> np.ndarray:
+        """Numeric φ of the active rows at q."""
         return np.asarray(self.position(q)).ravel()
 
     def jacobian_num(self, q) -> np.ndarray:
+        """Numeric Jacobian of the active rows at q (rows × nv)."""
         return np.asarray(self.jacobian(q)).reshape(self.size, self.system.nv)
 
     def jdot_v_num(self, q, v) -> np.ndarray:
+        """Numeric J̇v of the active rows."""
         return np.asarray(self.jdot_v(q, v)).ravel()
 
     def inactive_unilateral(self) -> list[int]:
@@ -162,5 +167,6 @@ class ActiveSet:
         return [c.index for c in self.system.contacts if c.name not in self.active]
 
     def is_joint_limit(self, name: str) -> bool:
+        """True when the named constraint is a joint limit."""
         c = {c.name: c for c in self.system.contacts}[name]
         return isinstance(c.constraint, JointLimit)

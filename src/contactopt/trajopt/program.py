@@ -56,14 +56,17 @@ class VariableBlock:
 
     @property
     def copies(self) -> int:
+        """Number of stored copies (knots, or 1 for a global block)."""
         return 1 if self.knots is None else len(self.knots)
 
     def row(self, knot: int | None) -> int:
+        """Storage row of a knot."""
         if self.knots is None:
             return 0
         return self.knots.index(knot)
 
     def has(self, knot: int) -> bool:
+        """True when the block lives at the knot."""
         return self.knots is None or knot in self.knots
 
 
@@ -108,9 +111,11 @@ class KnotView:
         return self._program.var(name, self.knot)
 
     def next(self, name: str) -> ca.SX:
+        """The block's variables at the next knot."""
         return self._program.var(name, self.knot + 1)
 
     def prev(self, name: str) -> ca.SX:
+        """The block's variables at the previous knot."""
         return self._program.var(name, self.knot - 1)
 
 
@@ -169,6 +174,7 @@ class TrajectoryProgram:
         return block
 
     def block(self, name: str) -> VariableBlock:
+        """A variable block by name (ModelError listing the blocks if absent)."""
         if name not in self.blocks:
             raise ModelError(f"no variable block {name!r}; the program has "
                              f"{', '.join(self.blocks) or '(none)'}")
@@ -250,6 +256,7 @@ class TrajectoryProgram:
             b.fixed[rows] = True
 
     def set_guess(self, name: str, values, knots: KnotSpec = None) -> None:
+        """Initial guess for a block at the given knots."""
         b, rows = self._rows(name, knots, values, f"initial guess for {name!r}")
         b.guess[rows] = np.broadcast_to(np.asarray(values, float), (len(rows), b.size))
 
@@ -378,6 +385,8 @@ class TrajectoryProgram:
                 b.guess[:] = arr
 
     def describe(self) -> str:
+        """A readable listing of variable blocks, constraint groups and costs with their sizes.
+        A readable listing of variable blocks, constraint groups and costs with their sizes."""
         lines = [f"program {self.name}: {self.n_knots} knots"]
         for b in self.blocks.values():
             where = "global" if b.knots is None else f"knots {b.knots[0]}…{b.knots[-1]}"

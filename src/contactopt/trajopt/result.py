@@ -97,15 +97,18 @@ class ProgramResult:
 
     @property
     def max_residual(self) -> float:
+        """Largest residual over the constraint groups."""
         return max(self.residuals.values(), default=0.0)
 
     def summary(self) -> str:
+        """One line: status, objective, iterations, time and worst residual."""
         worst = max(self.residuals, key=self.residuals.get) if self.residuals else "-"
         return (f"{self.status.value}: J={self.objective:.6g}, {self.iterations} iterations, "
                 f"{self.solve_time_s:.3f} s, worst residual {self.max_residual:.2e} ({worst})")
 
     # ------------------------------------------------------------------ persistence
     def to_json(self) -> dict:
+        """Metadata for saving (values go to :meth:`arrays`)."""
         return {"status": self.status.value, "success": self.success,
                 "objective": self.objective, "residuals": dict(self.residuals),
                 "stages": [asdict(s) for s in self.stages], "iterations": self.iterations,
@@ -116,6 +119,7 @@ class ProgramResult:
 
     @classmethod
     def from_json(cls, meta: dict, arrays: dict) -> "ProgramResult":
+        """Rebuild a result from saved metadata and arrays, shapes validated."""
         try:
             shapes = meta["blocks"]
             values = {}
@@ -141,6 +145,7 @@ class ProgramResult:
             raise ModelError(f"saved result is malformed: {err!r}") from None
 
     def arrays(self) -> dict:
+        """The values of every block, for saving."""
         return {f"block__{k}": np.asarray(v, float) for k, v in self.values.items()}
 
 
@@ -152,16 +157,20 @@ class FromProgram:
 
     @property
     def status(self):
+        """The solve's status."""
         return self.program.status
 
     @property
     def success(self) -> bool:
+        """True when the solve succeeded and the residual check passed."""
         return self.program.success
 
     @property
     def objective(self) -> float:
+        """The final objective value."""
         return self.program.objective
 
     @property
     def residuals(self) -> dict:
+        """Residual per constraint group, recomputed after the solve."""
         return self.program.residuals

@@ -54,6 +54,7 @@ class SolverOptions:
 
     @classmethod
     def from_dict(cls, options: dict | None) -> "SolverOptions":
+        """Options from a dict (unknown keys refused, naming the known ones)."""
         if isinstance(options, SolverOptions):
             return options
         options = dict(options or {})

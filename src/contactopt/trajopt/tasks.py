@@ -120,6 +120,8 @@ class ForceClosure:
     max_gap: float          # max |φ| of the contacts (they must touch)
 
     def holds(self, margin: float = 0.0, gap_tol: float = 1e-6) -> bool:
+        """True when the grasp matrix has full rank, the margin exceeds ``margin`` and every
+        contact touches (gap ≤ ``gap_tol``)."""
         return (self.rank == self.n_coordinates and self.margin > margin
                 and self.max_gap <= gap_tol)
 

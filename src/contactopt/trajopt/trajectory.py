@@ -42,6 +42,8 @@ class Layout:
 
     @classmethod
     def of(cls, system, d: int = 4) -> "Layout":
+        """Friction layout of a system: the frictional contacts and their polyhedral bases
+        (4.18)."""
         rows, start = [], 0
         for c in system.contacts:
             if not c.tangent_rows or c.mu <= 0:
@@ -53,6 +55,7 @@ class Layout:
         return cls(tuple(c.name for c in system.contacts), tuple(rows), start)
 
     def friction_jacobian(self, J_t: np.ndarray, nv: int) -> np.ndarray:
+        """J_D of (4.18): every friction direction's Jacobian stacked."""
         blocks = [f.D @ J_t[list(f.tangent_rows)] for f in self.friction]
         return np.vstack(blocks) if blocks else np.zeros((0, nv))
 
@@ -71,6 +74,7 @@ class CheckReport:
 
     @property
     def passed(self) -> bool:
+        """True when every recomputed residual is within tolerance."""
         return max(self.residuals.values(), default=0.0) <= self.tol
 
 
@@ -112,6 +116,7 @@ class ContactImplicitResult(FromProgram):
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_program(cls, raw: ProgramResult, system, layout: Layout, N: int):
+        """The trajectory (t, q, v, u, λ, γ) of a solved contact-implicit program."""
         val = raw.values
         h = np.broadcast_to(val["h"].ravel(), (N,)).astype(float)
         d = next((f.D.shape[0] for f in layout.friction if not system.planar), 4)
@@ -121,6 +126,7 @@ class ContactImplicitResult(FromProgram):
 
     @property
     def N(self) -> int:
+        """Number of time steps."""
         return len(self.h)
 
     def resampled(self, N: int) -> dict:
@@ -160,6 +166,7 @@ class ContactImplicitResult(FromProgram):
         return out
 
     def mode_changes(self, **tol) -> int:
+        """Number of knots at which the active set differs from the previous knot's."""
         m = self.modes(**tol)
         return sum(1 for a, b in zip(m, m[1:]) if a != b)
 
@@ -190,6 +197,7 @@ class ContactImplicitResult(FromProgram):
 
     # ------------------------------------------------------------------ persistence
     def save(self, path) -> None:
+        """Write ``path.json`` + ``path.npz``."""
         meta = {"kind": "contact-implicit", "system_name": self.system_name,
                 "q_names": list(self.q_names), "contact_names": list(self.contact_names),
                 "friction_directions": self.friction_directions,
@@ -200,6 +208,7 @@ class ContactImplicitResult(FromProgram):
 
     @classmethod
     def load(cls, path, system=None) -> "ContactImplicitResult":
+        """Read a result written by :meth:`save` (validated; never runs code)."""
         meta, arrays = read_bundle(path)
         if meta.get("kind") != "contact-implicit":
             raise ModelError(f"{path}: not a saved contact-implicit result")
