@@ -14,7 +14,7 @@ from .contract import Study, StudyRun
 
 def run(ctx: StudyRun) -> None:
     run_centroidal_study(ctx, variable_height_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
-                         outer_degree=6, quick_outer_degree=4, inner_steps=1,
+                         outer_degree=4, quick_outer_degree=4, inner_steps=1,
                          quick_inner_steps=0,
                          name="variable_height_basins")
 

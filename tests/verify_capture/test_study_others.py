@@ -1,0 +1,23 @@
+"""The capture studies of the extended models (7.4.2–7.4.4) end to end through the CLI:
+--quick variants (slow: each takes minutes on 2 shared cores)."""
+import json
+
+import pytest
+
+from contactopt.cli import main
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("study", ["capture-variable-height", "capture-impacts",
+                                   "capture-height-inertia"])
+def test_quick_capture_study_passes_its_checks(study, tmp_path):
+    code = main(["run", study, "--quick", "--out", str(tmp_path)])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert code == 0 and metrics["success"], metrics["checks"]
+    assert metrics["policy_capture_rate_inside_inner"] == 1.0
+    assert metrics["captured_outside_outer"] == 0
+    # the LIPM's exact 0-step area in the same box (0.5998): an outer basin of a model
+    # with more control authority cannot be smaller
+    assert metrics["outer_area_0"] >= 0.5998 * 0.99
+    assert metrics["inner_area_0"] > 0
+    assert (tmp_path / "inner0.cert.json").exists() and (tmp_path / "outer1.cert.json").exists()
