@@ -107,3 +107,13 @@ def test_biped3d_walk_quick(tmp_path):
     assert m["max_manifold_violation"] < 1e-6 and m["quaternion_norm_error"] < 1e-5
     assert 0.1 < m["cost_of_transport"] < 2.0
     assert (out / "gait.json").exists()
+
+
+@pytest.mark.slow
+def test_biped3d_halt_quick(tmp_path):
+    """From the gait's mid-swing, at rest (v = v̇ = 0) within the gait's half-period."""
+    status, m, _ = _run_quick("biped3d-halt", tmp_path)
+    assert status == 0 and m["success"], m["checks"]
+    assert m["halt_duration_s"] <= m["gait_half_period_s"] + 1e-9
+    assert m["final_speed_mps"] < 1e-6 and m["final_acceleration"] < 1e-6
+    assert m["integration_error"] < 0.1

@@ -1,0 +1,135 @@
+"""biped3d-halt: the 3D biped stops from mid-swing within half a stride (5.4.3).
+
+The start is the walking gait's state at mid-swing (the middle knot of its left stance,
+solved here first by :mod:`contactopt.studies.biped3d_walk`), fixed. Two modes follow:
+
+1. ``swing`` — left foot flat, the right leg thrown forward;
+2. ``stop`` — the right foot lands flat (impact (5.10)–(5.11)) and the robot comes to
+   rest on the forward foot and the rear (left) toe, as in the thesis's Figure 5-6.
+
+At the last knot the twelve joint rates and accelerations are zero; with the forward foot
+flat and sticking that makes the whole state rest (v = 0) and an equilibrium (v̇ = 0)
+without adding rows the manifold already implies. The whole motion must take at most the
+gait's half-period: half a stride. Cost as for the walk (effort, a small joint-acceleration
+penalty, force regularization); the initial guess is the constant start pose with
+white-noise inputs.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..robots import build_model
+from ..robots.biped3d import corner_contacts
+from ..trajopt.dircon import DirconProblem, Mode
+from . import biped3d_walk as walk
+from .contract import Study, StudyRun
+
+KNOTS = (6, 8)
+QUICK_KNOTS = (8, 5)
+
+
+def halt_modes(knots=KNOTS, max_duration: float = 0.5) -> list[Mode]:
+    left_toe = ("left_toe_out", "left_toe_in")
+    return [Mode("swing", corner_contacts("left"), knots[0], (0.02, max_duration)),
+            Mode("stop", left_toe + corner_contacts("right"), knots[1],
+                 (0.05, max_duration))]
+
+
+def mid_swing(result, mode: int = 0) -> tuple[int, np.ndarray, np.ndarray]:
+    """The knot in the middle of ``mode`` of a gait result, and its state."""
+    ks = result.pieces[mode].knots
+    k = ks[len(ks) // 2]
+    return k, result.q[k], result.v[k]
+
+
+def build_halt(system, q0, v0, max_duration: float, *, knots=KNOTS) -> DirconProblem:
+    prob = DirconProblem(system, halt_modes(knots, max_duration), friction="polyhedral",
+                         guards=False, step_bounds=(0.005, 0.1), name="biped3d halt")
+    p = prob.program
+    prob.set_total_duration(0.05, max_duration)
+    walk.bound_joints(prob)
+    prob.set_initial_state(q0, v0)
+    walk.add_guards(prob, {prob.knots(1)[0]: corner_contacts("left")[2:]})
+    last = prob.n_knots - 1
+    nv = system.nv
+    lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
+    lo[6:], hi[6:] = 0.0, 0.0
+    p.set_bounds("v", lo, hi, knots=last)
+    p.set_bounds("vdot", lo, hi, knots=last)
+    walk.add_effort_cost(prob)
+    return prob
+
+
+def seed_halt(prob: DirconProblem, q0, rng, noise: float = 1.0) -> None:
+    """The constant start pose, white-noise inputs (5.5), forces at body weight."""
+    prob.seed(rng, q=q0, noise=noise)
+    walk.seed_forces(prob)
+
+
+def solve_halt(system, gait, rng, *, knots=KNOTS, options=None):
+    """The halt from ``gait``'s mid-swing, within its half-period."""
+    _, q0, v0 = mid_swing(gait)
+    prob = build_halt(system, q0, v0, gait.duration, knots=knots)
+    seed_halt(prob, q0, rng)
+    t0, c0 = time.perf_counter(), time.process_time()
+    result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
+    return result, (time.perf_counter() - t0, time.process_time() - c0)
+
+
+def run(ctx: StudyRun) -> None:
+    system = build_model("biped3d")
+    gait_knots = walk.QUICK_KNOTS if ctx.quick else walk.KNOTS
+    knots = QUICK_KNOTS if ctx.quick else KNOTS
+    ctx.parameters.update(gait_knots=list(gait_knots), knots_per_mode=list(knots),
+                          start="the gait's mid-swing knot",
+                          end="joint rates and accelerations zero, forward foot flat and "
+                          "rear toe down", limit="total duration ≤ the gait's half-period")
+    gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=gait_knots,
+                              guess="stepping")
+    ctx.metric("gait_status", gait.status.value)
+    ctx.metric("gait_half_period_s", gait.duration)
+    ctx.check("gait_solved", gait.success, f"the walking gait: {gait.status.value}")
+    _, q0, v0 = mid_swing(gait)
+    ctx.metric("start_speed_mps", float(np.linalg.norm(v0[:3])))
+    halt, wall = solve_halt(system, gait, np.random.default_rng(ctx.seed + 100), knots=knots)
+    chk = halt.check()
+    ctx.metric("halt_status", halt.status.value)
+    ctx.metric("halt_duration_s", halt.duration)
+    ctx.metric("halt_distance_m", float(halt.q[-1, 0] - halt.q[0, 0]))
+    ctx.metric("final_speed_mps", float(np.abs(halt.v[-1]).max()))
+    ctx.metric("final_acceleration", float(np.abs(halt.vdot[-1]).max()))
+    ctx.metric("cost", halt.objective)
+    ctx.metric("solve_time_s", halt.program.solve_time_s)
+    ctx.metric("build_time_s", halt.program.build_time_s)
+    ctx.metric("solve_wall_time_s", wall[0])
+    ctx.metric("iterations", halt.program.iterations)
+    ctx.metric("dynamics_residual", chk.dynamics_residual)
+    ctx.metric("max_manifold_violation", chk.manifold_violation)
+    ctx.metric("integration_error", chk.integration_error)
+    ctx.metric("residuals", chk.residuals)
+    ctx.check("halt_solved", halt.success, f"IPOPT status {halt.status.value}")
+    ctx.check("residuals_recomputed", chk.passed,
+              f"max recomputed residual {max(chk.residuals.values()):.2e}")
+    ctx.check("within_half_stride", halt.duration <= gait.duration + 1e-9,
+              f"halt took {halt.duration:.3f} s, the gait's half-period is "
+              f"{gait.duration:.3f} s")
+    ctx.check("at_rest", np.abs(halt.v[-1]).max() < 1e-6 and np.abs(halt.vdot[-1]).max()
+              < 1e-6, f"final |v|∞ = {np.abs(halt.v[-1]).max():.1e}, |v̇|∞ = "
+              f"{np.abs(halt.vdot[-1]).max():.1e}")
+    ctx.check("guards", walk.guard_violation(system, halt) < 1e-6,
+              f"max penetration of inactive corners and knee limits at knots "
+              f"{walk.guard_violation(system, halt):.1e}")
+    ctx.check("integration_error", chk.integration_error < 1e-1,
+              f"max one-step DOP853 error {chk.integration_error:.2e}")
+    if not halt.success:
+        halt.save(ctx.out / "failed_last_iterate")
+    halt.save(ctx.out / "halt")
+    gait.save(ctx.out / "gait")
+    walk._plot(ctx, halt)
+
+
+STUDY = Study(name="biped3d-halt",
+              description="3D biped halting from mid-swing within half a stride (5.4.3)",
+              run=run)
