@@ -71,6 +71,8 @@ class SosProgram:
         return self.new_scalars(1, name)[0]
 
     def new_scalars(self, count: int, name: str | None = None) -> list[Poly]:
+        """``count`` new scalar decision variables (as constant polynomials in no
+        indeterminates)."""
         name = self._name(name, "z")
         start = self._new_block(name, count)
         lin = self._unit_lin(start, count)
@@ -251,6 +253,7 @@ class SosProgram:
         self._set_objective(expr, maximize=False)
 
     def maximize(self, expr) -> None:
+        """Maximize a linear function of the decision variables."""
         self._set_objective(expr, maximize=True)
 
     def _set_objective(self, expr, maximize: bool) -> None:

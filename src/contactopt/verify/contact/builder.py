@@ -113,6 +113,8 @@ def _origin_value(form: PolynomialForm, p: Poly):
 
 
 def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
+    """Assemble the SOS program of a verification from its pieces (V, G_I, G_O, conditions):
+    every condition's S-procedure with multipliers of balanced degree."""
     prog = SosProgram(name)
     xi = form.coordinates()
     imposed: dict[str, Imposed] = {}
@@ -348,14 +350,17 @@ def _feedback(prog, form, u, R=None):
 
 
 def region_multiplier(imp: Imposed, x) -> Poly:
+    """The multiplier of the G_O constraint in an imposed condition, evaluated at x."""
     return imp.multipliers[OUTER].at(x)
 
 
 def boundary_multiplier(imp: Imposed, x) -> Poly:
+    """The multiplier of the level-set boundary in an imposed condition, evaluated at x."""
     return imp.handle.q[-1].at(x)
 
 
 def outside_multiplier(imp: Imposed, x) -> Poly:
+    """The multiplier of the outside-Ω constraint in an imposed condition, evaluated at x."""
     return imp.multipliers[OUTSIDE].at(x)
 
 

@@ -43,17 +43,21 @@ class CertificateCheck:
 
     @property
     def verified(self) -> bool:
+        """True when the solve succeeded and every condition passed the independent check."""
         return self.status in ("solved", "inaccurate") and all(c.passed for c in
                                                                 self.conditions)
 
     def failures(self) -> list[ConditionCheck]:
+        """The conditions that failed."""
         return [c for c in self.conditions if not c.passed]
 
     @property
     def worst_margin(self) -> float:
+        """Smallest margin over the conditions (negative: a failure)."""
         return min((c.margin for c in self.conditions), default=float("nan"))
 
     def summary(self) -> str:
+        """One line of verdict, naming failed conditions and their margins."""
         if self.verified:
             return f"verified ({len(self.conditions)} conditions, smallest margin " \
                    f"{self.worst_margin:.3g})"

@@ -41,11 +41,13 @@ class Claim:
     slip: int = 0                   # λ_T = slip·μ at a friction-cone end (0: λ_T free)
 
     def with_region(self, region: Sequence[tuple[str, Poly]]) -> "Claim":
+        """The same claim restricted further by the given (name, g ≥ 0) constraints."""
         return Claim(self.name, self.target, self.ineqs + tuple(region), self.eqs,
                      self.contact, self.slip)
 
 
 def lambda_names(form: PolynomialForm, i: int) -> tuple:
+    """Names of contact i's tangential-force indeterminates (one planar, two in 3D)."""
     rows = len(form.tangent[i])
     name = form.contact_names[i]
     return (f"lam_t_{name}",) if rows == 1 else tuple(f"lam_t{r + 1}_{name}"
@@ -59,6 +61,7 @@ def admissible(form: PolynomialForm, skip: int | None = None) -> tuple:
 
 
 def trig_equalities(form: PolynomialForm) -> tuple:
+    """The s² + c² = 1 equalities of the revolute coordinates, labelled."""
     return tuple((form.circle_label(k), h) for k, h in enumerate(form.equalities))
 
 

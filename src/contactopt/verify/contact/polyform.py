@@ -108,13 +108,16 @@ class PolynomialForm:
 
     @property
     def vars(self) -> tuple:
+        """All indeterminates: positions then velocities."""
         return self.pos_vars + self.vel_vars
 
     @property
     def m(self) -> int:
+        """Number of contacts."""
         return len(self.contact_names)
 
     def var(self, name: str) -> Poly:
+        """Indeterminate ``name`` as a polynomial in all the form's variables."""
         return variable(name, self.vars)
 
     def coordinates(self) -> list[Poly]:
@@ -146,6 +149,7 @@ class PolynomialForm:
         return np.column_stack([cols[n] for n in self.vars])
 
     def origin(self) -> np.ndarray:
+        """The equilibrium's values of the indeterminates."""
         return self.values(self.q0, np.zeros(len(self.q_names)))[0]
 
 

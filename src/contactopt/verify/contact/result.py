@@ -4,13 +4,13 @@ with ``allow_pickle=False`` and validated (DESIGN.md: files from elsewhere are u
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ...bundle import read_bundle, write_bundle
 from ...errors import ModelError
 from ...sos import Poly
 from .certify import CertificateCheck, ConditionCheck
@@ -39,15 +39,18 @@ class Verification:
 
     @property
     def verified(self) -> bool:
+        """True when a V was found and its independent check passed."""
         return self.V is not None and self.check.verified
 
     def summary(self) -> str:
+        """One line: kind, system and the check's verdict."""
         return f"{self.kind} for {self.system}: {self.check.summary()}" + (
             f" ({self.message})" if self.message else "")
 
     # ---- persistence -----------------------------------------------------------------
     def save(self, path) -> Path:
-        path = Path(path)
+        """Write ``path.json`` (metadata, conditions' verdicts) + ``path.npz`` (V, u, G_I,
+        G_O)."""
         arrays, polys = {}, {}
         for key, p in [("V", self.V)] + [(f"u{k}", p) for k, p in enumerate(self.u)]:
             if p is not None:
@@ -64,19 +67,20 @@ class Verification:
                 "history": list(self.history), "message": self.message,
                 "status": self.check.status,
                 "conditions": [c.__dict__ for c in self.check.conditions]}
-        path.with_suffix(".json").write_text(json.dumps(meta, indent=1, default=_plain))
-        np.savez(path.with_suffix(".npz"), **arrays)
-        return path.with_suffix(".json")
+        return write_bundle(path, meta, arrays)
 
     @staticmethod
     def load(path) -> "Verification":
-        path = Path(path)
-        meta = json.loads(path.with_suffix(".json").read_text())
-        if meta.get("format") != FORMAT:
-            raise ModelError(f"{path}: not a saved verification (format "
-                             f"{meta.get('format')!r}, expected {FORMAT!r})")
-        with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
+        """Read a verification written by :meth:`save` (validated; never runs code)."""
+        meta, arrays = read_bundle(path, what="saved verification", key="format",
+                                   expected=FORMAT)
+        try:
+            return Verification._from_saved(path, meta, arrays)
+        except (KeyError, TypeError, ValueError) as err:
+            raise ModelError(f"{path}: saved verification is malformed: {err!r}") from None
+
+    @staticmethod
+    def _from_saved(path, meta: dict, arrays: dict) -> "Verification":
 
         def poly(key):
             if key not in meta["polys"]:
@@ -99,14 +103,6 @@ class Verification:
                             dict(meta["size"]), float(meta["solve_time_s"]),
                             float(meta["build_time_s"]), tuple(meta["history"]),
                             meta["message"])
-
-
-def _plain(value):
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")
 
 
 __all__ = ["Verification"]

@@ -12,13 +12,13 @@ sampled) region that is verified is reported.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from ...bundle import read_bundle, write_bundle
 from ...errors import SolveError
 from ...sim import TimeStepper, TimeSteppingOptions
 from ...sos import Poly
@@ -40,10 +40,12 @@ class SampleValidation:
 
     @property
     def n_samples(self) -> int:
+        """Number of sampled initial states."""
         return int(self.inside.size)
 
     @property
     def n_inside(self) -> int:
+        """Samples inside the verified region."""
         return int(self.inside.sum())
 
     @property
@@ -53,6 +55,7 @@ class SampleValidation:
 
     @property
     def inside_not_converged(self) -> int:
+        """Inside samples whose simulation did not converge to the equilibrium."""
         return int(np.sum(self.inside & ~self.converged))
 
     @property
@@ -63,20 +66,20 @@ class SampleValidation:
         return float(np.sum(self.inside & self.converged) / n) if n else float("nan")
 
     def save(self, path) -> Path:
-        path = Path(path)
-        np.savez(path.with_suffix(".npz"), **{k: getattr(self, k) for k in
-                                              self.__dataclass_fields__})
-        path.with_suffix(".json").write_text(json.dumps(
-            {"n_samples": self.n_samples, "n_inside": self.n_inside,
-             "inside_that_failed": self.inside_that_failed,
-             "verified_fraction": self.verified_fraction}, indent=1))
-        return path.with_suffix(".npz")
+        """Write ``path.json`` (the counts) + ``path.npz`` (every sample); returns the JSON."""
+        meta = {"kind": "SampleValidation", "n_samples": self.n_samples,
+                "n_inside": self.n_inside, "inside_that_failed": self.inside_that_failed,
+                "verified_fraction": self.verified_fraction}
+        return write_bundle(path, meta, {k: getattr(self, k) for k in
+                                         self.__dataclass_fields__})
 
     @staticmethod
     def load(path) -> "SampleValidation":
-        with np.load(Path(path).with_suffix(".npz"), allow_pickle=False) as data:
-            fields = {k: data[k] for k in data.files}
-        return SampleValidation(**fields)
+        """Read samples written by :meth:`save` (validated; never runs code)."""
+        fields = tuple(SampleValidation.__dataclass_fields__)
+        _, arrays = read_bundle(path, what="saved sample validation", key="kind",
+                                expected="SampleValidation", required=fields)
+        return SampleValidation(**{k: arrays[k] for k in fields})
 
 
 def in_region(form: PolynomialForm, V: Poly, q, v, *, level: float = 1.0,
