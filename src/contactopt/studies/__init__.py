@@ -30,6 +30,7 @@ def all_studies() -> dict[str, Study]:
 
 
 def get_study(name: str) -> Study:
+    """The study named ``name`` (KeyError listing the known studies otherwise)."""
     studies = all_studies()
     if name not in studies:
         raise KeyError(f"unknown study {name!r}; known studies: {', '.join(studies)}")

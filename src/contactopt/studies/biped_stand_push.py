@@ -25,6 +25,7 @@ RECOVERED = 1e-2
 
 
 def double_support(system) -> np.ndarray:
+    """A standing configuration with both feet on the ground."""
     q, n = system.nominal_q.copy(), system.q_names
     for name, value in (("torso_pitch", 0.0), ("left_hip", -0.25), ("right_hip", 0.25),
                         ("left_knee", 0.3), ("right_knee", 0.3)):

@@ -62,6 +62,8 @@ FEET = ("left_toe", "left_heel", "right_toe", "right_heel")
 
 
 def modes(knots=KNOTS) -> list[Mode]:
+    """The half gait's modes: left foot flat, then toe/heel double support after heel strike.
+    The half gait's modes: left foot flat, then toe/heel double support after heel strike."""
     return [Mode("left_flat", ("left_toe", "left_heel" + NORMAL_ONLY), knots[0], (0.2, T_MAX)),
             Mode("double", ("left_toe", "right_heel"), knots[1], (0.03, 0.4))]
 
@@ -186,6 +188,7 @@ def stride_guess(system) -> np.ndarray:
 
 
 def solve_gait(system, rng, *, knots=KNOTS, options=None, guided: bool = False):
+    """Build and solve the half gait from a noisy (or, with ``guided``, a stride) guess."""
     prob = build_gait(system, knots=knots)
     seed_gait(prob, rng)
     if guided:
@@ -207,12 +210,14 @@ def sample_half_gait(result, dt: float):
 
 
 def step_length(system, result) -> float:
+    """Forward distance between the stance toe and the next stance toe."""
     a = toe_strike_set(system)
     return float(a.position_num(result.q[-1])[a.index("right_toe:t")]
                  - result.pieces[0].offset[0])
 
 
 def nominal_cost_of_transport(system, result, dt: float = 1e-3) -> float:
+    """Cost of transport (4.22) of the planned half gait, sampled at ``dt``."""
     t, q, v, u, _ = sample_half_gait(result, dt)
     return cost_of_transport(system, t, q, v, u[:-1])
 

@@ -79,6 +79,7 @@ class StudyRun:
 
     @property
     def rng(self) -> np.random.Generator:
+        """A random generator seeded with the run's ``--seed``."""
         return np.random.default_rng(self.seed)
 
     def metric(self, name: str, value) -> None:
@@ -117,6 +118,7 @@ class StudyRun:
 
     @property
     def success(self) -> bool:
+        """True when at least one check ran and every check passed."""
         return bool(self.checks) and all(self.checks.values())
 
     def write(self, *, finished: bool = True) -> Path:

@@ -84,10 +84,12 @@ def seed_gait(prob: DirconProblem, rng, noise: float = 1.0) -> None:
 
 
 def step_length(result) -> float:
+    """Forward distance between the two stance feet of the half gait."""
     return float(result.pieces[1].offset[0] - result.pieces[0].offset[0])
 
 
 def solve_gait(system, rng, *, knots: int = KNOTS, options=None):
+    """Build and solve the gait from a seeded guess; returns (result, (wall s, CPU s))."""
     prob = build_gait(system, knots=knots)
     seed_gait(prob, rng)
     t0, c0 = time.perf_counter(), time.process_time()

@@ -88,6 +88,8 @@ def gait_problem(system, n_steps: int, stride: float, duration) -> ContactImplic
 
 
 def nominal_guess(system, prob, q_nom, duration):
+    """The initial guess from nominal poses: finite-difference velocities, zero forces,
+    mirror-consistent end velocities."""
     N = prob.N
     h = duration / N
     v = np.vstack([np.zeros(system.nq), np.diff(q_nom, axis=0) / h])

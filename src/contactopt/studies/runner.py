@@ -104,6 +104,8 @@ def gait_problem(system, n_steps, speed, duration, *, periodic=True):
 
 
 def guess_from_poses(system, prob, q_nom, duration, stance):
+    """Initial guess from kinematic poses: finite-difference velocities and the body's weight
+    shared by the stance contacts."""
     N = prob.N
     h = duration / N
     v = np.vstack([np.diff(q_nom, axis=0)[:1] / h, np.diff(q_nom, axis=0) / h])
@@ -121,6 +123,7 @@ def active_modes(result, tol: float = 1e-6) -> list[tuple[bool, ...]]:
 
 
 def solve_initial(system, n_steps, speed, duration, stance, options):
+    """Stage 1: track a kinematic running half step to get a dynamically feasible gait."""
     T = 0.5 * (duration[0] + duration[1])
     q_nom = kinematic_half_step(system, n_steps, speed * T, stance=stance)
     prob, clutches = gait_problem(system, n_steps, speed, duration)
@@ -137,6 +140,8 @@ def solve_initial(system, n_steps, speed, duration, stance, options):
 
 
 def solve_efficient(system, n_steps, speed, duration, start, options):
+    """Stage 2: minimize the hips' cost of transport (plus contact work) from stage 1's gait.
+    Stage 2: minimize the hips' cost of transport (plus contact work) from stage 1's gait."""
     prob, clutches = gait_problem(system, n_steps, speed, duration)
     prob.set_initial_guess(start)
     for c in clutches:

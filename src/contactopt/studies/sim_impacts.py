@@ -29,6 +29,7 @@ CASES = {"a": {"r": (0.2, -0.3), "mu": 0.6, "title": "(a) sliding, then sticking
 
 
 def body(r, mu, inertia=INERTIA) -> ContactSystem:
+    """A planar body with one contact point at ``r`` (body frame) for the impact cases."""
     tree = KinematicTree("planar", name="impacting-body")
     tree.add_floating_base("body", mass=MASS, inertia=inertia)
     return ContactSystem(tree, [PointContact("tip", "body", (r[0], 0, r[1]), mu=mu)],

@@ -51,6 +51,7 @@ def post_impact_state(system, p: RimlessWheelParams, omega: float):
 
 
 def hybrid_rates(system, q0, v0, duration):
+    """Pre-impact angular rates of successive impacts from the event-driven simulation."""
     r = HybridSimulator(system, output_dt=5e-3).simulate(q0, v0, duration)
     times = [e["t"] for e in r.events if e["kind"] == "impact"]
     rates, x = [], []
@@ -62,6 +63,7 @@ def hybrid_rates(system, q0, v0, duration):
 
 
 def timestepping_rates(system, p, q0, v0, duration, h=H_STEP):
+    """Pre-impact angular rates of successive impacts from the time-stepping simulation."""
     r = TimeStepper(system, h=h).simulate(q0, v0, duration)
     new = r.active[1:] & ~r.active[:-1]
     starts = np.flatnonzero(new.any(axis=1)) + 1
