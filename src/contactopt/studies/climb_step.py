@@ -53,8 +53,6 @@ MAX_DURATION = 2.9
 CLEARANCE = 0.06
 EDGE_MARGIN = 0.05
 SMOOTHING = 0.005
-IPOPT = {"tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 10,
-         "acceptable_constr_viol_tol": 1e-9}
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
 
@@ -229,8 +227,7 @@ def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=N
     if coarse is not None:
         seed_from(prob, coarse)
     t0 = time.perf_counter()
-    result = prob.solve({"raise_on_failure": False, "max_iter": 3000,
-                         "plugin_options": IPOPT, **(options or {})})
+    result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
     return result, time.perf_counter() - t0
 
 
