@@ -1,0 +1,193 @@
+"""biped3d-tracked: the 3D walking gait and the halt executed, and 5.4.3's push trials.
+
+Pipeline of Figure 5-2 on the quaternion-based biped: the hybrid DIRCON half-gait of
+:mod:`biped3d_walk` is chained with its mirror image into ``STEPS`` steps (the left/right
+map on q, v and u, the pelvis moved one step each time), sampled every ``DT`` from the
+cubic interpolation; the constrained, jump-Riccati LQR (5.12)–(5.18) is designed in
+tangent coordinates x̃ = (q ⊖ q₀, v − v₀) (:mod:`contactopt.control.tangent`) with the
+thesis's weights (Q = 200 on positions, 1.5 on velocities, R = 0.01), and the QP
+controller (5.19) runs in the time-stepping simulator. The halt (:mod:`biped3d_halt`),
+started from the gait's mid-swing state, is executed the same way.
+
+Push trials (5.4.3): impulses of 10 N·s in uniformly random 3D directions applied at the
+pelvis mid-stance (the middle of the first left stance), one step simulated; the LQR
+cost-to-go x̃ᵀS x̃ right after the push and one half-period later, and the fraction of
+trials in which it fell. ``--quick`` executes one step, the halt, and 3 pushes.
+
+Sampling: the simulator steps at 0.2 ms and the controller runs at 5 kHz; at 1 ms / 1 kHz
+the thesis's gains were unstable in sampled feedback on the light foot and ankle links.
+
+Status: the study runs end to end and fails two checks (measured --quick: executed cost of
+transport +23% over nominal; the pushes' cost-to-go grows over the step); the halt comes
+to rest (docs/control.md, "Quaternion bases").
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..control import (Nominal, QPController, cost_of_transport, design_lqr,
+                       run_closed_loop, state_weight)
+from ..robots import build_model
+from ..robots.biped3d import mirror_maps
+from . import biped3d_halt as halt_study
+from . import biped3d_walk as walk
+from .contract import Study, StudyRun
+
+DT, H, RATE = 0.005, 2e-4, 5000.0
+Q_POS, Q_VEL, R_U = 200.0, 1.5, 0.01
+PUSH = 10.0                          # N·s
+STEPS = 4
+
+
+def _samples(result):
+    """(t, q, v, u, active) of a DIRCON result sampled every DT, each mode's last knot
+    included (a mode switch becomes a duplicated knot of the Nominal)."""
+    ts, qs, vs, us, act = [], [], [], [], []
+    for piece in result.pieces:
+        t0, t1 = result.t[piece.knots[0]], result.t[piece.knots[-1]]
+        t = np.r_[np.arange(t0, t1, DT), t1]
+        Q, V, U = result.interpolate(np.clip(t, t0, t1 - 1e-12))
+        Q[-1], V[-1], U[-1] = (result.q[piece.knots[-1]], result.v[piece.knots[-1]],
+                               result.u[piece.knots[-1]])
+        Q[0], V[0] = result.q[piece.knots[0]], result.v[piece.knots[0]]
+        ts.append(t)
+        qs.append(Q)
+        vs.append(V)
+        us.append(U)
+        act += [tuple(piece.active)] * len(t)
+    return np.concatenate(ts), np.vstack(qs), np.vstack(vs), np.vstack(us), act
+
+
+def chain(system, gait, steps: int) -> Nominal:
+    """``steps`` half-gaits, mirrored on odd steps and moved forward one step each."""
+    Mq, Mv = mirror_maps(system)
+    Mu = Mv[6:, 6:]
+    t, q, v, u, act = _samples(gait)
+    d = gait.q[-1, 0] - gait.q[0, 0]
+    T = gait.duration
+    swap = {n: n.replace("left", "@").replace("right", "left").replace("@", "right")
+            for a in act for n in a}
+    T_all, Q_all, V_all, U_all, A_all = [], [], [], [], []
+    for i in range(steps):
+        m = i % 2
+        qi = q @ Mq.T if m else q.copy()
+        qi[:, 0] += i * d
+        T_all.append(t + i * T)
+        Q_all.append(qi)
+        V_all.append(v @ Mv.T if m else v)
+        U_all.append(u @ Mu.T if m else u)
+        A_all += [tuple(swap[n] for n in a) if m else a for a in act]
+    return Nominal.build(np.concatenate(T_all), np.vstack(Q_all), np.vstack(V_all),
+                         np.vstack(U_all), A_all, system=system.name)
+
+
+def nominal_of(system, result) -> Nominal:
+    t, q, v, u, act = _samples(result)
+    return Nominal.build(t, q, v, u, act, system=system.name)
+
+
+def _execute(system, nominal, **kw):
+    lqr = design_lqr(system, nominal, state_weight(system, Q_POS, Q_VEL), R_U)
+    res = run_closed_loop(system, QPController(system, lqr), nominal, control_rate=RATE,
+                          h=H, **kw)
+    return lqr, res
+
+
+def pelvis_impulse(system, q, direction) -> np.ndarray:
+    """The generalized impulse of a world-frame impulse at the pelvis origin: the base's
+    linear velocity is in the body frame, so it is Rᵀ P on those rows."""
+    _, R = system.body_poses(q)
+    out = np.zeros(system.nv)
+    out[:3] = R[0].T @ (PUSH * np.asarray(direction, float))
+    return out
+
+
+def _tail(nominal: Nominal, k: int) -> Nominal:
+    """The nominal from sample k on (its clock and start state for a later start)."""
+    return Nominal.build(nominal.t[k:], nominal.q[k:], nominal.v[k:], nominal.u[k:],
+                         [tuple(a.names) for a in nominal.active[k:]],
+                         system=nominal.system)
+
+
+def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
+    """5.4.3: each trial starts from the unpushed closed loop's state mid-stance, takes a
+    10 N·s pelvis impulse in a uniformly random 3D direction and runs one half-period."""
+    ks = gait.pieces[0].knots
+    t_push = float(gait.t[ks[len(ks) // 2]])
+    T = gait.duration
+    k_nom = int(np.searchsorted(nominal.t, t_push))
+    k_sim = int(np.argmin(np.abs(executed.t - nominal.t[k_nom])))
+    q0, v0 = executed.sim.q[k_sim], executed.sim.v[k_sim]
+    tail = _tail(nominal, k_nom)
+    after, later, lowest = [], [], []
+    rng = ctx.rng
+    for _ in range(trials):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        impulse = pelvis_impulse(system, q0, direction)
+        res = run_closed_loop(system, QPController(system, lqr), tail, control_rate=RATE,
+                              h=H, duration=T, q0=q0, v0=v0 + np.linalg.solve(
+                                  system.mass_matrix(q0), impulse))
+        after.append(lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]))  # contacts resolved
+        later.append(lqr.cost_to_go(res.t[-1], res.sim.q[-1], res.sim.v[-1]))
+        lowest.append(float(res.sim.q[:, 2].min()))
+    after, later = np.array(after), np.array(later)
+    out = {"push_trials": trials, "push_time_s": t_push,
+           "push_median_cost_to_go_after_push": float(np.median(after)),
+           "push_median_cost_to_go_after_step": float(np.median(later)),
+           "push_fraction_reduced": float(np.mean(later < after)),
+           "push_lowest_pelvis_height_m": float(min(lowest))}
+    for k, v in out.items():
+        ctx.metric(k, v)
+    ctx.check("push_cost_to_go_reduced", np.mean(later < after) >= 0.5,
+              f"cost-to-go fell over one step in {int(np.sum(later < after))} of {trials} "
+              f"pushes (thesis: 96%)")
+    return out
+
+
+def run(ctx: StudyRun) -> None:
+    system = build_model("biped3d", jit=True)
+    knots = walk.QUICK_KNOTS if ctx.quick else walk.KNOTS
+    steps = 1 if ctx.quick else STEPS
+    ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
+                          control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
+                          push_N_s=PUSH)
+    gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
+                              guess="stepping")
+    ctx.check("gait_solved", gait.success, f"walking gait: {gait.status.value}")
+    nominal = chain(system, gait, steps)
+    lqr, res = _execute(system, nominal)
+    st = res.qp_solve_times()
+    cot_nom = cost_of_transport(system, nominal.t, nominal.q, nominal.v, nominal.u[:-1])
+    cot_exe = cost_of_transport(system, res.t, res.sim.q, res.sim.v, res.sim.u)
+    err = np.array([lqr.error(t, q, v) for t, q, v in zip(res.t, res.sim.q, res.sim.v)])
+    ctx.metric("nominal_cost_of_transport", cot_nom)
+    ctx.metric("executed_cost_of_transport", cot_exe)
+    ctx.metric("max_position_error", float(np.abs(err[:, :system.nv]).max()))
+    ctx.metric("lowest_pelvis_height_m", float(res.sim.q[:, 2].min()))
+    ctx.metric("qp_solve_time_median_s", float(np.median(st)))
+    ctx.metric("qp_solve_time_p99_s", float(np.percentile(st, 99)))
+    ctx.metric("qp_failures", int(res.stats["qp_failed"].sum()))
+    ctx.check("pelvis_stays_up", res.sim.q[:, 2].min() > 0.6,
+              f"lowest pelvis height {res.sim.q[:, 2].min():.3f} m")
+    ctx.check("cost_of_transport_within_4_percent", abs(cot_exe / cot_nom - 1) <= 0.04,
+              f"nominal {cot_nom:.4f}, executed {cot_exe:.4f}")
+    # the halt, executed from its own start
+    halt, _ = halt_study.solve_halt(system, gait, np.random.default_rng(ctx.seed + 100),
+                                    knots=halt_study.QUICK_KNOTS if ctx.quick
+                                    else halt_study.KNOTS)
+    ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
+    hnom = nominal_of(system, halt)
+    _, hres = _execute(system, hnom, duration=hnom.t[-1] + 0.3)
+    ctx.metric("halt_final_speed_mps", float(np.linalg.norm(hres.sim.v[-1, :3])))
+    ctx.metric("halt_max_final_velocity", float(np.abs(hres.sim.v[-1]).max()))
+    ctx.check("halt_comes_to_rest", np.linalg.norm(hres.sim.v[-1, :3]) < 0.05
+              and hres.sim.q[:, 2].min() > 0.6,
+              f"pelvis speed {np.linalg.norm(hres.sim.v[-1, :3]):.3f} m/s 0.3 s after "
+              f"the planned stop")
+    push_trials(ctx, system, lqr, nominal, res, gait, 3 if ctx.quick else 300)
+
+
+STUDY = Study(name="biped3d-tracked",
+              description="3D biped gait and halt executed by QP + constrained LQR, push "
+                          "trials (5.4.3)", run=run)
