@@ -31,6 +31,7 @@ QUICK_KNOTS = (8, 5)
 
 
 def halt_modes(knots=KNOTS, max_duration: float = 0.5) -> list[Mode]:
+    """The halt's modes: left-foot swing, then a stop with the left toe and right foot down."""
     left_toe = ("left_toe_out", "left_toe_in")
     return [Mode("swing", corner_contacts("left"), knots[0], (0.02, max_duration)),
             Mode("stop", left_toe + corner_contacts("right"), knots[1],
@@ -45,6 +46,8 @@ def mid_swing(result, mode: int = 0) -> tuple[int, np.ndarray, np.ndarray]:
 
 
 def build_halt(system, q0, v0, max_duration: float, *, knots=KNOTS) -> DirconProblem:
+    """The halt program from the walk's mid-swing state (q0, v0): come to rest within
+    ``max_duration``."""
     prob = DirconProblem(system, halt_modes(knots, max_duration), friction="polyhedral",
                          guards=False, step_bounds=(0.005, 0.1), name="biped3d halt")
     p = prob.program

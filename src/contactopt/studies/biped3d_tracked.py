@@ -82,6 +82,7 @@ def chain(system, gait, steps: int) -> Nominal:
 
 
 def nominal_of(system, result) -> Nominal:
+    """The tracking nominal (samples and active sets) of a DIRCON result."""
     t, q, v, u, act = _samples(result)
     return Nominal.build(t, q, v, u, act, system=system.name)
 

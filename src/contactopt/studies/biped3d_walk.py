@@ -61,6 +61,8 @@ JOINT_BOUNDS = {"hip_yaw": 0.3, "hip_roll": 0.35, "ankle_roll": 0.35,
 
 
 def walk_modes(knots=KNOTS) -> list[Mode]:
+    """The half gait's modes: left flat-foot stance, then double support after right touchdown.
+    The half gait's modes: left flat-foot stance, then double support after right touchdown."""
     left_toe = ("left_toe_out", "left_toe_in")
     return [Mode("left_stance", corner_contacts("left"), knots[0], (0.2, 0.6)),
             Mode("double", left_toe + corner_contacts("right"), knots[1], (0.04, 0.2))]
@@ -89,6 +91,7 @@ def bound_joints(prob: DirconProblem, extra=None) -> tuple[np.ndarray, np.ndarra
 
 
 def add_force_regularization(prob: DirconProblem, weight: float = FORCE_REG) -> None:
+    """A small cost on the contact forces of every mode (keeps flat-foot forces unique)."""
     p = prob.program
     for j in range(len(prob.modes)):
         if prob.sets[j].size:
@@ -126,6 +129,7 @@ def guard_violation(system, result) -> float:
 
 
 def swing_clearance(prob: DirconProblem, mode: int, side: str, height: float) -> None:
+    """Swing-foot corners at least ``height`` above the ground at the mode's middle knot."""
     s, p = prob.system, prob.program
     rows = [c.index for c in s.contacts if c.name in corner_contacts(side)]
     ks = prob.knots(mode)

@@ -32,6 +32,8 @@ def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: 
 
 
 def record_common(ctx, reports, prefix: str = "") -> None:
+    """Record the policy capture rate inside the inner basins and the captures outside the
+    outer ones (the two validation metrics every capture study reports)."""
     rates = [r.capture_rate_inside_inner for r in reports if r.inside_inner_samples]
     rate = min(rates) if rates else math.nan
     captured = sum(r.captured_outside_outer for r in reports)
@@ -46,6 +48,7 @@ def record_common(ctx, reports, prefix: str = "") -> None:
 
 
 def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact=None):
+    """Plot inner and outer basins (and the exact one, if known) on a 2D slice."""
     import matplotlib.pyplot as plt
 
     a = np.linspace(sl.lower[0], sl.upper[0], 301)

@@ -85,6 +85,7 @@ def sharp_step_gaps(sharp, result) -> tuple[float, float]:
 
 
 def modes(knots=KNOTS) -> list[Mode]:
+    """The climb's five modes: crouch, right swing, right foot up, left swing, stand."""
     left, right = foot(LEFT), foot(RIGHT)
     both = left + right
     spec = [("crouch", both + (HAND,), (0.2, 0.8)),

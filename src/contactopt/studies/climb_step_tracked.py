@@ -38,6 +38,7 @@ def climb_nominal(system, climb, dt: float = DT, hold: float = HOLD) -> Nominal:
 
 
 def executed_summary(system, nominal: Nominal, res) -> dict:
+    """Final height gain, foot placement and tracking error of an executed climb."""
     par = system.parameters
     z = system.q_names.index("pelvis_z")
     end = contact_points(system, res.sim.q[-1])
