@@ -25,19 +25,15 @@ def test_capture_lipm_quick_runs_and_passes_its_checks(tmp_path):
 
 @pytest.mark.slow
 def test_capture_lipm_full_within_2pct_and_sound(tmp_path):
-    """The full study (about 14 minutes on 2 shared cores). Measured: inner 99.6 / 97.7 /
-    98.6 % and outer 100.0 % of the exact areas for N = 0, 1, 2; the 1-step inner basin
-    misses the 2 % target by 0.3 % (a stalled alternation, docs/capture.md), so it is the
-    one check allowed to fail; everything else must hold."""
+    """The full study (about 5–14 minutes on 2 shared cores). Measured: inner 99.7 / 98.0 /
+    98.9 % and outer 100.0 % of the exact areas for N = 0, 1, 2 (docs/capture.md)."""
     main(["run", "capture-lipm", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     failed = {k for k, ok in metrics["checks"].items() if not ok}
-    assert failed <= {"inner_within_2pct_1"}, failed
+    assert not failed and metrics["success"], failed
     for N in (0, 1, 2):
         exact = metrics[f"exact_area_{N}"]
         assert abs(metrics[f"outer_area_{N}"] - exact) <= 0.02 * exact
-        assert metrics[f"inner_area_{N}"] >= 0.97 * exact
-    for N in (0, 2):
-        assert metrics[f"inner_area_{N}"] >= 0.98 * metrics[f"exact_area_{N}"]
+        assert 0.98 * exact <= metrics[f"inner_area_{N}"] <= exact * 1.002
     assert metrics["policy_capture_rate_inside_inner"] == 1.0
     assert metrics["captured_outside_outer"] == 0

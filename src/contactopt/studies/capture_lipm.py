@@ -29,7 +29,8 @@ def run(ctx: StudyRun) -> None:
     # verify/capture/linkage.py); quick: the cheap degree-2 condition
     inner = InnerOptions(radius=6.0 if ctx.quick else 10.0, max_iters=3 if ctx.quick else 12,
                          time_degree=2 if ctx.quick else 4, rel_tol=1e-2 if ctx.quick else 1e-3,
-                         linkage_degree=2 if ctx.quick else 8)
+                         linkage_degree=2 if ctx.quick else 8,
+                         bisection_rel_tol=1e-2 if ctx.quick else 2e-3)
     outer = OuterOptions(degree=4 if ctx.quick else 6, radius=1.5)
     sl = Slice(BOX.axes, BOX.lower, BOX.upper, rows=200 if ctx.quick else 1200)
     ctx.parameters.update({"model": model.name, **model.parameters, "steps": steps,
