@@ -13,12 +13,12 @@ A basin is *verified* only when its saved certificate passes
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ...bundle import read_bundle, write_bundle
 from ...errors import ModelError
 from ...sos import CheckOptions, Poly
 from ...sos.certificate import CertificateReport, SosResult
@@ -50,10 +50,13 @@ class Basin:
 
     @property
     def time_varying(self) -> bool:
+        """True when the basin's function depends on time within the step (an N-step funnel).
+        True when the basin's function depends on time within the step (an N-step funnel)."""
         return TIME_VAR in self.value.vars and self.value.degree_in(TIME_VAR) > 0
 
     @property
     def verified(self) -> bool:
+        """True when the certificate re-checks and the strict-feasibility slack is negative."""
         strict = not np.isfinite(self.slack) or self.slack < 0.0
         return self.report is not None and self.report.valid and strict
 
@@ -62,9 +65,12 @@ class Basin:
         return _at_time(self.value, 0.0, self.states)
 
     def at_time(self, t: float) -> Poly:
+        """The basin's function with time fixed to t (a polynomial in the states)."""
         return _at_time(self.value, t, self.states)
 
     def normalize(self, x) -> np.ndarray:
+        """States divided by the basin's scaling (the coordinates its polynomial is written
+        in)."""
         x = np.asarray(x, dtype=float)
         x = x.reshape(1, -1) if x.ndim == 1 else x
         return x / np.asarray(self.scale)[None, :]
@@ -102,28 +108,19 @@ class Basin:
                 "slack": self.slack if np.isfinite(self.slack) else None,
                 "vars": {k: list(p.vars) for k, p in polys.items()},
                 "n_switching": len(self.switching), "verified": self.verified,
-                "history": [list(map(_plain, h)) for h in self.history]}
+                "history": [list(h) for h in self.history]}
         cert = None
         if self.certificate is not None:
             cert = self.certificate.save(path.with_name(path.stem + ".cert.json"))
             meta["certificate"] = cert.name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(meta, indent=1) + "\n")
-        np.savez_compressed(path.with_suffix(".npz"), **arrays)
-        return path
+        return write_bundle(path, meta, arrays)
 
     @staticmethod
     def load(path, options: CheckOptions | None = None) -> "Basin":
         """Load a saved basin and re-check its certificate (never trusted from the file)."""
         path = Path(path).with_suffix(".json")
-        try:
-            meta = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ModelError(f"cannot read basin {path}: {err}") from err
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            raise ModelError(f"{path} is not a saved capture basin ({FORMAT!r} expected)")
-        with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
+        meta, arrays = read_bundle(path, what="saved capture basin", key="format",
+                                   expected=FORMAT)
         try:
             def poly(key):
                 vars = tuple(str(v) for v in meta["vars"][key])
@@ -146,10 +143,6 @@ class Basin:
                          float("nan") if meta.get("slack") is None else float(meta["slack"]))
         except (KeyError, TypeError, ValueError) as err:
             raise ModelError(f"{path}: malformed basin ({err})") from err
-
-
-def _plain(v):
-    return v.item() if isinstance(v, np.generic) else v
 
 
 def _at_time(p: Poly, t: float, states: tuple) -> Poly:

@@ -72,6 +72,8 @@ class StepLinkage:
                            int(degree), bool(products), goal)
 
     def no_step_sets(self) -> list[list[Poly]]:
+        """The semialgebraic pieces of the step-location interval where no step reaches the
+        target (one list of g ≥ 0 per piece)."""
         a, b, c = self.a, self.b, self.c
         return [[4.0 * a * c - b * b], [b - 2.0 * a, a - b + c], [-b - 2.0 * a, a + b + c]]
 
@@ -139,6 +141,8 @@ class ImpactGoal:
     result: SosResult
 
     def add(self, prog: SosProgram, W: Poly | None = None) -> None:
+        """Impose program (R)'s goal conditions on ``W`` (default: the goal's own) in ``prog``.
+        Impose program (R)'s goal conditions on ``W`` (default: the goal's own) in ``prog``."""
         _goal_constraint(prog, self.model, W if W is not None else self.W, self.Vr,
                          self.radius, self.options)
 

@@ -91,14 +91,17 @@ class CaptureModel:
     # ---- sizes --------------------------------------------------------------------------
     @property
     def n(self) -> int:
+        """Number of states."""
         return len(self.states)
 
     @property
     def m(self) -> int:
+        """Number of inputs."""
         return len(self.g)
 
     @property
     def has_impacts(self) -> bool:
+        """True when the reset map involves an implicit impulse h(x⁻, s, Λ) = 0 (7.1)."""
         return self.impulse is not None
 
     # ---- normalized coordinates -------------------------------------------------------
@@ -148,6 +151,7 @@ class CaptureModel:
         return vals[:, :n], vals[:, n:].reshape(x.shape[0], self.m, n).transpose(0, 2, 1)
 
     def drift(self, x) -> np.ndarray:
+        """The drift f(x) of ẋ = f(x) + g(x)u at each row of x."""
         return self._fg(self._rows(x))[0]
 
     def input_matrix(self, x) -> np.ndarray:

@@ -54,6 +54,8 @@ class BangBangPolicy:
         return phase
 
     def control(self, t: float, z: np.ndarray, phase: np.ndarray) -> np.ndarray:
+        """Inputs at time t for states z in phases ``phase`` (bang-bang on the switching
+        surfaces)."""
         u = np.zeros((z.shape[0], self.model.m))
         for k in np.unique(phase):
             rows = phase == k
@@ -77,6 +79,7 @@ class BangBangPolicy:
         return s
 
     def as_sim(self) -> SimPolicy:
+        """The policy in the form the capture simulator takes."""
         return SimPolicy("synthesized bang-bang", self.control, self.step)
 
 

@@ -33,12 +33,14 @@ class Slice:
     rows: int = 1500
 
     def row_values(self) -> np.ndarray:
+        """Centres of the slice's rows along its second axis."""
         lo, hi = self.lower[1], self.upper[1]
         h = (hi - lo) / self.rows
         return lo + h * (np.arange(self.rows) + 0.5)
 
     @property
     def row_height(self) -> float:
+        """Height of one row of the slice's grid."""
         return (self.upper[1] - self.lower[1]) / self.rows
 
     def points(self, a, b, n_states: int) -> np.ndarray:
@@ -91,6 +93,7 @@ def _ball_clip(basin: Basin, sl: Slice, row: float, iv: Intervals) -> Intervals:
 
 
 def union(*sets: Intervals) -> Intervals:
+    """Union of sets of intervals, as sorted disjoint intervals."""
     pieces = sorted(p for s in sets for p in s)
     out: list = []
     for a, b in pieces:
@@ -102,6 +105,7 @@ def union(*sets: Intervals) -> Intervals:
 
 
 def measure(iv: Intervals) -> float:
+    """Total length of disjoint intervals."""
     return float(sum(b - a for a, b in iv))
 
 
@@ -127,6 +131,7 @@ def reference_rows(interval: Callable[[float], Intervals], sl: Slice) -> list:
 
 
 def area(rows: list, sl: Slice) -> float:
+    """Area of a region given as intervals per row of the slice."""
     return float(sum(measure(r) for r in rows) * sl.row_height)
 
 

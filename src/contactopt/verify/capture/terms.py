@@ -98,6 +98,7 @@ def coefficients_on(p: Poly, basis: np.ndarray) -> np.ndarray:
 
 
 def on_basis(vars: Sequence[str], basis: np.ndarray, coeffs) -> Poly:
+    """The polynomial with the given coefficients on a monomial basis (rows of exponents)."""
     return Poly(tuple(vars), np.asarray(basis, dtype=np.int64), np.asarray(coeffs, dtype=float))
 
 
@@ -107,6 +108,7 @@ def safe_set(model: CaptureModel, over: Sequence[str]) -> list[Poly]:
 
 
 def step_vars(model: CaptureModel) -> tuple:
+    """The reset map's step-location variables (those that are not states)."""
     return tuple(v for v in model.reset[0].vars if v not in model.states)
 
 
