@@ -298,3 +298,17 @@ def test_single_steps_agree_between_paths_including_the_slack(block):
         np.testing.assert_allclose(a.v, b.v, atol=1e-12)
         M, rhs, _, _ = vm.step_function(q, q, v, None, 1e-3, 1e3)
         assert residual(M, rhs, a.z) < 1e-10       # z, γ included, solves the LCP
+
+
+@pytest.mark.parametrize("name", ["gripper-ball", "five-link-biped"])
+def test_native_step_buffer_equals_the_casadi_function(name):
+    # the C driver reads the step function's outputs by offset: they must be dense even
+    # where the LCP has structural zeros (the gripper's fingertip rows miss the ball)
+    system = build_model(name)
+    stepper = TimeStepper(system, h=1e-3)
+    sf = stepper.step_function
+    q, v = system.nominal_q, np.zeros(system.nv)
+    x = sf.pack(q, q, v, np.zeros(system.nu), 1e-3, 1e3, None)
+    stepper._native(x, 100, 1e-12)
+    np.testing.assert_allclose(stepper._native.buf, np.asarray(sf.function(x)).ravel(),
+                               rtol=1e-12, atol=1e-12)

@@ -33,7 +33,7 @@ def _library(f: ca.Function) -> tuple[Path, str] | None:
         cc = compiler()
     except SolverUnavailable:
         return None
-    h = hashlib.sha256(f.serialize().encode())
+    h = hashlib.sha256(f.serialize().encode() + b"dense-outputs")
     for src in _SOURCES:
         h.update(src.read_bytes())
     name = f"co_step_{h.hexdigest()[:20]}"
@@ -41,7 +41,9 @@ def _library(f: ca.Function) -> tuple[Path, str] | None:
     if lib.exists():
         return lib, name
     with tempfile.TemporaryDirectory() as tmp:
-        renamed = ca.Function(name, f.sx_in(), f.call(f.sx_in()))
+        # dense outputs: the C driver reads the buffer by offsets, and codegen writes only
+        # structural nonzeros (a model whose LCP has structural zeros would be misread)
+        renamed = ca.Function(name, f.sx_in(), [ca.densify(o) for o in f.call(f.sx_in())])
         gen = ca.CodeGenerator(f"{name}_fn.c", {"with_header": False})
         gen.add(renamed)
         gen.generate(tmp + os.sep)
