@@ -24,6 +24,7 @@ from ..robots import build_model
 from ..robots.biped3d import corner_contacts
 from ..trajopt.dircon import DirconProblem, Mode
 from . import biped3d_walk as walk
+from ._dircon import record_check
 from .contract import Study, StudyRun
 
 KNOTS = (6, 8)
@@ -104,17 +105,9 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("final_speed_mps", float(np.abs(halt.v[-1]).max()))
     ctx.metric("final_acceleration", float(np.abs(halt.vdot[-1]).max()))
     ctx.metric("cost", halt.objective)
-    ctx.metric("solve_time_s", halt.program.solve_time_s)
-    ctx.metric("build_time_s", halt.program.build_time_s)
     ctx.metric("solve_wall_time_s", wall[0])
-    ctx.metric("iterations", halt.program.iterations)
-    ctx.metric("dynamics_residual", chk.dynamics_residual)
-    ctx.metric("max_manifold_violation", chk.manifold_violation)
-    ctx.metric("integration_error", chk.integration_error)
-    ctx.metric("residuals", chk.residuals)
+    record_check(ctx, halt, chk, manifold=False)
     ctx.check("halt_solved", halt.success, f"IPOPT status {halt.status.value}")
-    ctx.check("residuals_recomputed", chk.passed,
-              f"max recomputed residual {max(chk.residuals.values()):.2e}")
     ctx.check("within_half_stride", halt.duration <= gait.duration + 1e-9,
               f"halt took {halt.duration:.3f} s, the gait's half-period is "
               f"{gait.duration:.3f} s")

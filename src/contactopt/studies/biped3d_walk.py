@@ -35,7 +35,6 @@ standing pose with white-noise inputs (``seeds_converged`` of 1 quick, 5 full se
 """
 from __future__ import annotations
 
-import os
 import time
 
 import casadi as ca
@@ -46,6 +45,7 @@ from ..robots import build_model
 from ..robots.biped3d import corner_contacts, mirror_maps
 from ..trajopt.dircon import DirconProblem, Mode
 from ..trajopt.quaternion import add_unit_quaternion, quaternion_norm_error
+from ._dircon import record_check, record_seed
 from .contract import Study, StudyRun
 
 SPEED = 1.1            # m/s, lower bound on the average forward speed
@@ -279,9 +279,7 @@ def run(ctx: StudyRun) -> None:
     for seed in range(n_seeds):
         r, w = solve_walk(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots)
         results.append((r, w))
-        ctx.metric(f"seed_{seed}_status", r.status.value)
-        ctx.metric(f"seed_{seed}_cost", r.objective)
-        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
+        record_seed(ctx, seed, r)
     converged = [r for r, _ in results[1:] if r.success]
     ctx.metric("seeds_converged", len(converged))
     ctx.metric("seeds_tried", n_seeds)
@@ -303,23 +301,10 @@ def report_gait(ctx, system, best, wall, knots) -> None:
     for k, v in g.items():
         ctx.metric(k, v)
     ctx.metric("cost", best.objective)
-    ctx.metric("solve_time_s", best.program.solve_time_s)
-    ctx.metric("build_time_s", best.program.build_time_s)
+    record_check(ctx, best, chk)
     ctx.metric("solve_wall_time_s", wall[0])
     ctx.metric("build_and_solve_cpu_s", wall[1])
-    ctx.metric("load_average", list(os.getloadavg()))
-    ctx.metric("iterations", best.program.iterations)
-    ctx.metric("dynamics_residual", chk.dynamics_residual)
-    ctx.metric("max_manifold_violation", chk.manifold_violation)
-    ctx.metric("spline_manifold_violation", chk.spline_violation)
-    ctx.metric("integration_error", chk.integration_error)
-    ctx.metric("open_loop_integration_error", chk.open_loop_error)
-    ctx.metric("residuals", chk.residuals)
     ctx.check("solved", best.success, f"IPOPT status {best.status.value}")
-    ctx.check("residuals_recomputed", chk.passed,
-              f"max recomputed residual {max(chk.residuals.values()):.2e}")
-    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
-              f"max |φ| at knots {chk.manifold_violation:.2e}")
     ctx.metric("guard_violation", guard_violation(system, best))
     ctx.check("guards", guard_violation(system, best) < 1e-6,
               f"max penetration of inactive corners and knee limits at knots "

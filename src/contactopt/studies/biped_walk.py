@@ -37,7 +37,6 @@ actuator work), on the spline sampled every millisecond.
 """
 from __future__ import annotations
 
-import os
 import time
 
 import casadi as ca
@@ -48,6 +47,7 @@ from ..pipeline.gait import gait_spec
 from ..robots import build_model
 from ..trajopt.dircon import DirconProblem, Mode
 from ..trajopt.manifold import NORMAL_ONLY, ActiveSet
+from ._dircon import record_check, record_seed
 from .contract import Study, StudyRun
 
 STEP = 0.4                      # m, stance toe to stance toe
@@ -243,9 +243,7 @@ def run(ctx: StudyRun) -> None:
         r, w = solve_gait(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots,
                           options={"max_iter": SEED_MAX_ITER})
         converged += int(r.success)
-        ctx.metric(f"seed_{seed}_status", r.status.value)
-        ctx.metric(f"seed_{seed}_cost", r.objective)
-        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
+        record_seed(ctx, seed, r)
         ctx.metric(f"seed_{seed}_solve_wall_time_s", w)
         if r.success and (not best.success or r.objective < best.objective):
             best, wall = r, w
@@ -265,25 +263,13 @@ def run(ctx: StudyRun) -> None:
                                          - best.t[best.pieces[-1].knots[0]]))
     ctx.metric("speed_mps", STEP / half)
     ctx.metric("step_length", step_length(system, best))
-    ctx.metric("solve_time_s", best.program.solve_time_s)
+    record_check(ctx, best, chk)
     ctx.metric("solve_wall_time_s", wall)
-    ctx.metric("load_average", list(os.getloadavg()))
-    ctx.metric("iterations", best.program.iterations)
-    ctx.metric("dynamics_residual", chk.dynamics_residual)
-    ctx.metric("max_manifold_violation", chk.manifold_violation)
-    ctx.metric("spline_manifold_violation", chk.spline_violation)
-    ctx.metric("integration_error", chk.integration_error)
-    ctx.metric("open_loop_integration_error", chk.open_loop_error)
-    ctx.metric("residuals", chk.residuals)
-    ctx.check("residuals_recomputed", chk.passed,
-              f"max recomputed residual {max(chk.residuals.values()):.2e}")
     closure = toe_strike_residuals(system, best)
     ctx.metric("toe_strike_residuals", closure)
     ctx.check("toe_strike_recomputed", max(closure.values()) < 1e-6,
               f"periodic closure through the toe strike, recomputed: max residual "
               f"{max(closure.values()):.2e}")
-    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
-              f"max |φ − c| at knots {chk.manifold_violation:.2e}")
     ctx.check("step_length", abs(ctx.metrics["step_length"] - STEP) < 1e-6,
               f"stance toe moved {ctx.metrics['step_length']:.6f} m")
     tol = 1e-2

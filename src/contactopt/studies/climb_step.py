@@ -35,7 +35,6 @@ solves of the coarse schedule from the constant crouch and white-noise inputs
 """
 from __future__ import annotations
 
-import os
 import time
 
 import casadi as ca
@@ -45,6 +44,7 @@ from ..robots import build_model
 from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, planar_humanoid,
                                stance_pose)
 from ..trajopt.dircon import DirconProblem, Mode
+from ._dircon import record_check, record_seed
 from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)
@@ -279,9 +279,7 @@ def run(ctx: StudyRun) -> None:
         r, w = solve_climb(system, np.random.default_rng(ctx.seed + 1 + seed),
                            knots=COARSE_KNOTS)
         converged += int(r.success)
-        ctx.metric(f"seed_{seed}_status", r.status.value)
-        ctx.metric(f"seed_{seed}_cost", r.objective)
-        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
+        record_seed(ctx, seed, r)
         ctx.metric(f"seed_{seed}_wall_time_s", w)
     ctx.metric("seeds_converged", converged)
     ctx.metric("seeds_tried", n_seeds)
@@ -294,23 +292,12 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("cost", best.objective)
     for key, value in summary.items():
         ctx.metric(key, value)
-    ctx.metric("solve_time_s", best.program.solve_time_s)
+    record_check(ctx, best, chk)
     ctx.metric("solve_wall_time_s", wall)
-    ctx.metric("build_time_s", best.program.build_time_s)
-    ctx.metric("load_average", list(os.getloadavg()))
-    ctx.metric("iterations", best.program.iterations)
-    ctx.metric("dynamics_residual", chk.dynamics_residual)
-    ctx.metric("max_manifold_violation", chk.manifold_violation)
-    ctx.metric("spline_manifold_violation", chk.spline_violation)
-    ctx.metric("integration_error", chk.integration_error)
-    ctx.metric("open_loop_integration_error", chk.open_loop_error)
-    ctx.metric("residuals", chk.residuals)
     active_gap, inactive_gap = sharp_step_gaps(sharp, best)
     ctx.metric("sharp_step_active_gap_m", active_gap)
     ctx.metric("sharp_step_min_inactive_gap_m", inactive_gap)
     ctx.check("solved", best.success, f"IPOPT status {best.status.value}")
-    ctx.check("residuals_recomputed", chk.passed,
-              f"max recomputed residual {max(chk.residuals.values()):.2e}")
     ctx.check("five_modes", len(best.pieces) == 5, f"{len(best.pieces)} modes")
     ctx.check("under_3_s", best.duration < 3.0, f"duration {best.duration:.3f} s")
     ctx.check("hand_used", summary["hand_x"] > system.parameters.step_x,
@@ -321,8 +308,6 @@ def run(ctx: StudyRun) -> None:
     ctx.check("valid_on_sharp_step", active_gap < 1e-6 and inactive_gap > -1e-6,
               f"knots re-evaluated on the sharp step: active |φ| ≤ {active_gap:.1e} m, "
               f"inactive φ ≥ {inactive_gap:.3f} m")
-    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
-              f"max |φ| at knots {chk.manifold_violation:.2e}")
     tol = 5e-2 if ctx.quick else 1e-2
     ctx.check("integration_error", chk.integration_error < tol,
               f"every interval re-integrated by DOP853 from its knot: max one-step state "

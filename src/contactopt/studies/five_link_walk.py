@@ -16,7 +16,6 @@ Robustness (5.5): every solve starts from the constant nominal pose and white-no
 """
 from __future__ import annotations
 
-import os
 import time
 
 import casadi as ca
@@ -24,6 +23,7 @@ import numpy as np
 
 from ..robots import build_model
 from ..trajopt.dircon import DirconProblem, Mode
+from ._dircon import record_check, record_seed
 from .contract import Study, StudyRun
 
 STEP_LENGTH = 0.3
@@ -109,9 +109,7 @@ def run(ctx: StudyRun) -> None:
     for seed in range(n_seeds):
         r, wall = solve_gait(system, np.random.default_rng(ctx.seed + seed), knots=knots)
         results.append((r, wall))
-        ctx.metric(f"seed_{seed}_status", r.status.value)
-        ctx.metric(f"seed_{seed}_cost", r.objective)
-        ctx.metric(f"seed_{seed}_iterations", r.program.iterations)
+        record_seed(ctx, seed, r)
     converged = [(r, w) for r, w in results if r.success]
     ctx.metric("seeds_converged", len(converged))
     ctx.metric("seeds_tried", n_seeds)
@@ -124,24 +122,11 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("cost", best.objective)
     ctx.metric("step_length", step_length(best))
     ctx.metric("duration_s", best.duration)
-    ctx.metric("solve_time_s", best.program.solve_time_s)
+    record_check(ctx, best, chk)
     ctx.metric("solve_wall_time_s", wall[0])
     ctx.metric("build_and_solve_cpu_s", wall[1])
-    ctx.metric("load_average", list(os.getloadavg()))
-    ctx.metric("build_time_s", best.program.build_time_s)
-    ctx.metric("iterations", best.program.iterations)
-    ctx.metric("dynamics_residual", chk.dynamics_residual)
-    ctx.metric("max_manifold_violation", chk.manifold_violation)
-    ctx.metric("spline_manifold_violation", chk.spline_violation)
-    ctx.metric("integration_error", chk.integration_error)
-    ctx.metric("open_loop_integration_error", chk.open_loop_error)
-    ctx.metric("residuals", chk.residuals)
-    ctx.check("residuals_recomputed", chk.passed,
-              f"max recomputed residual {max(chk.residuals.values()):.2e}")
     ctx.check("step_length", abs(step_length(best) - STEP_LENGTH) < 1e-6,
               f"stance foot moved {step_length(best):.6f} m")
-    ctx.check("on_manifold", chk.manifold_violation < 1e-6,
-              f"max |φ| at knots {chk.manifold_violation:.2e}")
     ctx.check("integration_error", chk.integration_error < (1e-2 if knots >= KNOTS else 5e-2),
               f"every interval re-integrated by DOP853 from its knot: max one-step state "
               f"error {chk.integration_error:.2e} (open loop over a mode: "

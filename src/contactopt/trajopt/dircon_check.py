@@ -40,6 +40,15 @@ class DirconCheck:
         """True when every recomputed residual is within tolerance."""
         return max(self.residuals.values(), default=0.0) <= self.tol
 
+    def metrics(self) -> dict:
+        """The numbers a study reports from the check, by their metric names."""
+        return {"dynamics_residual": self.dynamics_residual,
+                "max_manifold_violation": self.manifold_violation,
+                "spline_manifold_violation": self.spline_violation,
+                "integration_error": self.integration_error,
+                "open_loop_integration_error": self.open_loop_error,
+                "residuals": self.residuals}
+
 
 def _amax(x) -> float:
     x = np.asarray(x, float)
