@@ -251,9 +251,8 @@ class TrajectoryProgram:
                         f"{value[r, c]:g}, outside the new {side} bound {new[r, c]:g}")
                 new = np.where(pinned, current, new)
             getattr(b, side)[rows] = new
-        if pin:
-            _, rows = self._rows(name, knots, lower, f"bounds on {name!r}")
-            b.fixed[rows] = True
+            if pin:
+                b.fixed[rows] = True
 
     def set_guess(self, name: str, values, knots: KnotSpec = None) -> None:
         """Initial guess for a block at the given knots."""
