@@ -87,6 +87,24 @@ def gait_problem(system, n_steps: int, stride: float, duration) -> ContactImplic
     return prob
 
 
+def check_cost_of_transport(ctx, system, initial, best, initial_label: str,
+                            actuators=None) -> tuple[float, float]:
+    """Recompute (4.22) on the initial and optimized trajectories (over ``actuators``),
+    check it against the solver's slack form and that it fell; record both. Returns
+    (initial, optimized)."""
+    cot0 = cost_of_transport(system, initial, "torso_x", actuators)
+    cot = cost_of_transport(system, best, "torso_x", actuators)
+    posed = best.program.costs.get("cost_of_transport", np.nan)
+    ctx.check("cost of transport (4.22) recomputed equals the slack form",
+              abs(cot - posed) <= 1e-6 + 1e-4 * abs(cot),
+              f"recomputed {cot:.6f}, slack form {posed:.6f}")
+    ctx.check(f"cost of transport reduced from {initial_label}", cot < cot0,
+              f"{cot0:.4f} → {cot:.4f}")
+    ctx.metric("cost_of_transport", cot)
+    ctx.metric("initial_cost_of_transport", cot0)
+    return cot0, cot
+
+
 def nominal_guess(system, prob, q_nom, duration):
     """The initial guess from nominal poses: finite-difference velocities, zero forces,
     mirror-consistent end velocities."""
@@ -222,17 +240,8 @@ def run(ctx: StudyRun) -> None:
                   f"max gap {np.max(np.abs(gap)):.1e}")
         ctx.check(f"{label}: stride ≥ {stride} m (4.24)",
                   r.q[-1, 0] - r.q[0, 0] >= stride - 1e-6, f"{r.q[-1, 0] - r.q[0, 0]:.4f} m")
-    cot0 = cost_of_transport(system, nominal, "torso_x")
-    cot = cost_of_transport(system, best, "torso_x")
-    posed = best.program.costs.get("cost_of_transport", np.nan)
-    ctx.check("cost of transport (4.22) recomputed equals the slack form",
-              abs(cot - posed) <= 1e-6 + 1e-4 * abs(cot),
-              f"recomputed {cot:.6f}, slack form {posed:.6f}")
-    ctx.check("cost of transport reduced from the nominal", cot < cot0,
-              f"{cot0:.4f} → {cot:.4f}")
+    cot0, cot = check_cost_of_transport(ctx, system, nominal, best, "the nominal")
     modes_changed = int(np.sum(contact_pattern(nominal) != contact_pattern(best)))
-    ctx.metric("cost_of_transport", cot)
-    ctx.metric("initial_cost_of_transport", cot0)
     ctx.metric("stride_length", best.q[-1, 0] - best.q[0, 0])
     ctx.metric("duration_s", float(np.sum(best.h)))
     ctx.metric("mode_changes_vs_initial", modes_changed)

@@ -38,7 +38,7 @@ from ..trajopt.clutch import add_clutch, clutch_residuals, clutch_state
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
 from ..trajopt.trajectory import worst_check_metrics
 from .contract import Study, StudyRun
-from .flamingo_walk import leg_angles
+from .flamingo_walk import check_cost_of_transport, leg_angles
 
 SIDES = ("left", "right")
 JOINTS = ("hip", "knee", "front_toe", "middle_toe", "back_toe")
@@ -337,14 +337,7 @@ def run(ctx: StudyRun) -> None:
         ctx.check(f"{label}: speed ≥ {speed} m/s (stride / period)", v >= speed - 1e-6,
                   f"{v:.3f} m/s")
     motors = motor_columns(system)
-    cot0 = cost_of_transport(system, initial, "torso_x", motors)
-    cot = cost_of_transport(system, best, "torso_x", motors)
-    posed = best.program.costs.get("cost_of_transport", np.nan)
-    ctx.check("cost of transport (4.22) recomputed equals the slack form",
-              abs(cot - posed) <= 1e-6 + 1e-4 * abs(cot),
-              f"recomputed {cot:.6f}, slack form {posed:.6f}")
-    ctx.check("cost of transport reduced from the initial gait", cot < cot0,
-              f"{cot0:.4f} → {cot:.4f}")
+    cot0, cot = check_cost_of_transport(ctx, system, initial, best, "the initial gait", motors)
     modes0, modes = active_modes(initial), active_modes(best)
     ctx.metric("speed_mps", (best.q[-1, 0] - best.q[0, 0]) / np.sum(best.h))
     ctx.metric("stride_m", 2 * (best.q[-1, 0] - best.q[0, 0]))
@@ -354,8 +347,6 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("mode_steps_differing_from_initial",
                int(sum(a != b for a, b in zip(modes0, modes))))
     ctx.metric("possible_modes", 2 ** system.n_contacts)
-    ctx.metric("cost_of_transport", cot)
-    ctx.metric("initial_cost_of_transport", cot0)
     ctx.metric("contact_positive_work_cost",
                best.program.costs.get("cost_of_transport:contact_work", 0.0))
     ctx.metric("clutch_engaged_steps", {c.joint: int(np.sum(clutch_state(c, best) > 0.5))
