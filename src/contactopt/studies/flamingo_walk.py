@@ -27,13 +27,25 @@ import casadi as ca
 import numpy as np
 
 from ..robots import spring_flamingo
-from ..trajopt import ContactImplicitProblem
+from ..trajopt import ContactImplicitProblem, Relaxation
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
 from ..trajopt.trajectory import worst_check_metrics
 from .contract import Study, StudyRun
 
 SIDES = ("left", "right")
 SWAP = {f"left_{j}": f"right_{j}" for j in ("hip", "knee", "ankle")}
+# ε schedules (measured at N = 15, flamingo default setup): the tightened ε = 0 NLP of
+# these gaits is degenerate (toe and heel rows of a flat foot) and IPOPT may end it at its
+# acceptable level, which is kept when every residual is within tolerance (the plain
+# fallback cost 412 iterations); the nominal from the kinematic guess starts at ε = 0.1
+# (86 + 50 iterations to ε = 1e-2 against 276 starting at 1e-2; same optimum)
+NOMINAL_STRATEGY = Relaxation(schedule=(1e-1, 1e-2, 1e-4, 1e-6, 0.0), accept_acceptable=True)
+STRATEGY = Relaxation(accept_acceptable=True)
+
+
+def with_strategy(options, strategy=STRATEGY) -> dict:
+    """``options`` with the study's complementarity strategy unless one is given."""
+    return {"strategy": strategy, **dict(options or {})}
 
 
 def leg_angles(dx: float, dz: float, thigh: float, shank: float) -> tuple[float, float]:
@@ -132,7 +144,7 @@ def solve_nominal(system, n_steps, stride, duration, options):
                knots=range(1, n_steps + 1))
     p.add_cost("effort", lambda view: 1e-4 * view.h * ca.sumsqr(view.u),
                knots=range(1, n_steps + 1))
-    return prob.solve(options), q_nom
+    return prob.solve(with_strategy(options, NOMINAL_STRATEGY)), q_nom
 
 
 def solve_efficient(system, n_steps, stride, duration, nominal, options, contact_work=True):
@@ -145,7 +157,7 @@ def solve_efficient(system, n_steps, stride, duration, nominal, options, contact
                knots=range(1, n_steps + 1))
     slack = np.abs(nominal.u * (system.B.T @ nominal.v[1:].T).T)
     p.set_guess("power_slack", slack)
-    return prob.solve(options)
+    return prob.solve(with_strategy(options))
 
 
 def discretization_energy(system, traj) -> float:

@@ -66,10 +66,18 @@ class Relaxation(_Strategy):
     smaller of α_i, β_i at the last relaxed stage fixed at 0) and falls back to the plain
     α_i β_i ≤ 0 solve only when that is not certified; ``False`` tries the plain solve
     first. The plain one lacks constraint qualifications and often wanders hundreds of
-    iterations before failing (measured on the finger and the flamingo)."""
+    iterations before failing (measured on the finger and the flamingo).
+
+    ``accept_acceptable``: also keep a tightened solve that IPOPT ended at its acceptable
+    level (``Solved_To_Acceptable_Level``) when every constraint group's residual is within
+    the feasibility tolerance (the test the final result passes anyway). Off by default;
+    on the flamingo's nominal gait the tightened NLP is degenerate (redundant flat-foot
+    rows), stops acceptable after 20 iterations, and the plain fallback took 412 more to
+    reach the same point."""
 
     schedule: tuple = (1e-2, 1e-4, 1e-6, 0.0)
     tighten_first: bool = True
+    accept_acceptable: bool = False
     name = "relaxation"
 
     def reformulate(self, name, G, H, G0, H0, p):

@@ -332,7 +332,8 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
                        and strategy.name != "fischer-burmeister")
         if tighten and getattr(strategy, "tighten_first", False):
             tried = _polish(warm, nlp, before, lam_before)
-            if _accepted(tried[2], tried[3], options):
+            if _accepted(tried[2], tried[3], options, nlp, tried[0],
+                         getattr(strategy, "accept_acceptable", False)):
                 xk, lam, st, report = tried
             else:       # the plain ε = 0 solve from the same point
                 iters, total = iters + tried[3].iterations, total + tried[3].time_s
@@ -368,9 +369,18 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
                    strategy, metadata)
 
 
-def _accepted(status, report: StageReport, options: SolverOptions) -> bool:
-    """A tightened ε = 0 solve is kept when IPOPT certified it and it is complementary."""
-    return status is Status.SOLVED and report.complementarity <= options.feasibility_tol
+def _accepted(status, report: StageReport, options: SolverOptions, nlp=None, x=None,
+              acceptable: bool = False) -> bool:
+    """A tightened ε = 0 solve is kept when IPOPT certified it and it is complementary;
+    with ``acceptable`` (``Relaxation.accept_acceptable``) also when IPOPT stopped at its
+    acceptable level and every group's recomputed residual is within the tolerance."""
+    tol = options.feasibility_tol
+    if status is Status.SOLVED:
+        return report.complementarity <= tol
+    if acceptable and status is Status.INACCURATE and nlp is not None:
+        res = group_residuals(nlp, x[:nlp.n_program])
+        return max(res.values(), default=0.0) <= tol
+    return False
 
 
 def _polish(solver, nlp: _Assembled, x_prev, lam):
