@@ -8,7 +8,8 @@ from contactopt.robots.capture_models import impact_capture, lipm_capture
 from contactopt.sos import SolveOptions, SosProgram, variables
 from contactopt.verify.capture.frames import inertia_frame
 from contactopt.verify.capture.inner import InnerOptions, balancing_inner
-from contactopt.verify.capture.linkage import GoalOptions, StepLinkage, impact_goal
+from contactopt.verify.capture.linkage import (GoalOptions, StepLinkage, goal_frame,
+                                                goal_minimum, impact_goal)
 from contactopt.verify.capture.outer import OuterOptions, balancing_outer
 
 
@@ -63,25 +64,31 @@ def test_step_condition_needs_the_fixed_multiplier_of_appendix_7A(lipm_inner0):
     assert _linkage_slack(lipm_inner0, _ellipse(0.80, 3.0), 8)[0] > 0
 
 
-def test_program_R_is_certified_or_says_its_goal_is_empty():
-    """(R) at degree 4 on the impact model: its only feasible W is the trivial W ≡ 1 (the
-    S-procedure cannot cancel the Λ²-terms of V_0(0, r(x, s, Λ)) with these multiplier
-    degrees), so it must refuse with a clear error instead of returning an empty goal.
-    Whatever (R) returns must pass the sampling check: {W < 1} lands in the 0-step basin."""
+def test_program_R_certifies_a_goal_that_sampling_confirms_and_refuses_a_false_one():
+    """Program (R) on the impact model (7.13)-(7.14), Λ eliminated and the S-procedure on
+    the goal set: W = 10 W0 (W0 the zero-impact goal) is certified, and every sampled (x, s)
+    with W < 1 lands, through the impulse of (7.14), inside the 0-step basin; W = 2 W0 is
+    not a valid goal (sampled counterexamples) and is refused."""
     m = impact_capture()
+    mn = m.normalized()
     o0 = balancing_outer(m, OuterOptions(degree=2))
     i0 = balancing_inner(m, InnerOptions(radius=3.0, max_iters=1, frame=inertia_frame(o0)))
     assert i0.verified
-    try:
-        goal = impact_goal(m.normalized(), i0, GoalOptions())
-    except ModelError as err:
-        assert "program (R)" in str(err) and "empty goal" in str(err)
-        return
-    assert goal.result.check().valid
+    goal = impact_goal(mn, i0, GoalOptions(kappa=10.0))
+    assert goal.eliminated and goal.result.check().valid
+    assert goal_minimum(goal.W) < 1.0
     rng = np.random.default_rng(2)
-    z = rng.normal(size=(60000, 4)) * 0.3
-    s = rng.uniform(-1, 1, z.shape[0])
-    inside = goal.W.evaluate(np.column_stack([z, s])) < 1.0
-    assert inside.sum() > 50
-    landed = i0.at_start().evaluate(m.normalized().step(z[inside], s[inside]))
-    assert np.all(landed < 1.0)
+    M = goal_frame(mn, i0)
+    g = rng.normal(size=(200000, 5))
+    g /= np.linalg.norm(g, axis=1, keepdims=True)
+    pts = (g * rng.random((g.shape[0], 1)) ** 0.2) @ M.T
+    pts = pts[np.abs(pts[:, 4]) <= 1.0]
+    V0 = i0.at_start()
+    landed = V0.evaluate(mn.step(pts[:, :4], pts[:, 4]))
+    inside = goal.W.evaluate(pts) < 1.0
+    assert inside.sum() > 100
+    assert np.all(landed[inside] < 1.0)
+    false_goal = goal.W / 5.0                       # = 2 W0
+    assert np.any(landed[false_goal.evaluate(pts) < 1.0] >= 1.0)
+    with pytest.raises(ModelError, match="program \\(R\\)"):
+        impact_goal(mn, i0, GoalOptions(kappa=2.0))
