@@ -53,9 +53,12 @@ class Pieces:
     boost: int = 0
     v_basis_vars: tuple | None = None
     trace_bound: float | None = None     # G_I a decision: Trace(G_I) ≤ bound, no objective
+    trace_weight: object = None          # P: min Trace(P G_I) instead of Trace(G_I)
     symmetry: object = None              # a Reflection (.symmetry): invariant V, G, u
     friction: str = "indeterminate"      # or "vertices" (planar): see contact_claims
     contact_boost: int = 0               # raise the contact conditions' top degree by this
+    u_bound: float | None = None         # u a decision: every coefficient within ±u_bound
+    boost_up_to: int = 2                 # the largest target degree that gets ``boost``
 
 
 @dataclass
@@ -141,7 +144,7 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
     R = pieces.symmetry
     G_O, g_O = _quadratic_piece(prog, pieces.G_O, xi, "G_O", R)
     G_I, g_I = _quadratic_piece(prog, pieces.G_I, xi, "G_I", R)
-    u = _feedback(prog, form, pieces.u, R)
+    u = _feedback(prog, form, pieces.u, R, pieces.u_bound)
     if R is not None:
         _require_invariant(form, R, pieces, V, u)
     outer = [] if g_O is None else [(OUTER, 1.0 - g_O)]
@@ -221,10 +224,11 @@ def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
                                    trig_equalities(form)))
             if G_O is not None:
                 _inside_outer(prog, G_I, G_O, len(xi))
+            objective = _trace(prog, G_I, len(xi), pieces.trace_weight)
             if pieces.trace_bound is None:
-                prog.minimize(_trace(prog, G_I, len(xi)))
+                prog.minimize(objective)
             else:
-                prog.add_inequality(pieces.trace_bound - _trace(prog, G_I, len(xi)),
+                prog.add_inequality(pieces.trace_bound - objective,
                                     name="Trace(G_I) bound")
     for k, sets in enumerate(pieces.unsafe):
         add(Claim(f"V > 1 on the unsafe set {k} (6.26)", V - 1.0 - pieces.unsafe_margin,
@@ -300,7 +304,7 @@ def _boost(claim: Claim, fixed_pairs, pieces: Pieces) -> int:
     what lets energy-like V use the gaps' curvature (φ ≈ α|θ| − θ²/2)."""
     labels = {label for label, _ in claim.ineqs + claim.eqs}
     on_region = bool(labels & {OUTER, "ball", INNER, OUTSIDE, BOUNDARY}) or bool(fixed_pairs)
-    boost = pieces.boost if on_region and claim.target.degree <= 2 else 0
+    boost = pieces.boost if on_region and claim.target.degree <= pieces.boost_up_to else 0
     return max(boost, pieces.contact_boost) if claim.contact is not None else boost
 
 
@@ -328,11 +332,19 @@ def _quadratic_piece(prog, G, xi, name, R=None):
     return G, quadratic(G, xi)
 
 
-def _trace(prog, handle, n):
-    return sum((prog.psd_entry(handle, i, i) for i in range(n)), Poly.constant(0.0))
+def _trace(prog, handle, n, weight=None):
+    """Trace(G_I), or Trace(P G_I) for a symmetric weight P (with P = G⁻¹ of the previous
+    G_I: the linearization of log det G_I, i.e. of the ellipsoid's volume)."""
+    if weight is None:
+        return sum((prog.psd_entry(handle, i, i) for i in range(n)), Poly.constant(0.0))
+    P = np.asarray(weight, float)
+    if P.shape != (n, n) or not np.allclose(P, P.T):
+        raise ModelError(f"trace_weight must be a symmetric {n} × {n} matrix, got {P.shape}")
+    return sum((prog.psd_entry(handle, i, j) * float(P[j, i]) for i in range(n)
+                for j in range(n) if P[j, i] != 0.0), Poly.constant(0.0))
 
 
-def _feedback(prog, form, u, R=None):
+def _feedback(prog, form, u, R=None, bound=None):
     if u is None or form.nu == 0:
         return None
     if isinstance(u, (int, np.integer)):
@@ -341,7 +353,15 @@ def _feedback(prog, form, u, R=None):
             basis = monomial_basis(len(form.vars), int(u), 1)
             if R is not None:              # equivariant: u_a ∘ R = ρ_a u_a
                 basis = basis[R.parity(form.vars, basis) == (0 if R.inputs[a] > 0 else 1)]
-            out.append(prog.new_free_poly(form.vars, int(u), basis=basis, name=f"u{a}"))
+            ua = prog.new_free_poly(form.vars, int(u), basis=basis, name=f"u{a}")
+            if bound is not None:
+                # a feasibility step leaves the gains free: an interior point can be
+                # arbitrarily stiff (a damping gain of 10³ from a PD law with gain 1)
+                for k in range(ua.nterms):
+                    c = Poly((), np.zeros((1, 0)), [ua.const[k]], ua.lin[k])
+                    prog.add_inequality(float(bound) - c, name=f"u{a} coefficient {k} <= bound")
+                    prog.add_inequality(float(bound) + c, name=f"u{a} coefficient {k} >= -bound")
+            out.append(ua)
         return tuple(out)
     u = tuple(u)
     if len(u) != form.nu:

@@ -38,7 +38,8 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
     options = VerifyOptions() if options is None else options
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
                   symmetry=options.symmetry, friction=options.friction,
-                  contact_boost=options.contact_boost)
+                  contact_boost=options.contact_boost, u_bound=options.u_bound,
+                  boost_up_to=options.boost_up_to)
     history = []
 
     def record(step, res, check, t0):

@@ -44,6 +44,9 @@ class VerifyOptions(_FromDict):
     symmetry: object = None      # a symmetry.Reflection of the form: smaller, lossless SDPs
     friction: str = "indeterminate"   # "vertices": planar λ_T at ±μ (conditions.contact_claims)
     contact_boost: int = 0       # raise the top degree of the contact conditions (6.11)
+    objective: str = "trace"     # "volume": min Trace(G_prev⁻¹ G_I), linearized log det
+    u_bound: float | None = None  # control design: |each coefficient of u| ≤ u_bound
+    boost_up_to: int = 2          # conditions of degree ≤ this on a region get ``boost``
 
 
 def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
@@ -91,6 +94,15 @@ def verify_global(form: PolynomialForm, V: Poly | int = 2,
 
 
 # ---- regional verification (6.25) ------------------------------------------------------
+
+OBJECTIVES = ("trace", "volume")
+
+
+def _volume_measure(G) -> float:
+    """det(G)^(1/n), the objective reported with ``objective="volume"``: smaller is a
+    larger ellipsoid {ξᵀGξ < 1} (volume ∝ det(G)^(-1/2))."""
+    sign, logdet = np.linalg.slogdet(np.asarray(G, float))
+    return float(np.exp(logdet / len(G))) if sign > 0 else 0.0
 
 def _pack(prefix: str, p: Poly, out: dict):
     out[f"{prefix}_e"], out[f"{prefix}_c"] = p.exps, p.const
@@ -140,13 +152,16 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
                   ) -> Verification:
     """Regional verification (6.25): INITIALIZE (V with V ≤ 1 on A ∩ G_I0, G_O0 fixed; or
     the given ``V0``), then alternate step A (V, G_O fixed: multipliers and G_I) and step
-    B (multipliers fixed: V, G_O and G_I), each minimizing Trace(G_I). The final
+    B (multipliers fixed: V, G_O and G_I), each minimizing Trace(G_I), or with
+    ``options.objective = "volume"`` Trace(G⁻¹G_I) for the previous G (the linearization
+    of log det G_I: every axis counts by its relative change, not its size). The final
     certificate is the last step A, checked independently. ``u``: a fixed polynomial
     feedback law, verifying the closed loop (6.27)."""
     options = VerifyOptions() if options is None else options
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
                   u=None if u is None else tuple(u), symmetry=options.symmetry,
-                  friction=options.friction, contact_boost=options.contact_boost)
+                  friction=options.friction, contact_boost=options.contact_boost,
+                  boost_up_to=options.boost_up_to)
     history = []
     if V0 is None:
         built, res, check, _ = _solve(form, Pieces(V=degree, G_O=G_O0, G_I=G_I0, **common),
@@ -179,33 +194,51 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
                                name + " backed off")
         return (b2, r2, c2) if _passed(r2, c2) else (built, res, check)
 
+    if options.objective not in OBJECTIVES:
+        raise ValueError(f"VerifyOptions.objective must be one of {OBJECTIVES}, got "
+                         f"{options.objective!r}")
+    volume = options.objective == "volume"
+
+    def weighted(state):
+        """The step's objective weight P and the previous G_I's value of Trace(P G_I)."""
+        G_prev = np.asarray(state.get("G_I", G_I0), float)
+        if not volume:
+            return None, float(np.trace(G_prev)) if "G_I" in state else math.inf
+        P = np.linalg.pinv(G_prev)
+        P = 0.5 * (P + P.T)
+        return P, float(np.trace(P @ G_prev))
+
+    def measure(G):
+        return _volume_measure(G) if volume else float(np.trace(G))
+
     def step_a(state):
         V = _unpack("V", state)
-        built, res, check = solve_step(Pieces(V=V, G_O=state["G_O"], G_I=DECISION, **common),
-                                       "step A (6.25)",
-                                       float(np.trace(state.get("G_I", np.full((1, 1),
-                                                                               np.inf)))))
+        P, previous = weighted(state)
+        built, res, check = solve_step(Pieces(V=V, G_O=state["G_O"], G_I=DECISION,
+                                              trace_weight=P, **common),
+                                       "step A (6.25)", previous)
         ok = _passed(res, check)
         new = dict(state)
         if ok:
             new.update(_multiplier_state(built, res))
             new["G_I"] = res.gram(built.G_I)
             best.update(built=built, res=res, check=check, V=V, G_O=state["G_O"])
-        return StepOutcome(new, float(np.trace(new.get("G_I", np.full((1, 1), np.nan)))),
+        return StepOutcome(new, measure(new["G_I"]) if "G_I" in new else math.nan,
                            ok, "" if ok else check.summary())
 
     def step_b(state):
         fixed = _fixed_from_state(state)
+        P, previous = weighted(state)
         built, res, check = solve_step(Pieces(V=degree, G_O=DECISION, G_I=DECISION,
-                                              fixed=fixed, **common), "step B (6.25)",
-                                       float(np.trace(state["G_I"])))
+                                              fixed=fixed, trace_weight=P, **common),
+                                       "step B (6.25)", previous)
         ok = _passed(res, check)
         new = dict(state)
         if ok:
             _pack("V", res.value(built.V), new)
             new["G_O"] = res.gram(built.G_O)
             new["G_I"] = res.gram(built.G_I)
-        return StepOutcome(new, float(np.trace(new["G_I"])) if ok else math.nan, ok,
+        return StepOutcome(new, measure(new["G_I"]) if ok else math.nan, ok,
                            "" if ok else check.summary())
 
     best: dict = {}

@@ -1,0 +1,60 @@
+"""Control design for the balancing robot (6.4.4) and the options it needs."""
+import numpy as np
+import pytest
+
+from contactopt.studies.balancing_robot_control import KD, KP, energy_shape, robot_form
+from contactopt.verify.contact.conditions import lyapunov_rate
+
+
+@pytest.mark.parametrize("degree", [1, 3])
+def test_pd_closed_loop_energy_decreases_exactly(degree):
+    # the truncated Lagrangian keeps the energy balance: with u = −K_p θ_t − K_d θ̇_t,
+    # d(E + K_p θ_t²/2)/dt = −K_d θ̇_t² identically (the start of Algorithm 6.1)
+    form = robot_form(degree)
+    t, vt = form.var("torso"), form.var("v_torso")
+    V = form.energy + (KP / 2) * t * t
+    rate = lyapunov_rate(form, V, (-KP * t - KD * vt,))
+    residual = rate + KD * vt * vt
+    assert np.abs(residual.const).max(initial=0.0) < 1e-9
+
+
+def test_energy_shape_follows_the_linear_potential():
+    form = robot_form(1)
+    G1, G2 = energy_shape(form, 1.0), energy_shape(form, 2.0)
+    iz = form.vars.index("hub_z")
+    it = form.vars.index("torso")
+    assert G1[iz, iz] == pytest.approx(29.43 ** 2, rel=1e-3)      # (m g z / ℓ)² ≤ 1
+    assert G2[iz, iz] == pytest.approx(G1[iz, iz] / 4)
+    assert G1[it, it] == pytest.approx(-0.5 * 4.905 + KP / 2, rel=1e-3)  # gravity + K_p/2
+    assert np.linalg.eigvalsh(G1).min() > 0
+    with pytest.raises(ValueError):
+        energy_shape(form, -1.0)
+
+
+def test_u_bound_limits_the_designed_gains():
+    from contactopt.robots import PointMassParams, point_mass
+    from contactopt.verify.contact import FormOptions, polynomial_form
+    from contactopt.verify.contact.control import design_controller
+    from contactopt.verify.contact.programs import VerifyOptions
+
+    form = polynomial_form(point_mass(PointMassParams(actuated=("x",), mu=0.5)),
+                           FormOptions(drop=("x",)))
+    res = design_controller(form, u0=(-1.0 * form.var("v_x"),), degree_V=2, degree_u=1,
+                            G_I0=np.diag([400.0, 4.0, 4.0]), G_O0=np.diag([1.0, 0.25, 0.25]),
+                            options=VerifyOptions(max_iters=1, u_bound=1.2))
+    assert res.verified, res.summary()
+    assert np.abs(res.u[0].const).max() <= 1.2 + 1e-6
+
+
+@pytest.mark.slow
+def test_balancing_robot_quick(tmp_path):
+    import json
+
+    from contactopt.cli import main
+    out = tmp_path / "brc"
+    code = main(["run", "balancing-robot-control", "--quick", "--out", str(out)])
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["checks"]["controller_certificate"]
+    assert m["sampled_states_inside_that_failed"] == 0 and m["sampled_inside"] > 0
+    assert m["region_trace"] < m["initial_region_trace"]
+    assert code == 0 and m["success"]
