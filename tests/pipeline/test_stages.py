@@ -57,11 +57,33 @@ def test_refinement_step_bound_sets_knots_and_bounds_h():
     from contactopt.pipeline.modes import ModeSegment
     from contactopt.pipeline.refine import RefineSettings, dircon_modes
 
+    system = build_model("five-link-biped")
     segs = [ModeSegment(("right_foot",), 0, 2, 0.30), ModeSegment(("left_foot",), 2, 3, 0.05)]
-    coarse = dircon_modes(segs, RefineSettings())
+    coarse = dircon_modes(system, segs, RefineSettings())
     assert [m.knots for m in coarse] == [5, 3]
-    fine = dircon_modes(segs, RefineSettings(max_step=0.02))
+    assert coarse[0].bounds() == pytest.approx((0.15, 0.60))
+    fine = dircon_modes(system, segs, RefineSettings(max_step=0.02,
+                                                     duration_range=(0.8, 1.25)))
+    assert fine[1].bounds() == pytest.approx((0.04, 0.0625))
     # 0.30 s needs 15 steps of at most 0.02 s; the short mode keeps its 2 per step
     assert [m.knots for m in fine] == [16, 4]
     for seg, mode in zip(segs, fine):
         assert seg.duration / (mode.knots - 1) <= 0.02 + 1e-12
+
+
+def test_flat_foot_modes_hold_rows_of_full_rank():
+    from contactopt.pipeline.refine import held_rows
+    from contactopt.trajopt.manifold import ActiveSet
+
+    system = build_model("spring-flamingo")
+    q = system.nominal_q          # both feet flat on the ground
+    feet = ("left_toe", "left_heel", "right_toe", "right_heel")
+    held = held_rows(system, feet)
+    assert held == ("left_toe", "left_heel/normal", "right_toe", "right_heel/normal")
+    J_all = ActiveSet(system, feet).jacobian_num(q)
+    J = ActiveSet(system, held).jacobian_num(q)
+    # both sticking: 8 rows of rank 6; held: the 6 rows of a basis of the same space
+    assert J_all.shape[0] == 8 and np.linalg.matrix_rank(J_all) == 6
+    assert J.shape[0] == 6 and np.linalg.matrix_rank(J) == 6
+    assert np.linalg.matrix_rank(np.vstack([J_all, J])) == 6
+    assert held_rows(system, ("left_toe", "right_heel")) == ("left_toe", "right_heel")

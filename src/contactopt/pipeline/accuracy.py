@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..trajopt.manifold import NORMAL_ONLY
+
 
 @dataclass(frozen=True)
 class IntervalMode:
@@ -103,14 +105,17 @@ def cito_interval_errors(system, result) -> np.ndarray:
 
 
 def dircon_interval_errors(system, result) -> np.ndarray:
-    """The measure on a DirconResult: first-order hold of u, each mode's feet sticking."""
+    """The measure on a DirconResult: first-order hold of u, each mode's feet sticking
+    (a ``"name/normal"`` row pressing)."""
     modes, t = [], result.t
     knot_mode = np.zeros(len(t), dtype=int)
     for j, piece in enumerate(result.pieces):
         knot_mode[list(piece.knots)] = j
     for k in range(len(t) - 1):
-        piece = result.pieces[knot_mode[k]]
-        modes.append(IntervalMode(stick=tuple(piece.active)))
+        active = result.pieces[knot_mode[k]].active
+        modes.append(IntervalMode(
+            stick=tuple(a for a in active if not a.endswith(NORMAL_ONLY)),
+            press=tuple(a[:-len(NORMAL_ONLY)] for a in active if a.endswith(NORMAL_ONLY))))
 
     def inputs(k, tt):
         w = (tt - t[k]) / (t[k + 1] - t[k])

@@ -4,7 +4,7 @@ time-stepping simulator (3.7)–(3.13)."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,6 +21,9 @@ class ExecuteSettings:
     q_weight: float = 100.0
     v_weight: float = 1.0
     r_weight: float = 0.01
+    lqr_substeps: int = 1         # RK4 steps of the Riccati sweep per sample interval
+    qp: dict = field(default_factory=dict)  # QPOptions changes (e.g. resync_window)
+    landing_tail: bool = False    # track the last touchdown too (the next first mode)
 
 
 def _half_gait_samples(gait, dt: float):
@@ -40,9 +43,13 @@ def _half_gait_samples(gait, dt: float):
     return (np.concatenate(t_all), np.vstack(q_all), np.vstack(v_all), np.vstack(u_all), feet)
 
 
-def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float) -> Nominal:
-    """``steps`` half gaits, mirrored on odd ones and moved forward by the stride."""
+def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float, *,
+                     tail: bool = False) -> Nominal:
+    """``steps`` half gaits, mirrored on odd ones and moved forward by the stride; with
+    ``tail``, followed by the first mode of the next half gait, so that the last
+    touchdown is inside the nominal and tracked like the others."""
     t, Q, V, U, feet = _half_gait_samples(gait, dt)
+    first = next((k for k, f in enumerate(feet) if f != feet[0]), len(feet))  # 1st mode
     t = t - t[0]
     period = float(t[-1])
     fwd = system.q_names.index(spec.forward)
@@ -51,8 +58,10 @@ def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float) -> Nom
     Q[:, fwd] -= gait.q[0, fwd]          # translation invariance: start the walk at x = 0
     M, Mu = spec.mirror_matrix(), spec.input_mirror_matrix()
     parts = {"t": [], "q": [], "v": [], "u": [], "feet": []}
-    for i in range(steps):
-        keep = slice(None) if i == steps - 1 else slice(0, len(t) - 1)  # end = next start
+    for i in range(steps + int(tail)):
+        keep = (slice(0, first) if i == steps else           # the tail's first mode
+                slice(None) if i == steps - 1 and not tail else
+                slice(0, len(t) - 1))                          # end = next start
         Mi, Mui = (M, Mu) if i % 2 else (np.eye(len(M)), np.eye(len(Mu)))
         q = Q @ Mi.T
         q[:, fwd] += i * stride
@@ -78,13 +87,15 @@ class Execution:
 
 def execute_walk(system, spec: GaitSpec, gait, settings: ExecuteSettings = ExecuteSettings()):
     """Chain, design the LQR along the chain, run the QP controller in the simulator."""
-    nominal = chain_half_gaits(system, spec, gait, settings.steps, settings.sample_dt)
+    nominal = chain_half_gaits(system, spec, gait, settings.steps, settings.sample_dt,
+                               tail=settings.landing_tail)
     start = time.perf_counter()
     lqr = design_lqr(system, nominal, state_weight(system, settings.q_weight,
-                                                   settings.v_weight), settings.r_weight)
+                                                   settings.v_weight), settings.r_weight,
+                     substeps=settings.lqr_substeps)
     design = time.perf_counter() - start
     start = time.perf_counter()
-    res = run_closed_loop(system, QPController(system, lqr), nominal,
+    res = run_closed_loop(system, QPController(system, lqr, **settings.qp), nominal,
                           control_rate=settings.control_rate, h=settings.h)
     return Execution(nominal, lqr, res, design, time.perf_counter() - start)
 

@@ -31,13 +31,24 @@ from ..trajopt.solve import SolveInterrupted
 from .contract import Study, StudyRun
 
 
+# Spring Flamingo's light swing leg needs a fine mesh: at 2 knots per discovered step
+# (h up to 0.175 s) the refined swing had a one-interval error of 1.8–13, at h ≤ 0.025 s
+# 0.0013; mode durations within [0.8, 1.25] × the discovered ones (measured: 257 IPOPT
+# iterations from the discovery, against 1368–1712 with [0.5, 2] and the coarse mesh)
+REFINE = {"spring-flamingo": RefineSettings(max_step=0.025, duration_range=(0.8, 1.25))}
+# ... and gentler feedback: with R = 0.01 the QP saturated the swing ankle (300 N·m on a
+# 0.35 kg foot) and the swing toe scuffed; a flat-foot landing is footfall-timing
+# sensitive, so the controller's clock is reset at touchdowns up to 30 ms early
+EXECUTE = {"spring-flamingo": dict(r_weight=1.0, qp={"resync_window": 0.03})}
+
+
 def run(ctx: StudyRun) -> None:
     robot = ctx.robot or "five-link-biped"
     system = build_model(robot, jit=True)
     spec = gait_spec(system)
     discovery = DiscoverySettings(steps=10)
-    refine = RefineSettings()
-    execute = ExecuteSettings(steps=2 if ctx.quick else 4)
+    refine = REFINE.get(robot, RefineSettings())
+    execute = ExecuteSettings(steps=2 if ctx.quick else 4, **EXECUTE.get(robot, {}))
     ctx.parameters.update(robot=robot, stride_m=spec.stride, discovery=discovery.__dict__,
                           refine=refine.__dict__, execute=execute.__dict__)
 
