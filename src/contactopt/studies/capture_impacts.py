@@ -15,7 +15,7 @@ from .contract import Study, StudyRun
 def run(ctx: StudyRun) -> None:
     run_centroidal_study(ctx, impact_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
                          outer_degree=4, quick_outer_degree=2, inner_steps=1,
-                         quick_inner_steps=0, name="impacts_basins")
+                         quick_inner_steps=1, name="impacts_basins")
 
 
 STUDY = Study(

@@ -452,8 +452,14 @@ def _initial_funnel(st: _Setup, candidates: list) -> dict:
     barrier held over [0, T] (each scaled by 1 + δ so that (7.7) can hold strictly); else
     the one with the smallest γ of step (A)."""
     best, best_gamma = None, math.inf
-    for basin in candidates:
-        V = _over(basin.value, st) * (1.0 + st.options.init_shrink)
+    # with program (R)'s goal κ times thinner than the zero-impact one (impact models),
+    # the previous basin shrunk by about κ is tried as well (just above κ (7.7) is tight and
+    # step (A) can fail numerically; much above, the smaller set is not invariant)
+    goal = st.linkage.goal if st.linkage is not None else None
+    shrinks = [1.0] + ([goal.kappa * f for f in (1.1, 1.3, 1.6, 2.0)]
+                       if goal is not None and goal.kappa > 1.0 else [])
+    for basin, shrink in itertools.product(candidates, shrinks):
+        V = _over(basin.value, st) * ((1.0 + st.options.init_shrink) * shrink)
         S = [_over(s, st) for s in basin.switching]
         try:
             state = _pack(st, V, S)

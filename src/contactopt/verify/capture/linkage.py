@@ -146,6 +146,7 @@ class ImpactGoal:
     result: SosResult
     eliminated: bool = False     # Vr is D^{2k}(V_{N−1}(0, r) − 1) over (x, s), Λ eliminated
     frame: np.ndarray | None = None  # shaped (R): the identity is in (x, s) = M ζ
+    kappa: float = 1.0           # shaped (R): W = κ W₀ (the goal is κ times thinner)
 
     def add(self, prog: SosProgram, W: Poly | None = None) -> None:
         """Impose program (R)'s goal conditions on ``W`` (default: the goal's own) in ``prog``."""
@@ -366,7 +367,8 @@ def _shaped_goal(model, previous, options: GoalOptions, Vr, eliminated) -> "Impa
     W, res = payload
     if not goal_minimum(W) < 1.0:
         raise ModelError(f"{model.name}: program (R) certifies only an empty goal")
-    return ImpactGoal(W, Vr, model, previous.radius, o, res, eliminated, frame)
+    kappa = float(options.kappa) if options.kappa is not None else math.exp(-found.value)
+    return ImpactGoal(W, Vr, model, previous.radius, o, res, eliminated, frame, kappa)
 
 
 def goal_frame(model: CaptureModel, previous: Basin) -> np.ndarray:
