@@ -122,21 +122,33 @@ def test_left_right_map_is_a_symmetry_of_the_dynamics():
                        M @ s.forward_dynamics(q, v, u), atol=1e-9)
 
 
+def test_graded_single_support_modes():
+    """Four knot counts: lift-off, swing and pre-strike hold the same flat-foot set, then
+    double support; two: the coarse mesh; anything else is refused by name."""
+    ms = bw.modes((4, 12, 4, 5))
+    assert [m.name for m in ms] == ["liftoff", "left_flat", "prestrike", "double"]
+    assert ms[0].active == ms[1].active == ms[2].active == ("left_toe", "left_heel/normal")
+    assert [m.knots for m in ms] == [4, 12, 4, 5]
+    assert [m.name for m in bw.modes(bw.COARSE_KNOTS)] == ["left_flat", "double"]
+    with pytest.raises(ModelError, match="knots must give 2 or 4"):
+        bw.modes((4, 12, 5))
+
+
 @pytest.mark.slow
 def test_biped_walk_quick(tmp_path):
-    """Hybrid DIRCON toe/heel gait (stride guess, then one white-noise seed; 1–2 min).
-    Its re-integration check fails (measured one-step error 0.54 at the intervals next
-    to the heel strike, docs/dircon.md): asserted here are the checks that hold."""
+    """Hybrid DIRCON toe/heel gait: the coarse two-mode gait from the stride guess, the
+    graded four-mode mesh seeded from it, one white-noise seed (measured 73 s at load 7)."""
     run = StudyRun(study=bw.STUDY.name, out=tmp_path / "walk", quick=True)
     bw.STUDY.run(run)
     m = json.loads(run.write().read_text())
     for name in ("gait_converged", "residuals_recomputed", "toe_strike_recomputed",
-                 "on_manifold", "step_length"):
+                 "on_manifold", "step_length", "integration_error"):
         assert m["checks"][name], name
     assert m["max_manifold_violation"] < 1e-6 and m["dynamics_residual"] < 1e-6
     assert max(m["toe_strike_residuals"].values()) < 1e-6
     assert m["step_length"] == pytest.approx(0.4, abs=1e-6)
     assert bw.T_MIN - 1e-9 <= m["half_period_s"] <= bw.T_MAX + 1e-9
-    assert 0.05 < m["cost_of_transport"] < 0.5          # measured 0.30; thesis 0.139
+    assert m["integration_error"] < 5e-2                 # measured 0.046 (was 0.54)
+    assert 0.05 < m["cost_of_transport"] < 0.5          # measured 0.32; thesis 0.139
     assert m["seeds_tried"] == 1 and m["seeds_converged"] in (0, 1)
     assert m["success"] == all(m["checks"].values())

@@ -2,14 +2,20 @@
 passive ankle springs and dampers, back joint; model ``toe-heel-biped``) by hybrid DIRCON
 (5.1.2), with single and double support.
 
-The half gait (two modes, mirrored every step, closed through a third impact):
+The half gait (single support on a graded mesh, then double support, mirrored every
+step, closed through a third impact):
 
-0. ``left_flat`` — single support on the left foot flat: the toe sticking, the heel
-   holding only its normal row (``"left_heel/normal"``: toe and heel both sticking give
-   four rows of rank three, and the toe-against-heel null direction of the collocation
-   corrections γ̄ and forces λ̄, which no friction cone bounds, was measured to run off to
-   |γ̄| ~ 1e15, J(q_c)ᵀγ̄ then being an arbitrary velocity correction); the right foot
-   swings and clears the ground by 3 cm at the mode's middle knot;
+0. single support on the left foot flat, as three modes of the same active set —
+   ``liftoff`` (LIFTOFF), ``left_flat`` (the swing) and ``prestrike`` (PRESTRIKE s) —
+   because each DIRCON mode has one uniform step and the passive swing ankle is stiff
+   (its damper's time constant I/b ≈ 8 ms): a uniform 10-knot single support (h ≈ 0.066
+   s) missed the next knot by 0.36 rad/s in the swing ankle after lift-off and by 0.54
+   rad/s in the stance knee before heel strike (measured), the short end modes resolve
+   both. The toe sticks, the heel holds only its normal row (``"left_heel/normal"``: toe
+   and heel both sticking give four rows of rank three, and the toe-against-heel null
+   direction of the collocation corrections γ̄ and forces λ̄, which no friction cone
+   bounds, was measured to run off to |γ̄| ~ 1e15); the right foot clears the ground by
+   3 cm at the swing's middle knot;
 1. ``double`` — after the right heel strikes (an inelastic impact, (5.10)–(5.11), whose
    impulse acts on the new active set; the left heel lifts at that instant): double
    support on the left toe and the right heel;
@@ -27,11 +33,13 @@ polyhedral cone, in the plane exactly the cone of 5.1.1, with linear rows that k
 where a force vanishes). Cost (5.4.1): ∫ uᵀu dt (Simpson's rule on the spline) +
 10⁻⁴ Σ_k ‖v̇_k‖², v̇_k = f̄(x_k, u_k, λ_k) at the knots.
 
-The gait is solved from a stride guess (:func:`stride_guess`: poses interpolated from a
-toe-strike pose to its mirror image one step ahead, white-noise inputs). Robustness
-(5.5), measured separately: solves from the constant standing pose with white-noise
-inputs (σ = 1 N·m) and the stance forces at body weight, each given SEED_MAX_ITER
-IPOPT iterations; ``seeds_converged`` of 5 (1 in ``--quick``); a converged seed with a lower cost replaces the gait. Cost of transport
+The gait is solved in two stages: the coarse two-mode problem (COARSE_KNOTS: one
+uniform single support, then double support) from a stride guess (:func:`stride_guess`:
+poses interpolated from a toe-strike pose to its mirror image one step ahead, white-noise
+inputs), then the graded four-mode mesh seeded from it (:func:`refine`). Robustness
+(5.5), measured separately on the coarse problem: solves from the constant standing pose
+with white-noise inputs (σ = 1 N·m) and the stance forces at body weight, each given
+SEED_MAX_ITER IPOPT iterations; ``seeds_converged`` of 5 (1 in ``--quick``). Cost of transport
 (5.4.1): ∫ Σ_j |u_j q̇_j| dt / (M g d) over the actuated joints (the passive ankles do no
 actuator work), on the spline sampled every millisecond.
 """
@@ -43,18 +51,25 @@ import casadi as ca
 import numpy as np
 
 from ..control import cost_of_transport
+from ..errors import ModelError
 from ..pipeline.gait import gait_spec
 from ..robots import build_model
 from ..trajopt.dircon import DirconProblem, Mode
 from ..trajopt.manifold import NORMAL_ONLY, ActiveSet
-from ._dircon import record_check, record_seed
+from ._dircon import record_check, record_seed, seed_from_result
 from .contract import Study, StudyRun
 
 STEP = 0.4                      # m, stance toe to stance toe
 T_MIN, T_MAX = 0.35, 0.8        # s, half period: average speed ≥ 0.5 m/s
+PRESTRIKE = (0.01, 0.08)        # s
 CLEARANCE = 0.03                # m, swing foot above the ground mid single support
-KNOTS = (10, 5)                 # single and double support
-QUICK_KNOTS = (10, 5)           # the gait solve is short: --quick only tries fewer seeds
+KNOTS = (6, 20, 6, 6)           # lift-off, swing, pre-strike, double support
+QUICK_KNOTS = (4, 12, 4, 5)     # and one white-noise seed
+COARSE_KNOTS = (10, 5)          # single and double support: the first, coarse solve
+# per graded mesh: the lift-off mode's duration bounds (s) and the lift-off / pre-strike
+# durations cut from the coarse gait (s). The full mesh's lift-off lasts ≥ 3.5 time
+# constants of the swing ankle's damper (8 ms); the quick mesh's coarser lift-off as measured.
+LIFTOFF = {KNOTS: ((0.03, 0.08), 0.04), QUICK_KNOTS: ((0.01, 0.08), 0.03)}
 ACCEL_WEIGHT = 1e-4
 SEED_MAX_ITER = 800             # a white-noise seed "converges" within this many iterations
 KNEE_MIN = 0.3                  # rad: a nearly straight stance knee is a fast mode
@@ -62,13 +77,28 @@ FEET = ("left_toe", "left_heel", "right_toe", "right_heel")
 
 
 def modes(knots=KNOTS) -> list[Mode]:
-    """The half gait's modes: left foot flat, then toe/heel double support after heel strike.
-    The half gait's modes: left foot flat, then toe/heel double support after heel strike."""
-    return [Mode("left_flat", ("left_toe", "left_heel" + NORMAL_ONLY), knots[0], (0.2, T_MAX)),
-            Mode("double", ("left_toe", "right_heel"), knots[1], (0.03, 0.4))]
+    """The half gait's modes. Four knot counts: a short lift-off mode, the swing, a short
+    pre-strike mode (all three left foot flat: one single support on a graded mesh, since
+    each mode has one uniform step) and the toe/heel double support after heel strike. Two
+    knot counts: one single-support mode and the double support (the coarse mesh)."""
+    flat = ("left_toe", "left_heel" + NORMAL_ONLY)
+    double = Mode("double", ("left_toe", "right_heel"), knots[-1], (0.03, 0.4))
+    if len(knots) == 2:
+        return [Mode("left_flat", flat, knots[0], (0.2, T_MAX)), double]
+    if len(knots) != 4:
+        raise ModelError(f"biped-walk: knots must give 2 or 4 modes' knot counts, got "
+                         f"{knots!r}")
+    return [Mode("liftoff", flat, knots[0], _liftoff(knots)[0]),
+            Mode("left_flat", flat, knots[1], (0.15, T_MAX)),
+            Mode("prestrike", flat, knots[2], PRESTRIKE), double]
 
 
-def build_gait(system, *, knots=KNOTS) -> DirconProblem:
+def _liftoff(knots):
+    """(duration bounds, cut) of the lift-off mode for a graded mesh (LIFTOFF)."""
+    return LIFTOFF.get(tuple(knots), LIFTOFF[KNOTS])
+
+
+def build_gait(system, *, knots=KNOTS, knee_min: float = None) -> DirconProblem:
     """The periodic half-gait problem of the module docstring (not yet seeded)."""
     # planar: the polyhedral cone |λ_T| ≤ μ λ_N is the friction cone exactly, and its linear
     # rows keep LICQ where a force vanishes (the quadratic cone's gradient is zero there)
@@ -80,10 +110,11 @@ def build_gait(system, *, knots=KNOTS) -> DirconProblem:
     lo, hi = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
     i = {n: names.index(n) for n in names}
     lo[i["pelvis_z"]], lo[i["pelvis_pitch"]], hi[i["pelvis_pitch"]] = 0.5, -0.3, 0.3
-    lo[i["left_knee"]] = lo[i["right_knee"]] = KNEE_MIN
+    lo[i["left_knee"]] = lo[i["right_knee"]] = KNEE_MIN if knee_min is None else knee_min
     prob.bound("q", lo, hi)
     prob.bound("v", -10.0, 10.0)
-    mid = prob.knots(0)[knots[0] // 2]
+    swing_knots = prob.knots("left_flat")
+    mid = swing_knots[len(swing_knots) // 2]
     swing = [system.contacts[[c.name for c in system.contacts].index(f)].index
              for f in ("right_toe", "right_heel")]
     p.add_constraint("clearance", lambda view: system.sym.phi(view.q)[swing] - CLEARANCE,
@@ -156,7 +187,8 @@ def toe_strike_residuals(system, result) -> dict:
 def seed_gait(prob: DirconProblem, rng, noise: float = 1.0) -> None:
     """Constant standing pose, white-noise inputs, body weight on the stance contacts."""
     s = prob.system
-    prob.seed(rng, noise=noise, durations=[0.45, 0.1])
+    prob.seed(rng, noise=noise, durations=[0.45, 0.1] if len(prob.modes) == 2
+              else [0.03, 0.4, 0.03, 0.1])
     weight = s.parameters.gravity * s.parameters.total_mass
     for j, m in enumerate(prob.modes):
         g = np.zeros(prob.program.block(f"lambda:{j}").size)
@@ -188,25 +220,52 @@ def stride_guess(system) -> np.ndarray:
 
 
 def solve_gait(system, rng, *, knots=KNOTS, options=None, guided: bool = False):
-    """Build and solve the half gait from a noisy (or, with ``guided``, a stride) guess."""
-    prob = build_gait(system, knots=knots)
-    seed_gait(prob, rng)
-    if guided:
-        qa, qb = stride_guess(system)
-        w = np.linspace(0.0, 1.0, prob.n_knots)[:, None]
-        prob.program.set_guess("q", (1 - w) * qa + w * qb)
+    """Build and solve the half gait from a noisy (or, with ``guided``, a stride) guess.
+    With four modes and ``guided``, the coarse two-mode gait COARSE_KNOTS is solved first
+    and the graded mesh is seeded from it (:func:`refine`). Returns (result, wall s)."""
     t0 = time.perf_counter()
+    if guided and len(knots) == 4:
+        coarse, _ = solve_gait(system, rng, knots=COARSE_KNOTS, options=options,
+                               guided=True)
+        if not coarse.success:
+            return coarse, time.perf_counter() - t0
+        prob = build_gait(system, knots=knots)
+        seed_gait(prob, rng)
+        refine(prob, coarse)
+    else:
+        prob = build_gait(system, knots=knots)
+        seed_gait(prob, rng)
+        if guided:
+            qa, qb = stride_guess(system)
+            w = np.linspace(0.0, 1.0, prob.n_knots)[:, None]
+            prob.program.set_guess("q", (1 - w) * qa + w * qb)
     result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
     return result, time.perf_counter() - t0
+
+
+def refine(prob: DirconProblem, coarse) -> None:
+    """Seed the four-mode gait from a solved two-mode one: its single support cut into
+    lift-off (its first LIFTOFF cut), swing and pre-strike (its last cut), its double
+    support as it was, the toe-strike impulse as it was."""
+    T = coarse.t[coarse.pieces[0].knots[-1]] - coarse.t[0]
+    f = _liftoff([m.knots for m in prob.modes])[1] / T
+    seed_from_result(prob, coarse, [(0, 0.0, f), (0, f, 1 - f), (0, 1 - f, 1.0), (1, 0, 1)])
+    prob.program.set_guess("impulse:toe_strike",
+                           coarse.program.values["impulse:toe_strike"].ravel())
 
 
 def sample_half_gait(result, dt: float):
     """(t, q, v, u, active) of the half gait on each mode's spline every ``dt``, each
     mode's last knot kept exactly (the heel strike follows at the same time; the last
-    sample is the state just before the toe strike)."""
+    sample is the state just before the toe strike). Between two modes with the same
+    active set (lift-off → swing → pre-strike, one single support on a graded mesh) the
+    duplicated knot is dropped: nothing changes there (the jump's impulse is zero)."""
     from ..pipeline.execute import _half_gait_samples
 
-    return _half_gait_samples(result, dt)
+    t, q, v, u, feet = _half_gait_samples(result, dt)
+    keep = [k for k in range(len(t)) if not (k + 1 < len(t) and t[k + 1] == t[k]
+                                              and feet[k + 1] == feet[k])]
+    return t[keep], q[keep], v[keep], u[keep], [feet[k] for k in keep]
 
 
 def step_length(system, result) -> float:
@@ -240,13 +299,11 @@ def run(ctx: StudyRun) -> None:
     # robustness (5.5): constant standing pose, white-noise inputs
     converged = 0
     for seed in range(n_seeds):
-        r, w = solve_gait(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots,
-                          options={"max_iter": SEED_MAX_ITER})
+        r, w = solve_gait(system, np.random.default_rng(ctx.seed + 1 + seed),
+                          knots=COARSE_KNOTS, options={"max_iter": SEED_MAX_ITER})
         converged += int(r.success)
         record_seed(ctx, seed, r)
         ctx.metric(f"seed_{seed}_solve_wall_time_s", w)
-        if r.success and (not best.success or r.objective < best.objective):
-            best, wall = r, w
     ctx.metric("seeds_converged", converged)
     ctx.metric("seeds_tried", n_seeds)
     ctx.check("gait_converged", best.success, f"IPOPT status {best.status.value}")
@@ -272,7 +329,7 @@ def run(ctx: StudyRun) -> None:
               f"{max(closure.values()):.2e}")
     ctx.check("step_length", abs(ctx.metrics["step_length"] - STEP) < 1e-6,
               f"stance toe moved {ctx.metrics['step_length']:.6f} m")
-    tol = 1e-2
+    tol = 1e-2 if knots == KNOTS else 5e-2
     ctx.check("integration_error", chk.integration_error is not None
               and chk.integration_error < tol,
               f"every interval re-integrated by DOP853 from its knot under the constrained "

@@ -44,7 +44,7 @@ from ..robots import build_model
 from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, planar_humanoid,
                                stance_pose)
 from ..trajopt.dircon import DirconProblem, Mode
-from ._dircon import record_check, record_seed
+from ._dircon import record_check, record_seed, seed_from_result
 from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)
@@ -188,36 +188,11 @@ def seed_climb(prob: DirconProblem, rng, noise: float = 1.0, *,
 
 
 def seed_from(prob: DirconProblem, coarse) -> None:
-    """Mesh refinement: seed every block from a solved coarser climb (same modes) — q, v,
-    u, v̇ from its cubic interpolation per mode at the new knots, the steps from its mode
-    durations, the knot forces from its first-order hold, offsets as they were."""
-    p = prob.program
-    Q, V, U, A = (np.zeros((prob.n_knots, n)) for n in (prob.system.nq, prob.system.nv,
-                                                        prob.system.nu, prob.system.nv))
-    for j, piece in enumerate(coarse.pieces):
-        ks, cks = prob.knots(j), list(piece.knots)
-        t0, t1 = coarse.t[cks[0]], coarse.t[cks[-1]]
-        ts = np.linspace(t0, t1, len(ks))
-        inner = ts[1:-1]
-        Qi, Vi, Ui = coarse.interpolate(inner) if inner.size else (np.zeros((0, 1)),) * 3
-        for arr, knot_vals, mid in ((Q, coarse.q, Qi), (V, coarse.v, Vi), (U, coarse.u, Ui)):
-            arr[ks[0]], arr[ks[-1]] = knot_vals[cks[0]], knot_vals[cks[-1]]
-            if inner.size:
-                arr[list(ks[1:-1])] = mid
-        for i, k in enumerate(ks):
-            A[k] = [np.interp(ts[i], coarse.t[cks], coarse.vdot[cks, c])
-                    for c in range(prob.system.nv)]
-        lam = np.array([np.interp(ts, coarse.t[cks], piece.lam[:, c])
-                        for c in range(piece.lam.shape[1])]).T
-        p.set_guess(f"lambda:{j}", lam)
-        p.set_guess(f"lambda_c:{j}", 0.5 * (lam[:-1] + lam[1:]))
-        p.set_guess(f"offset:{j}", piece.offset)
-        b = p.block(f"h:{j}")
-        b.guess[:] = np.clip((t1 - t0) / (len(ks) - 1), b.lower, b.upper)
-    p.set_guess("q", Q)
-    p.set_guess("v", V)
-    p.set_guess("u", U)
-    p.set_guess("vdot", A)
+    """Mesh refinement: seed every block from a solved coarser climb (same modes) — q, v
+    from its cubic splines per mode at the new knots, u, v̇ and the knot forces from
+    first-order holds, the steps from its mode durations, offsets and impulses as they
+    were (:func:`~contactopt.studies._dircon.seed_from_result`)."""
+    seed_from_result(prob, coarse)
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
