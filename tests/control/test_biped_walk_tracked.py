@@ -1,6 +1,6 @@
 """biped-walk-tracked --quick: the 5.4.1 toe/heel gait tracked over two steps by the QP
-controller on the constrained/jump LQR in the time stepper (about 1–3 min: the gait solve
-and the LQR design), hence slow. The model itself is tested cheaply in
+controller on the constrained/jump LQR in the time stepper (67 s at load 7: the graded-mesh
+gait solve and the LQR design), hence slow. The model itself is tested cheaply in
 tests/trajopt_dircon/test_biped_walk.py."""
 import json
 
@@ -20,10 +20,12 @@ def test_biped_walk_tracked_quick(tmp_path):
     assert m["steps_completed"] == m["heel_strikes_planned"] == 2
     assert m["checks"]["pelvis_stays_up"] and m["qp_failures"] == 0
     assert m["lqr_jumps"] == 3                 # heel strike, toe strike, heel strike
-    assert m["distance_nominal_m"] == pytest.approx(0.8, abs=1e-9)
-    # measured +6.3% over two steps (the 3% goal is not met: see docs/control.md)
-    assert 0.0 < m["cost_of_transport_increase"] < 0.15
-    assert m["max_pitch_error_rad"] < 0.3
+    assert m["distance_nominal_m"] == pytest.approx(0.8, abs=1e-6)
+    assert m["distance_executed_m"] == pytest.approx(0.8, abs=0.02)
+    # measured −1.9% over two steps (0.326 → 0.320), max pitch error 7e-4 rad
+    assert m["checks"]["cost_of_transport_within_3_percent"]
+    assert abs(m["cost_of_transport_increase"]) <= 0.03
+    assert m["max_pitch_error_rad"] < 0.02 and m["max_joint_error_rad"] < 0.05
     assert m["qp_solve_time_median_s"] < 5e-4
     assert np.isfinite(m["qp_solve_time_p99_s"])
     assert m["success"] == all(m["checks"].values())

@@ -3,15 +3,21 @@ ankles, back joint) tracked over four steps by the QP controller (5.19) on the
 constrained, jump-Riccati LQR (5.2), executed in the time-stepping simulator.
 
 The gait is the biped-walk half gait (hybrid DIRCON, 5.1.2; see
-:mod:`contactopt.studies.biped_walk`), solved here again from its stride guess. The tracked nominal chains ``steps`` half gaits (mirrored on odd
-steps, moved forward by the step), each sampled every 5 ms on DIRCON's cubic splines with
-every mode's last knot kept; a half gait ends just before the right toe's impact and the
-next begins at the mirrored post-impact state, both at the same time (a duplicated knot:
-the jump Riccati equation crosses it with the linearized impact map). LQR weights of 5.4.1:
+:mod:`contactopt.studies.biped_walk`), solved here again (coarse gait from its stride
+guess, then the graded single-support mesh whose one-step integration error is small: the
+earlier uniform 10-knot single support, 0.54, was tracked at +6 % cost of transport over
+two steps and +182 % over four). The tracked nominal chains ``steps`` half gaits (mirrored
+on odd steps, moved forward by the step), each sampled every 5 ms on DIRCON's cubic
+splines with every mode's last knot kept (the knots between the lift-off, swing and
+pre-strike modes, where nothing changes, are not duplicated); a half gait ends just
+before the right toe's impact and the next begins at the mirrored post-impact state, both
+at the same time (a duplicated knot: the jump Riccati equation crosses it with the
+linearized impact map). LQR weights of 5.4.1:
 Q = 100 on positions, 1 on velocities, R = 0.01. Simulated at h = 0.5 ms with the
 controller at 2 kHz and its phase reset at impacts (``resync_window`` = 50 ms: without it
 the walker fell after the first step, one of four heel strikes landing; with it all four
-land, measured on the same gait). ``--quick`` solves the gait on the coarse mesh and tracks two steps.
+land, measured on the earlier gait). ``--quick`` solves the gait on the quick graded mesh
+and tracks two steps.
 
 Cost of transport (5.4.1): ∫ Σ_j |u_j q̇_j| dt / (M g d) over the actuated joints, for
 the nominal (the chained samples) and for the executed run (the simulator's inputs).
