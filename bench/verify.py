@@ -10,9 +10,14 @@ bilinear alternation, and peak memory, on this machine.
 
 The wheel's programs use the study's exact reductions (mirror symmetry, λ_T = ±μ,
 w = 1 − cos θ; ``rimless_wheel_lyapunov.wheel_options``). Peak memory is the process's
-maximum resident set size after each case (ru_maxrss). The balancing-robot iteration
-(goal ≤ 3 min, ≤ 8 GiB) is not benchmarked: that study is not written. Writes
-bench/results/verify.json.
+maximum resident set size after each case (ru_maxrss).
+
+- ``balancing_design``: Algorithm 6.1 for the balancing robot (6.4.4) as in the study
+  ``balancing-robot-control``: ``--quick`` its quick form (Taylor degree 1, quadratic V,
+  linear u), otherwise the thesis's (cubic Taylor dynamics, quartic V, cubic u); one
+  iteration (ITERATIONA + ITERATIONB) after INITIALIZE (goal ≤ 3 min, ≤ 8 GiB).
+
+Writes bench/results/verify.json.
 
     python bench/verify.py [--quick]
 """
@@ -42,6 +47,38 @@ def _row(case, built, res, check, build_s, total_s):
             "build_s": build_s, "solve_s": res.solve_time_s, "total_s": total_s,
             "psd_blocks": size["psd_blocks"], "block_max": size["psd_block_max"],
             "variables": size["variables"], "peak_gib": _peak_gib()}
+
+
+def _balancing(quick: bool) -> list:
+    """Algorithm 6.1 on the balancing robot: INITIALIZE and one iteration."""
+    import numpy as np
+
+    from contactopt.sos import SolveOptions
+    from contactopt.studies.balancing_robot_control import (KD, KP, MIRROR, energy_shape,
+                                                            robot_form)
+    from contactopt.verify.contact.control import design_controller
+    from contactopt.verify.contact.symmetry import reflection
+
+    taylor, dV, du = (1, 2, 1) if quick else (3, 4, 3)
+    form = robot_form(taylor)
+    u0 = (-KP * form.var("torso") - KD * form.var("v_torso"),)
+    opts = VerifyOptions(symmetry=reflection(form, MIRROR), friction="vertices", max_iters=1,
+                         u_bound=30.0, boost_up_to=2 if quick else 4,
+                         solve=SolveOptions(raise_on_failure=False, time_limit_s=3600))
+    t0 = time.perf_counter()
+    res = design_controller(form, u0=u0, degree_V=dV, degree_u=du,
+                            G_I0=energy_shape(form, 0.5), G_O0=energy_shape(form, 1.4),
+                            options=opts)
+    total = time.perf_counter() - t0
+    init = sum(h["time_s"] for h in res.history if h["step"] == "initialize")
+    size = res.size or {}
+    return [{"case": f"balancing_design_taylor{taylor}", "verified": res.verified,
+             "status": ",".join(h["status"] for h in res.history), "build_s": float("nan"),
+             "solve_s": init, "total_s": total, "psd_blocks": size.get("psd_blocks"),
+             "block_max": size.get("psd_block_max"), "variables": size.get("variables"),
+             "peak_gib": _peak_gib(),
+             "iteration_s": total - init if res.history[1:] else float("nan"),
+             "trace_G_I": float(np.trace(res.G_I)) if res.G_I is not None else None}]
 
 
 def main() -> None:
@@ -88,16 +125,22 @@ def main() -> None:
                                                 ball_radius=0.3, boost=2), opts, f"m{m}")
         rows.append(_row(f"wheel_m{m}_global", built, res, check, b,
                          time.perf_counter() - t0))
+    rows += _balancing(args.quick)
     alternation = sum(r["total_s"] for r in rows if r["case"] in ("wheel_step_a",
                                                                   "wheel_step_b"))
     quartic = sum(r["total_s"] for r in rows if r["case"] in ("wheel4_step_a",
                                                               "wheel4_step_b"))
+    bal = rows[-1]
     notes = (f"rimless-wheel alternation (step A + step B, quadratic V): {alternation:.1f} s "
              "(goal ≤ 5 s; thesis ≈ 90 s with MOSEK)"
              + (f"; quartic V: {quartic:.1f} s" if quartic else "")
+             + f"; balancing robot ({bal['case']}): one iteration {bal['iteration_s']:.1f} s "
+             f"after INITIALIZE {bal['solve_s']:.1f} s, peak {bal['peak_gib']:.2f} GiB "
+             "(goal ≤ 3 min, ≤ 8 GiB; thesis ≈ 45 min)"
              + "; machine shared with other jobs")
     report("verify", rows, ["case", "verified", "status", "build_s", "solve_s", "total_s",
-                            "psd_blocks", "block_max", "variables", "peak_gib"], notes)
+                            "psd_blocks", "block_max", "variables", "peak_gib",
+                            "iteration_s"], notes)
 
 
 if __name__ == "__main__":

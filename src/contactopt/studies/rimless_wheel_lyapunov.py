@@ -53,6 +53,7 @@ def spoke_wheel(m: int = 2, p: RimlessWheelParams = FLAT) -> ContactSystem:
 
 
 MIRROR = ("s_hub_pitch", "v_hub_x", "v_hub_pitch")
+QUARTIC_ALTERNATIONS = 9
 
 
 def wheel_form(m: int = 2, p: RimlessWheelParams = FLAT):
@@ -79,11 +80,22 @@ def energy_level(p: RimlessWheelParams = FLAT) -> float:
     return p.mass * p.gravity * p.spoke_length * (1 - math.cos(p.half_angle))
 
 
-def _box_samples(rng, n, p: RimlessWheelParams = FLAT):
+def _box_samples(rng, n, p: RimlessWheelParams = FLAT, G_O=()):
+    """Uniform samples of (q, v) in a box holding the energy set {E < E*, |θ| < α} and
+    every G_O given (its bounding box in ξ = (z̃, s, 1 − c, ẋ, ż, θ̇)): the volumes of
+    the verified regions and of the energy set are compared on these."""
     a = p.half_angle
-    q = np.column_stack([np.zeros(n), p.spoke_length * math.cos(a) + rng.uniform(-0.05, 0.4, n),
-                         rng.uniform(-2 * a, 2 * a, n)])
-    v = rng.uniform(-2.0, 2.0, (n, 3))
+    z_hi, th_hi = energy_level(p) / (p.mass * p.gravity), a
+    v_hi = np.full(3, math.sqrt(2 * energy_level(p) / min(p.mass, p.inertia)))
+    for G in G_O:
+        half = np.sqrt(np.diag(np.linalg.inv(np.asarray(G, float))))
+        z_hi = max(z_hi, half[0])
+        th_hi = max(th_hi, math.asin(min(1.0, half[1])))
+        v_hi = np.maximum(v_hi, half[3:])
+    th_hi = min(th_hi, 2 * a)
+    q = np.column_stack([np.zeros(n), p.spoke_length * math.cos(a) + rng.uniform(0, z_hi, n),
+                         rng.uniform(-th_hi, th_hi, n)])
+    v = rng.uniform(-1, 1, (n, 3)) * v_hi
     return q, v
 
 
@@ -164,9 +176,11 @@ def run(ctx: StudyRun) -> None:
         t0 = time.perf_counter()
         # the quartic's contact conditions get degree-6 certificates (contact_boost): at
         # the balanced degree 4 the alternation stays at energy
+        # and the volume objective (min Trace(G_prev⁻¹ G_I)): with the trace, the height's
+        # entry (≈ 175 of 183) is all the objective sees and the region stays at energy
         opts = options if degree == 2 else replace(
-            options, max_iters=6, rel_tol=1e-3, contact_boost=2,
-            solve=SolveOptions(raise_on_failure=False, time_limit_s=900))
+            options, max_iters=QUARTIC_ALTERNATIONS, rel_tol=1e-3, contact_boost=2,
+            objective="volume", solve=SolveOptions(raise_on_failure=False, time_limit_s=900))
         res = verify_region(form, degree=degree, G_I0=G_I0, G_O0=G_O0, options=opts)
         times[name] = time.perf_counter() - t0
         results[name] = res
@@ -175,6 +189,8 @@ def run(ctx: StudyRun) -> None:
         ctx.metric(f"{name}_region_trace", float(np.trace(res.G_I)) if res.G_I is not None
                    else math.nan)
         ctx.metric(f"{name}_worst_margin", res.check.worst_margin)
+        if res.G_I is not None:
+            ctx.metric(f"{name}_G_I_det_root", float(np.linalg.det(res.G_I) ** (1 / len(res.G_I))))
         steps = [h for h in res.history if h.get("step") in ("A", "B")]
         n_alt = max(1, len(steps) // 2)
         ctx.metric(f"{name}_alternation_time_s",
@@ -191,7 +207,8 @@ def run(ctx: StudyRun) -> None:
         ctx.check("quadratic_recovers_scaled_energy", misfit < 0.15,
                   f"‖V − kE‖/‖V‖ = {misfit:.3f} with k = {k:.3f}: the level V = 1 is E = "
                   f"{1 / k:.3f} (E* = {energy_level(p):.3f})")
-    q, v = _box_samples(ctx.rng, 20000 if ctx.quick else 200000, p)
+    q, v = _box_samples(ctx.rng, 50000 if ctx.quick else 400000, p,
+                        [r.G_O for r in results.values() if r.G_O is not None])
     counts = {}
     for name, res in results.items():
         if res.V is not None:
@@ -201,12 +218,18 @@ def run(ctx: StudyRun) -> None:
         for name in ("quadratic", "quartic"):
             if name in counts:
                 ctx.metric(f"{name}_over_energy_volume_ratio", counts[name] / counts["energy"])
+        ctx.metric("energy_region_samples", counts["energy"])
         if "quartic" in counts and "quadratic" in counts:
+            # larger than the energy sublevel set (and than the quadratic's region) by more
+            # than three standard errors of the Monte Carlo count
+            margin = 3.0 * math.sqrt(counts["energy"])
             ctx.check("quartic_verifies_a_larger_region",
-                      counts["quartic"] > counts["quadratic"] and
-                      np.trace(quart.G_I) < np.trace(quad.G_I),
-                      f"volume {counts['quartic']} vs {counts['quadratic']} samples, "
-                      f"Trace(G_I) {np.trace(quart.G_I):.3g} vs {np.trace(quad.G_I):.3g}")
+                      counts["quartic"] > counts["energy"] + margin and
+                      counts["quartic"] > counts["quadratic"],
+                      f"volume {counts['quartic']} samples vs energy {counts['energy']} "
+                      f"and quadratic {counts['quadratic']}; det(G_I)^(1/n) "
+                      f"{np.linalg.det(quart.G_I) ** (1 / 6):.3g} vs "
+                      f"{np.linalg.det(quad.G_I) ** (1 / 6):.3g}")
     _slice_figure(ctx, form, results, p)
     _validate(ctx, system, form, results, p)
 
@@ -233,6 +256,10 @@ def _validate(ctx, system, form, results, p):
         val.save(ctx.out / f"simulation_{name}")
         total_failed += val.inside_that_failed
         ctx.metric(f"{name}_sampled_inside", val.n_inside)
+        E = form.energy.with_vars(form.vars).evaluate(form.values(q[pick], v[pick]))
+        # inside states above E*: the part of the region the energy cannot certify
+        ctx.metric(f"{name}_sampled_inside_above_energy_level",
+                   int(np.sum(val.inside & (E > energy_level(p)))))
         ctx.metric(f"{name}_sampled_inside_that_failed", val.inside_that_failed)
         ctx.metric(f"{name}_verified_fraction_of_sampled_roa", val.verified_fraction)
         ctx.check(f"{name}_simulations_agree", val.inside_that_failed == 0 and val.n_inside > 0,

@@ -283,7 +283,8 @@ def eliminate(target: Poly, ineqs, eqs):
     with x in no other term of h (e.g. φ_i = z + r(s, c) = 0, (6.12)) gives x = −r/a,
     substituted into the target and every set; the equality is dropped. Exact: the claim
     on {h = 0} is the substituted claim on the remaining set, with one indeterminate
-    fewer for the certificate. Circle equalities and their variables are kept. Returns
+    fewer for the certificate. Circle equalities and their variables are kept, and so is
+    a variable whose value is nonlinear and would raise the target's degree. Returns
     (target, ineqs, eqs, ((label, x, value), ...))."""
     ineqs, eqs, done = list(ineqs), list(eqs), []
     keep = {a for _, h in eqs for a in (circle_variable(h),) if a is not None}
@@ -305,7 +306,13 @@ def eliminate(target: Poly, ineqs, eqs):
         def sub(p: Poly, x=x, value=value) -> Poly:
             p = clean(p.subs({x: value}), 1e-12)
             return p.with_vars(tuple(v for v in p.vars if v != x))
-        target = sub(target)
+        new_target = sub(target)
+        if value.degree > 1 and new_target.degree > target.degree:
+            # a nonlinear value (a Taylor gap z = −r(θ) of degree 3) multiplies the
+            # target's degree: the certificate would grow, not shrink; keep the equality
+            keep.add(x)
+            continue
+        target = new_target
         ineqs = [(lab, sub(g)) for lab, g in ineqs]
         del eqs[k]
         eqs = [(lab, sub(g)) for lab, g in eqs]
