@@ -152,3 +152,36 @@ def test_biped_walk_quick(tmp_path):
     assert 0.05 < m["cost_of_transport"] < 0.5          # measured 0.32; thesis 0.139
     assert m["seeds_tried"] == 1 and m["seeds_converged"] in (0, 1)
     assert m["success"] == all(m["checks"].values())
+
+
+def test_seed_from_result_cuts_a_mode_exactly():
+    """Mesh refinement onto more modes (studies._dircon.seed_from_result): a bean bag's
+    flight (quadratic, so its cubic spline is exact) cut into two modes of the same
+    (empty) active set is seeded with the closed-form free fall at the new knots, and the
+    cut problem solves to the same touchdown with a zero impulse at the cut."""
+    from contactopt.studies._dircon import seed_from_result
+    from contactopt.trajopt.dircon import DirconProblem, Mode
+
+    system = build_model("bean-bag")
+    g, z0, vx = 9.81, 1.0, 0.5
+
+    def problem(modes):
+        prob = DirconProblem(system, modes)
+        prob.set_initial_state([0.0, z0], [vx, 0.0])
+        return prob
+
+    coarse = problem([Mode("flight", (), 6, (0.1, 1.0)),
+                      Mode("ground", ("ground",), 3, 0.1)]).solve()
+    fine = problem([Mode("flight", (), 4, (0.05, 1.0)), Mode("flight_2", (), 5, (0.05, 1.0)),
+                    Mode("ground", ("ground",), 3, 0.1)])
+    seed_from_result(fine, coarse, [(0, 0.0, 0.4), (0, 0.4, 1.0), (1, 0.0, 1.0)])
+    t_fall = np.sqrt(2 * z0 / g)
+    ts = np.r_[np.linspace(0, 0.4, 4), np.linspace(0.4, 1.0, 5)] * t_fall
+    q = np.asarray(fine.program.block("q").guess).reshape(fine.n_knots, -1)
+    assert np.allclose(q[:9], np.c_[vx * ts, z0 - 0.5 * g * ts ** 2], atol=1e-7)
+    with pytest.raises(ModelError, match="holds"):
+        seed_from_result(fine, coarse, [(0, 0, 0.4), (1, 0, 1), (1, 0, 1)])
+    r = fine.solve()
+    k = r.pieces[1].knots[-1]
+    assert r.t[k] == pytest.approx(t_fall, abs=1e-8)
+    assert np.allclose(r.impulses[0], 0.0) and r.check().passed

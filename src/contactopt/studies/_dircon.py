@@ -76,6 +76,8 @@ def seed_from_result(prob, coarse, spans=None) -> None:
             raise ModelError(f"seed_from_result: mode {prob.modes[j].name!r} holds "
                              f"{prob.modes[j].active}, coarse mode {piece.name!r} "
                              f"{piece.active}")
+    for j, (c, a, b) in enumerate(spans):
+        piece = coarse.pieces[c]
         t0, t1 = coarse.t[piece.knots[0]], coarse.t[piece.knots[-1]]
         ks = prob.knots(j)
         ts = t0 + (t1 - t0) * np.linspace(a, b, len(ks))
