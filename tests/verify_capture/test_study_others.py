@@ -21,3 +21,8 @@ def test_quick_capture_study_passes_its_checks(study, tmp_path):
     assert metrics["outer_area_0"] >= 0.5998 * 0.99
     assert metrics["inner_area_0"] > 0
     assert (tmp_path / "inner0.cert.json").exists() and (tmp_path / "outer1.cert.json").exists()
+    if study == "capture-impacts":
+        # the inner 1-step basin through program (R) (impulse eliminated), certified
+        assert metrics["checks"]["inner_certificate_1"]
+        assert (tmp_path / "inner1.cert.json").exists()
+        assert metrics["degrees_1"]["inner"]["goal_R"] >= 4
