@@ -58,3 +58,21 @@ def test_balancing_robot_quick(tmp_path):
     assert m["sampled_states_inside_that_failed"] == 0 and m["sampled_inside"] > 0
     assert m["region_trace"] < m["initial_region_trace"]
     assert code == 0 and m["success"]
+
+
+def test_volume_objective_measure_and_bad_input():
+    from contactopt.errors import ModelError
+    from contactopt.sos import SosProgram
+    from contactopt.verify.contact.builder import _trace
+    from contactopt.verify.contact.programs import _volume_measure, verify_region, VerifyOptions
+
+    G = np.diag([4.0, 1.0, 0.25])
+    assert _volume_measure(G) == pytest.approx(1.0)          # det = 1
+    assert _volume_measure(4 * G) == pytest.approx(4.0)
+    prog = SosProgram("t")
+    h = prog.new_psd_matrix(2, name="G")
+    with pytest.raises(ModelError, match="symmetric 2 × 2"):
+        _trace(prog, h, 2, np.array([[1.0, 2.0], [0.0, 1.0]]))
+    with pytest.raises(ValueError, match="objective"):
+        verify_region(robot_form(1), degree=2, G_I0=np.eye(7), G_O0=np.eye(7),
+                      V0=robot_form(1).energy, options=VerifyOptions(objective="area"))
