@@ -14,7 +14,8 @@ from contactopt.studies.runner import SWAP
 
 from contactopt.model.validation import passive_energy_drift, without_dampers
 from contactopt.robots import build_model
-from contactopt.robots.runner import MOTORS, TOES, RunnerParams, motor_columns, runner
+from contactopt.robots.runner import (MOTORS, TOES, RunnerParams, SolidGround,
+                                      motor_columns, runner)
 
 SYSTEM = build_model("runner")
 P = RunnerParams()
@@ -110,8 +111,14 @@ def _independent_checks(out, m):
     cot = work / (mass * 9.81 * (best.q[-1, 0] - best.q[0, 0]))
     assert cot == pytest.approx(m["cost_of_transport"], rel=1e-9)
     assert cot < m["initial_cost_of_transport"]
-    modes = {tuple(row) for row in best.lambda_n > 1e-6}
+    # modes over the cycle: the half gait's rows and the same with "left"/"right" swapped
+    names = [c.name for c in SYSTEM.contacts]
+    swap = [names.index(n.replace("left", "@").replace("right", "left").replace("@", "right"))
+            for n in names]
+    active = best.lambda_n > 1e-6
+    modes = {tuple(row) for row in active} | {tuple(row[swap]) for row in active}
     assert len(modes) == m["distinct_modes_visited"] >= 2
+    assert len({tuple(row) for row in active}) == m["half_gait_distinct_modes"]
     report = best.check()
     assert report.passed and report.resim_max_state_error < 1e-4
     # the knee channels carry exactly the clutched spring: u = −c K (q − q₀), c ∈ {0, 1}
@@ -122,6 +129,12 @@ def _independent_checks(out, m):
         u = best.u[:, SYSTEM.actuator_names.index(f"{side}_knee")]
         np.testing.assert_allclose(u, -c * P.clutch_stiffness * knee, atol=1e-6)
         assert np.all(np.abs(np.diff(c) * knee[1:]) < 1e-6)
+    # ... and across the cycle boundary: the next half starts with the legs swapped
+    for side, other in (("left", "right"), ("right", "left")):
+        c_end = best.program.values[f"clutch_{side}_knee"].ravel()[-1]
+        c_next = best.program.values[f"clutch_{other}_knee"].ravel()[0]
+        knee_next = best.q[1, SYSTEM.q_names.index(f"{other}_knee")] - P.clutch_neutral
+        assert abs((c_next - c_end) * knee_next) < 1e-6
     stride = 2 * (best.q[-1, 0] - best.q[0, 0])
     for kind, (dx, dz) in (("up", (0.0, 0.2)), ("down", (0.0, -0.2)), ("gap", (0.4, 0.0))):
         if not m[f"{kind}_success"]:
@@ -150,6 +163,8 @@ GAIT_CHECKS = ("initial gait", "optimized gait", "cost of transport")
 
 @pytest.mark.slow
 def test_runner_quick_gait(quick_run):
+    """Known failure (reported): the optimized periodic gait's clutches switch across the
+    cycle boundary with the spring loaded ((4.26) there, checked by the study)."""
     out, code, m = quick_run
     gait = {k: v for k, v in m["checks"].items() if k.startswith(GAIT_CHECKS)}
     assert len(gait) >= 10 and all(gait.values()), gait
@@ -168,6 +183,43 @@ def test_runner_quick_variants(quick_run):
     assert m["success"] and code == 0
     assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
     assert m["resim_max_state_error"] < 1e-4
+
+
+def _ground_phi(ground):
+    import casadi as ca
+
+    p = ca.SX.sym("p", 3)
+    phi, n, t = ground.distance(p, True)
+    f = ca.Function("g", [p], [phi, n, t])
+    return lambda x, z: [np.asarray(v, float).ravel() for v in f([x, 0.0, z])]
+
+
+def test_solid_ground_distance_is_the_euclidean_one_and_continuous_at_the_riser():
+    """Step up 0.2 m at x = 1 and a gap (1.5, 1.8): φ against hand distances; the
+    PiecewiseFlat height-above-segment would jump by 0.2 at the riser."""
+    g = _ground_phi(SolidGround(((-10.0, 1.0, 0.0), (1.0, 1.5, 0.2), (1.8, 10.0, 0.2))))
+    cases = {(0.5, 0.3): 0.3, (0.9, 0.1): 0.1, (0.95, 0.1): 0.05,       # riser nearer
+             (0.9, 0.3): np.hypot(0.1, 0.1), (1.2, 0.25): 0.05,         # corner, top
+             (1.2, 0.1): -0.1, (1.65, 0.0): 0.15, (1.65, 0.5): np.hypot(0.15, 0.3)}
+    for (x, z), d in cases.items():
+        assert g(x, z)[0][0] == pytest.approx(d, abs=1e-12), (x, z)
+    for z in (0.05, 0.15):            # across the riser from the low side into the block
+        left, right = g(1.0 - 1e-9, z)[0][0], g(1.0 + 1e-9, z)[0][0]
+        assert abs(left - right) < 1e-8 and abs(left) < 1e-8
+    # the normal is ∇φ (finite differences), unit, and the tangent is perpendicular
+    for x, z in ((0.5, 0.3), (0.95, 0.1), (0.9, 0.3), (1.6, 0.5)):
+        phi, n, t = g(x, z)
+        fd = [(g(x + 1e-7, z)[0][0] - g(x - 1e-7, z)[0][0]) / 2e-7, 0.0,
+              (g(x, z + 1e-7)[0][0] - g(x, z - 1e-7)[0][0]) / 2e-7]
+        np.testing.assert_allclose(n, fd, atol=1e-6)
+        assert np.linalg.norm(n) == pytest.approx(1.0) and abs(n @ t) < 1e-12
+
+
+def test_solid_ground_refuses_overlapping_blocks():
+    from contactopt.errors import ModelError
+
+    with pytest.raises(ModelError, match="overlaps"):
+        SolidGround(((0.0, 2.0, 0.0), (1.0, 3.0, 0.2)))
 
 
 def test_cost_of_transport_refuses_an_actuator_column_the_model_lacks():

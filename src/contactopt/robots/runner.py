@@ -74,6 +74,60 @@ class RunnerParams:
     clutch_channels: bool = True
 
 
+@dataclass(frozen=True)
+class SolidGround:
+    """Ground made of solid blocks ``(x_start, x_end, height)`` (each reaching down
+    without end), for the step and gap variants of 4.2.4: φ is the signed distance to the
+    union of the blocks, so it is continuous across a step's riser and a gap's walls
+    (``PiecewiseFlat``'s φ, the height above the segment under the point, jumps there).
+
+    Per block, with dx = max(x_start − x, x − x_end) and dz = z − height: φ = max(dz, dx)
+    when dx ≤ 0 (above or inside), dx beside the block below its top, and
+    √(dx² + dz²) off its corner; the ground's φ is the smallest over the blocks. The
+    normal is ∇φ (the direction from the nearest point: vertical above a top, horizontal
+    at a riser), the tangent (n_z, 0, −n_x). Planar models only."""
+
+    blocks: tuple
+
+    def __post_init__(self):
+        from ..errors import ModelError
+
+        last = -np.inf
+        for k, (x0, x1, _h) in enumerate(sorted(self.blocks)):
+            if not x0 < x1 or x0 < last:
+                raise ModelError(f"solid ground block {k}: ({x0}, {x1}) is empty or "
+                                 "overlaps the previous block")
+            last = x1
+
+    def distance(self, p, planar: bool):
+        """φ at the world point p, the normal ∇φ and the tangent (planar only)."""
+        import casadi as ca
+
+        if not planar:
+            from ..errors import ModelError
+
+            raise ModelError("SolidGround is for planar models")
+        x = ca.SX.sym("x", 3)
+        phi = None
+        for x0, x1, h in self.blocks:
+            dx, dz = ca.fmax(x0 - x[0], x[0] - x1), x[2] - h
+            box = ca.if_else(dx <= 0, ca.fmax(dz, dx),
+                             ca.if_else(dz <= 0, dx, ca.sqrt(dx * dx + dz * dz)))
+            phi = box if phi is None else ca.fmin(phi, box)
+        n = ca.gradient(phi, x)
+        f = ca.Function("solid_ground", [x], [phi, n])
+        phi_p, n_p = f(p)
+        return phi_p, n_p, ca.vertcat(n_p[2], 0, -n_p[0])
+
+    def height_at(self, x: np.ndarray) -> np.ndarray:
+        """Top of the block under each x (−1 over a gap, for drawing)."""
+        x = np.asarray(x, float)
+        out = np.full_like(x, -1.0)
+        for x0, x1, h in self.blocks:
+            out = np.where((x >= x0) & (x < x1), h, out)
+        return out
+
+
 def _rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -125,4 +179,5 @@ def motor_columns(system) -> list[int]:
     return [system.actuator_names.index(m) for m in MOTORS]
 
 
-__all__ = ["MOTORS", "RunnerParams", "SIDES", "TOES", "motor_columns", "runner"]
+__all__ = ["MOTORS", "RunnerParams", "SIDES", "SolidGround", "TOES", "motor_columns",
+           "runner"]

@@ -17,7 +17,8 @@ Stages:
    backward-Euler contact work charged like actuator work as in ``flamingo-walk``,
    warm started from stage 1;
 3. *variants*: one full stride (two half gaits) onto a 0.2 m step, one down a 0.2 m
-   step and one across a gap (terrain :class:`~contactopt.model.PiecewiseFlat`), each
+   step and one across a gap (solid ground :class:`~contactopt.robots.runner.SolidGround`,
+   reached by a continuation over the step height and gap width), each
    starting exactly at the optimized gait's first state and ending at its state one
    stride on, moved onto the new ground (Figures 4-8, 4-9), warm started from the
    optimized gait and its mirror image (:func:`solve_variant`).
@@ -31,8 +32,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..model import PiecewiseFlat
-from ..robots.runner import RunnerParams, motor_columns, runner
+from ..robots.runner import RunnerParams, SolidGround, motor_columns, runner
 from ..trajopt import ContactImplicitProblem, Relaxation
 from ..trajopt.clutch import add_clutch, clutch_residuals, clutch_state
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
@@ -77,9 +77,10 @@ def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 
     return np.array(qs)
 
 
-def gait_problem(system, n_steps, speed, duration, *, periodic=True):
+def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycle=False):
     """Half-gait program: symmetry (4.23) (if ``periodic``), speed ≥ ``speed``, per-step
-    h within [0.5, 1.5] × the mean (as flamingo-walk), the two knee clutches."""
+    h within [0.5, 1.5] × the mean (as flamingo-walk), the two knee clutches, and with
+    ``clutch_cycle`` their (4.26) across the cycle boundary (:func:`add_clutch_cycle`)."""
     h_mean = 0.5 * (duration[0] + duration[1]) / n_steps
     prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step",
                                   step_bounds=(0.5 * h_mean, 1.5 * h_mean))
@@ -94,6 +95,8 @@ def gait_problem(system, n_steps, speed, duration, *, periodic=True):
     par = system.parameters
     clutches = [add_clutch(prob, f"{side}_knee", stiffness=par.clutch_stiffness,
                            neutral=par.clutch_neutral) for side in SIDES]
+    if periodic and clutch_cycle:
+        add_clutch_cycle(prob, clutches)
     # keep the torso upright and above the ground (linear guides, as 4.2.4 says helps)
     n = system.q_names
     lo, up = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
@@ -101,6 +104,37 @@ def gait_problem(system, n_steps, speed, duration, *, periodic=True):
     lo[n.index("torso_pitch")], up[n.index("torso_pitch")] = -0.5, 0.5
     prob.bound("q", lo, up)
     return prob, clutches
+
+
+def add_clutch_cycle(prob, clutches) -> None:
+    """(4.26) across the half gait's end: the next half starts with the legs swapped, so
+    each leg's clutch goes from its c_N to the other leg's c_1 while its knee is at the
+    other knee's q_1. Posed as the clutch module poses (4.26): s_l ≥ |l|, s_c ≥ |Δc|,
+    0 ≤ s_l ⊥ s_c ≥ 0. Opt-in (``gait_problem(clutch_cycle=True)``), measured at the
+    quick setup: the initial gait then solves (1462 iterations, the boundary residual
+    7e-16) but the cost-of-transport stage did not converge (3 × 1500 iterations, two
+    schedules); the linear form c'_1 = c_N left even the initial gait unconverged
+    (12413 iterations)."""
+    p, N = prob.program, prob.N
+    for c, other in zip(clutches, clutches[::-1]):
+        block = f"{c.block}_cycle"
+        p.add_variables(block, 2, "global", lower=0.0)
+        sl, sc = p.var(block)[0], p.var(block)[1]
+        l = p.var("q", 1)[other.q_index] - other.neutral
+        dc = p.var(other.block, 1) - p.var(c.block, N)
+        p.add_constraint(f"clutch:{c.joint}:cycle_bounds",
+                         ca.vertcat(sl - l, sl + l, sc - dc, sc + dc), lower=0.0,
+                         upper=np.inf, knots=0)
+        p.add_complementarity(f"complementarity:clutch:{c.joint}:cycle", sl, sc, knots=0)
+
+
+def clutch_cycle_residual(clutches, result) -> float:
+    """|(c'_1 − c_N) l'(q_1)| of :func:`add_clutch_cycle`, recomputed from the answer."""
+    worst = 0.0
+    for c, other in zip(clutches, clutches[::-1]):
+        dc = clutch_state(other, result)[0] - clutch_state(c, result)[-1]
+        worst = max(worst, abs(dc * (result.q[1, other.q_index] - other.neutral)))
+    return float(worst)
 
 
 def guess_from_poses(system, prob, q_nom, duration, stance):
@@ -116,10 +150,27 @@ def guess_from_poses(system, prob, q_nom, duration, stance):
     prob.set_initial_guess(q=q_nom, v=v, lambda_n=lam, h=np.full(N, h))
 
 
+# unilateral rows with legs swapped: toe contacts 0–5 and limits 6–21, left ↔ right
+MIRROR_ROWS = np.r_[3:6, 0:3, 14:22, 6:14]
+
+
 def active_modes(result, tol: float = 1e-6) -> list[tuple[bool, ...]]:
     """Per step: which of the 22 unilateral rows (6 toe contacts, 16 joint limits) carry
     force: the discrete mode of 4.2.4."""
     return [tuple(bool(x) for x in row) for row in result.lambda_n > tol]
+
+
+def touching_modes(system, result, tol: float = 1e-6) -> list[tuple[bool, ...]]:
+    """Per step: which rows are closed (gap φ ≤ ``tol`` at the step's end, from the
+    model's distance functions): the mode read off distances instead of forces."""
+    return [tuple(bool(x) for x in system.phi(result.q[k]) <= tol)
+            for k in range(1, result.N + 1)]
+
+
+def cycle_modes(modes) -> set:
+    """The distinct modes of the whole periodic cycle: the half gait's and, by (4.23),
+    the same with legs swapped (the second half of the cycle)."""
+    return set(modes) | {tuple(np.asarray(m)[MIRROR_ROWS]) for m in modes}
 
 
 def solve_initial(system, n_steps, speed, duration, stance, options):
@@ -140,12 +191,13 @@ def solve_initial(system, n_steps, speed, duration, stance, options):
 
 
 def solve_efficient(system, n_steps, speed, duration, start, options):
-    """Stage 2: minimize the hips' cost of transport (plus contact work) from stage 1's gait.
-    Stage 2: minimize the hips' cost of transport (plus contact work) from stage 1's gait."""
+    """Stage 2: minimize the hips' cost of transport (plus contact work) from ``start``
+    (stage 1's gait, or a gait on a coarser grid: resampled to ``n_steps``)."""
     prob, clutches = gait_problem(system, n_steps, speed, duration)
-    prob.set_initial_guess(start)
+    prob.set_initial_guess(start)           # resampled in time if start.N ≠ n_steps
+    steps = np.minimum((np.arange(n_steps) + 0.5) * start.N / n_steps, start.N - 1)
     for c in clutches:
-        prob.program.set_guess(c.block, clutch_state(c, start)[:, None])
+        prob.program.set_guess(c.block, clutch_state(c, start)[steps.astype(int), None])
     add_cost_of_transport(prob, "torso_x", contact_work=True,
                           actuators=motor_columns(system))
     prob.program.add_cost("regularization", lambda view: 1e-6 * view.h * ca.sumsqr(view.u),
@@ -172,9 +224,8 @@ def _mirror(system, gait) -> dict:
     travel = gait.q[-1, 0] - gait.q[0, 0]
     q = gait.q @ S.T
     q[:, 0] += travel
-    n_c = system.n_contacts
-    rows = np.r_[3:6, 0:3, 14:22, 6:14]          # contacts and limits, left ↔ right
-    assert n_c == rows.size
+    rows = MIRROR_ROWS
+    assert system.n_contacts == rows.size
     cols = [system.actuator_names.index(n.replace("left", "@").replace("right", "left")
                                         .replace("@", "right"))
             for n in system.actuator_names]
@@ -185,14 +236,17 @@ def _mirror(system, gait) -> dict:
             "h": gait.h[:, None]}
 
 
-def variant_terrain(kind: str, system, gait):
-    """Piecewise ground for a variant over one full stride, and the final state's shift.
+def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
+    """Solid ground for a variant over one full stride, and the final state's shift.
 
     ``up``/``down``: a step of ±0.2 m whose edge lies midway between the toes that carry
     force in the first stance (left) and in the second (right, on the new ground);
     the stride's final state is raised/lowered with the ground. ``gap``: a 0.3 m gap
     centred on the second stance's toes; the final state moves at least 0.4 m forward,
-    so the stride must lengthen to bridge it (Figure 4-9)."""
+    so the stride must lengthen to bridge it (Figure 4-9). ``fraction`` scales the step
+    height, the gap and the stretch (the continuation of :func:`solve_variant`). The
+    ground is :class:`~contactopt.robots.runner.SolidGround`: its φ is continuous across
+    the riser and the gap's walls."""
     far = 100.0
     second = _mirror(system, gait)
 
@@ -205,32 +259,35 @@ def variant_terrain(kind: str, system, gait):
     land = stance_x(second["q"], second["lambda_n"])
     if kind in ("up", "down"):
         edge = 0.5 * (first.max() + land.min())
-        dz = STEP_HEIGHT if kind == "up" else -STEP_HEIGHT
-        return PiecewiseFlat(((-far, edge, 0.0), (edge, far, dz))), (0.0, dz)
-    mid = 0.5 * (land.min() + land.max())
-    return (PiecewiseFlat(((-far, mid - GAP_WIDTH / 2, 0.0),
-                           (mid + GAP_WIDTH / 2, far, 0.0))), (GAP_STRETCH, 0.0))
+        dz = fraction * (STEP_HEIGHT if kind == "up" else -STEP_HEIGHT)
+        return SolidGround(((-far, edge, 0.0), (edge, far, dz))), (0.0, dz)
+    mid, half = 0.5 * (land.min() + land.max()), 0.5 * fraction * GAP_WIDTH
+    return (SolidGround(((-far, mid - half, 0.0), (mid + half, far, 0.0))),
+            (fraction * GAP_STRETCH, 0.0))
 
 
-def solve_variant(kind, n_steps, speed, duration, gait, options):
+# the terrain change is reached in steps, each solve warm started from the last (chosen
+# here: the variants from the flat gait directly did not converge, see the module text)
+CONTINUATION = (0.5, 1.0)
+
+
+def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, start=None):
     """One full stride (two half gaits, 2N steps) from the optimized gait's first state
-    to the same state one stride on, moved onto the new ground (:func:`variant_terrain`),
-    warm started from the gait and its mirror image.
+    to the same state one stride on, moved onto the new ground (:func:`variant_terrain`
+    at ``fraction`` of the change), warm started from ``start`` (an earlier variant) or
+    else from the gait and its mirror image.
 
     The final pose and velocity are the gait's (z shifted with the ground) except the
     torso's x, which is free (``gap``: at least 0.4 m beyond): measured, a half gait
     alone cannot change height — its stance comes first and a ballistic flight with a
     fixed final velocity drops at most v²/(2g)·… (about 5 cm here) — so the second
     stance, on the new ground, has to do it."""
-    terrain, (dx, dz) = variant_terrain(kind, gait.system, gait)
+    terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
     system = runner(terrain=terrain)
     N = 2 * n_steps
     prob, clutches = gait_problem(system, N, speed, (2 * duration[0], 2 * duration[1]),
                                   periodic=False)
     second = _mirror(gait.system, gait)
-    guess = {name: np.vstack([gait.resampled(n_steps)[name],
-                              second[name][1:] if name in ("q", "v") else second[name]])
-             for name in second}
     q_end = second["q"][-1].copy()
     q_end[1] += dz
     prob.set_initial_state(q=gait.q[0], v=gait.v[0])
@@ -238,15 +295,23 @@ def solve_variant(kind, n_steps, speed, duration, gait, options):
     lo, up = q_end.copy(), q_end.copy()
     lo[0], up[0] = (q_end[0] + dx if dx else -np.inf), np.inf
     prob.bound("q", lo, up, knots=N)
-    stance = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
-    k_lift = int(stance.max()) + 1 if stance.size else 0
-    ramp = np.clip((np.arange(N + 1) - k_lift) / max(n_steps - k_lift, 1), 0.0, 1.0)
-    guess["q"][:, 0] += dx * ramp
-    guess["q"][:, 1] += dz * ramp
-    prob.set_initial_guess(**guess)
-    for c, other in zip(clutches, clutches[::-1]):
-        prob.program.set_guess(c.block, np.r_[clutch_state(c, gait),
-                                              clutch_state(other, gait)][:, None])
+    if start is not None:
+        prob.set_initial_guess(start)
+        for c in clutches:
+            prob.program.set_guess(c.block, start.program.values[c.block])
+    else:
+        guess = {name: np.vstack([gait.resampled(n_steps)[name],
+                                  second[name][1:] if name in ("q", "v") else second[name]])
+                 for name in second}
+        stance = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
+        k_lift = int(stance.max()) + 1 if stance.size else 0
+        ramp = np.clip((np.arange(N + 1) - k_lift) / max(n_steps - k_lift, 1), 0.0, 1.0)
+        guess["q"][:, 0] += dx * ramp
+        guess["q"][:, 1] += dz * ramp
+        prob.set_initial_guess(**guess)
+        for c, other in zip(clutches, clutches[::-1]):
+            prob.program.set_guess(c.block, np.r_[clutch_state(c, gait),
+                                                  clutch_state(other, gait)][:, None])
     add_cost_of_transport(prob, "torso_x", contact_work=True,
                           actuators=motor_columns(system))
     return prob.solve(options), clutches, system
@@ -265,8 +330,9 @@ def _modes_figure(system, initial, best):
         ax.imshow(pat.T, aspect="auto", interpolation="nearest", cmap="Greys",
                   extent=(r.t[0], r.t[-1], len(names) - 0.5, -0.5))
         ax.set_yticks(range(len(names)), names, fontsize=6)
-        ax.set(xlabel="t [s]", title=f"{title}: {len(set(active_modes(r)))} distinct modes "
-                                     "(black: row carries force)")
+        ax.set(xlabel="t [s]", title=f"{title}: {len(set(active_modes(r)))} distinct modes in the "
+                                     f"half gait, {len(cycle_modes(active_modes(r)))} in "
+                                     "the cycle (black: row carries force)")
     fig.tight_layout()
     return fig
 
@@ -336,14 +402,22 @@ def run(ctx: StudyRun) -> None:
         v = (r.q[-1, 0] - r.q[0, 0]) / np.sum(r.h)
         ctx.check(f"{label}: speed ≥ {speed} m/s (stride / period)", v >= speed - 1e-6,
                   f"{v:.3f} m/s")
+        cyc = clutch_cycle_residual(cl, r)
+        ctx.check(f"{label}: clutches switch only at neutral across the cycle boundary "
+                  "(4.26, recomputed)", cyc <= 1e-6, f"|Δc·l| {cyc:.1e}")
     motors = motor_columns(system)
     cot0, cot = check_cost_of_transport(ctx, system, initial, best, "the initial gait", motors)
     modes0, modes = active_modes(initial), active_modes(best)
     ctx.metric("speed_mps", (best.q[-1, 0] - best.q[0, 0]) / np.sum(best.h))
     ctx.metric("stride_m", 2 * (best.q[-1, 0] - best.q[0, 0]))
     ctx.metric("period_s", 2 * float(np.sum(best.h)))
-    ctx.metric("distinct_modes_visited", len(set(modes)))
-    ctx.metric("initial_distinct_modes_visited", len(set(modes0)))
+    # counted from the solution's normal forces and limit forces (λ_N > 1e-6), over the
+    # whole cycle (the half gait and its mirror image, 4.23); cross-checked by distances
+    ctx.metric("distinct_modes_visited", len(cycle_modes(modes)))
+    ctx.metric("half_gait_distinct_modes", len(set(modes)))
+    ctx.metric("distinct_modes_by_distance", len(cycle_modes(touching_modes(system, best))))
+    ctx.metric("initial_distinct_modes_visited", len(cycle_modes(modes0)))
+    ctx.metric("modes_shared_with_initial", len(cycle_modes(modes) & cycle_modes(modes0)))
     ctx.metric("mode_steps_differing_from_initial",
                int(sum(a != b for a, b in zip(modes0, modes))))
     ctx.metric("possible_modes", 2 ** system.n_contacts)
@@ -354,7 +428,15 @@ def run(ctx: StudyRun) -> None:
     iterations = initial.program.iterations + best.program.iterations
     solve_time = initial.program.solve_time_s + best.program.solve_time_s
     for kind in ("up", "down", "gap"):
-        res, cl, vsys = solve_variant(kind, n_steps, speed, duration, best, variant)
+        res, steps = None, []
+        for fraction in CONTINUATION:
+            res, cl, vsys = solve_variant(kind, n_steps, speed, duration, best, variant,
+                                          fraction, res if res is not None and res.success
+                                          else None)
+            steps.append(f"{fraction:g}: {res.status.value}, {res.program.iterations} it")
+            iterations += res.program.iterations
+            solve_time += res.program.solve_time_s
+        ctx.metric(f"{kind}_continuation", steps)
         res.save(ctx.out / f"runner_{kind}")
         rep = res.check()
         reports[kind] = rep
@@ -373,8 +455,6 @@ def run(ctx: StudyRun) -> None:
         ctx.metric(f"{kind}_success", bool(ok))
         ctx.metric(f"{kind}_cost_of_transport",
                    cost_of_transport(vsys, res, "torso_x", motors))
-        iterations += res.program.iterations
-        solve_time += res.program.solve_time_s
         ctx.figure(_frames_figure(vsys, res, f"variant {kind}"), f"runner_{kind}_frames",
                    f"Variant {kind}: the half gait over the changed terrain (Figures 4-8, 4-9).")
     for name, value in worst_check_metrics(reports.values()).items():
