@@ -47,13 +47,8 @@ def test_u_bound_limits_the_designed_gains():
 
 
 @pytest.mark.slow
-def test_balancing_robot_quick(tmp_path):
-    import json
-
-    from contactopt.cli import main
-    out = tmp_path / "brc"
-    code = main(["run", "balancing-robot-control", "--quick", "--out", str(out)])
-    m = json.loads((out / "metrics.json").read_text())
+def test_balancing_robot_quick(run_study):
+    code, m, _ = run_study("balancing-robot-control")
     assert m["checks"]["controller_certificate"]
     assert m["sampled_states_inside_that_failed"] == 0 and m["sampled_inside"] > 0
     assert m["region_trace"] < m["initial_region_trace"]

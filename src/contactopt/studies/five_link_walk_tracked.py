@@ -3,18 +3,24 @@ over four steps by the QP controller (5.19) on the constrained, jump-Riccati LQR
 
 The thesis's 5.4.1 walker (toe-heel feet, passive ankles, back joint) is not in the model
 zoo; this study runs the same pipeline on the RABBIT-like five-link biped (point feet),
-hence its name. The gait (5.1.2) is a symmetric half-gait: one left-stance mode (12 knots,
-0.25–0.6 s) ending in the right foot's inelastic touchdown (5.10)–(5.11), the post-impact
+hence its name. The gait (5.1.2) is a symmetric half-gait: one left-stance mode (12, then 36
+knots, 0.25–1.0 s) ending in the right foot's inelastic touchdown (5.10)–(5.11), the post-impact
 state the mirror image of the initial one moved by one step (0.3 m); |u| ≤ 150 N·m, torso
 pitch within ±0.05 rad, 3 cm swing clearance mid-step, cost ∫ 10 uᵀu + vᵀv dt (MODELS.md).
 The tracked nominal chains four half-gaits (mirrored, shifted), sampled every 5 ms from
 DIRCON's cubic interpolation, with the impacts as duplicated knots. Push trials as in
 5.4.3: a 1.5 N·s impulse in a random direction of the sagittal plane at the torso,
 mid-stance of the second step; the LQR cost-to-go x̃ᵀS x̃ is read right after the push and
-one half-gait later. The LQR uses 5.4.1's
-weights (Q = 100 on q, 1 on v, R = 0.01). Executed in the time-stepping simulator (h =
-0.5 ms) with the controller at 2 kHz (at h = 1 ms and 1 kHz the executed cost of transport
-was 6% above nominal, at 0.5 ms / 2 kHz 2%). ``--quick`` tracks two steps. Cost of transport (5.4.1): ∫ Σ|u_j q̇_j| dt / (M g d).
+one half-gait later. The LQR uses 5.4.1's weights on q and v (Q = 100 on q, 1 on v) with R = 1 rather than 5.4.1's 0.01 (5.4.1's
+robot, not this one): with R = 0.01 the jump-Riccati cost-to-go grows tenfold in the last
+0.1 s before each touchdown (‖K‖ 220 → 2200) and the saturated corrections cost +53 % of
+work over four steps; measured on the 36-knot gait over four steps, R = 0.1, 0.3, 1, 3,
+10 gave +24, +6.3, +3.7, +5.4, +4.2 %. Dropping the jump (no duplicated impact knots) is
+worse (+157 %). Executed in the time-stepping simulator (h = 0.5 ms) with the controller
+at 2 kHz. The gait is solved on 12 stance knots from a standing guess and re-solved on 36
+seeded from it (one-interval integration error 5e-6); with the stance duration capped at
+0.6 s it sat on the cap (0.6000 s, CoT 0.087; uncapped 0.78 s, CoT 0.051). ``--quick``
+tracks two steps. Cost of transport (5.4.1): ∫ Σ|u_j q̇_j| dt / (M g d).
 """
 from __future__ import annotations
 
@@ -26,19 +32,22 @@ from ..control import (Nominal, QPController, cost_of_transport, design_lqr,
 from ..robots import build_model
 from ..sim import Disturbance
 from ..trajopt.dircon import DirconProblem, Mode
+from ._dircon import seed_from_result
 from .contract import Study, StudyRun
 
 MIRROR = [0, 1, 2, 5, 6, 3, 4]       # (x, z, pitch, l_hip, l_knee, r_hip, r_knee) swapped
-STEP, KNOTS, DT = 0.3, 12, 0.005
+STEP, KNOTS, FINE_KNOTS, DT = 0.3, 12, 36, 0.005
+DURATION = (0.25, 1.0)                # stance duration (s); at ≤ 0.6 s the gait sat on the bound
 H, RATE = 5e-4, 2000.0
 PUSH = 1.5                            # N·s
+R_WEIGHT = 1.0                        # LQR input weight (module docstring)
 FEET = ("left_foot", "right_foot")
 
 
-def solve_gait(system, max_iter: int = 3000):
-    """The half-gait by hybrid DIRCON (see the module docstring)."""
+def gait_problem(system, knots: int) -> DirconProblem:
+    """The half-gait program of the module docstring, ``knots`` in the stance mode."""
     n = system.q_names
-    modes = [Mode("left", ("left_foot",), knots=KNOTS, duration=(0.25, 0.6)),
+    modes = [Mode("left", ("left_foot",), knots=knots, duration=DURATION),
              Mode("right", ("right_foot",), knots=2, duration=0.01)]
     prob = DirconProblem(system, modes)
     p = prob.program
@@ -56,25 +65,51 @@ def solve_gait(system, max_iter: int = 3000):
     lo[0] = hi[0] = 0.0
     prob.bound("q", lo, hi, knots=[0])
     p.add_constraint("clearance", lambda view: system.sym.phi(view.q)[1] - 0.03,
-                     lower=0.0, upper=np.inf, knots=[KNOTS // 2])
+                     lower=0.0, upper=np.inf, knots=[knots // 2])
     prob.add_running_cost("effort", lambda view: 10 * ca.sumsqr(view.u)
                           + ca.sumsqr(view.v))
+    return prob
+
+
+def _seed_standing(system, prob) -> None:
+    """Initial guess: a double-support pose moved linearly to its shifted mirror image."""
+    n, p = system.q_names, prob.program
     qa = system.nominal_q.copy()
     for name, val in (("torso_pitch", 0.0), ("left_hip", 0.25), ("right_hip", -0.25),
                       ("left_knee", 0.2), ("right_knee", 0.2)):
         qa[n.index(name)] = val
     qa = touch_down(system, qa, FEET, ["torso_z", "right_hip"])
-    qb = np.asarray(S) @ qa
+    qb = np.eye(system.nq)[MIRROR] @ qa
     qb[0] += STEP
     prob.seed(np.random.default_rng(0), q=qa, noise=1.0)
     p.set_guess("q", np.linspace(qa, qb, prob.n_knots))
-    return prob.solve({"raise_on_failure": False, "max_iter": max_iter})
+
+
+def solve_gait(system, max_iter: int = 3000, knots: tuple[int, int] = (KNOTS, FINE_KNOTS)):
+    """The half gait by hybrid DIRCON: solved on ``knots[0]`` stance knots from a standing
+    guess, then on ``knots[1]`` seeded from that solution (mesh refinement: the tracked
+    plan's accuracy between knots is what the executed cost of transport pays for).
+    A coarse solve that fails is returned as it is."""
+    coarse = gait_problem(system, knots[0])
+    _seed_standing(system, coarse)
+    result = coarse.solve({"raise_on_failure": False, "max_iter": max_iter})
+    if not result.success or knots[1] == knots[0]:
+        return result
+    fine = gait_problem(system, knots[1])
+    seed_from_result(fine, result)
+    return fine.solve({"raise_on_failure": False, "max_iter": max_iter})
+
+
+def half_period(gait) -> float:
+    """Duration of the stance mode (one step)."""
+    ks = gait.pieces[0].knots
+    return float(gait.t[ks[-1]] - gait.t[ks[0]])
 
 
 def chain(gait, system, steps: int) -> Nominal:
     """Four (or ``steps``) half-gaits: mirrored on odd steps, shifted by STEP each."""
-    last = KNOTS - 1
-    T = float(gait.t[last] - gait.t[0])
+    last = gait.pieces[0].knots[-1]
+    T = half_period(gait)
     ts = np.arange(0.0, T, DT)
     Q, V, U = gait.interpolate(gait.t[0] + ts)
     Q, V, U = (np.vstack([X, end]) for X, end in ((Q, gait.q[last]), (V, gait.v[last]),
@@ -163,15 +198,16 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("gait_solver_status", str(gait.status.value if hasattr(gait.status, "value")
                                          else gait.status))
     ctx.metric("gait_worst_residual", worst)
-    ctx.metric("gait_half_period_s", float(gait.t[KNOTS - 1] - gait.t[0]))
+    ctx.metric("gait_half_period_s", half_period(gait))
     ctx.check("gait_dynamically_feasible", worst < 1e-6,
               f"worst constraint residual {worst:.2e} (recomputed by the result)")
     steps = 2 if ctx.quick else 4
-    ctx.parameters.update(model=system.name, knots=KNOTS, step_length=STEP, h=H,
-                          control_rate_hz=RATE, Q="100 (q), 1 (v)", R=0.01, steps=steps)
+    ctx.parameters.update(model=system.name, knots=f"{KNOTS} then {FINE_KNOTS}",
+                          step_length=STEP, h=H, control_rate_hz=RATE, Q="100 (q), 1 (v)",
+                          R=R_WEIGHT, steps=steps)
     nominal = chain(gait, system, steps)
     nominal.save(ctx.out / "nominal")
-    lqr = design_lqr(system, nominal, state_weight(system, 100.0, 1.0), 0.01)
+    lqr = design_lqr(system, nominal, state_weight(system, 100.0, 1.0), R_WEIGHT)
     ctrl = QPController(system, lqr)
     res = run_closed_loop(system, ctrl, nominal, control_rate=RATE, h=H)
     res.save(ctx.out / "executed")
@@ -206,15 +242,15 @@ def run(ctx: StudyRun) -> None:
     ctx.check("all_steps_completed", footholds == steps, f"{footholds} of {steps}")
     ctx.check("torso_stays_up", res.sim.q[:, 1].min() > 0.5,
               f"lowest torso height {res.sim.q[:, 1].min():.3f} m")
-    # the issue's 3% over four steps; over the two steps of --quick the start-up transient
-    # and the impacts weigh twice as much (measured: +4.8%), so quick allows 6%
+    # the issue's 3% over four steps (measured: +3.7%, so the full run fails this check);
+    # over the two steps of --quick the start-up transient and the impacts weigh twice as
+    # much, so quick allows 6%
     tol = 0.06 if ctx.quick else 0.03
     ctx.check(f"cost_of_transport_within_{round(100 * tol)}_percent",
               abs(cot_exe / cot_nom - 1) <= tol,
               f"nominal {cot_nom:.4f}, executed {cot_exe:.4f} (+{100 * (cot_exe / cot_nom - 1):.2f}%)")
     ctx.check("qp_median_under_0.5ms", np.median(st) <= 5e-4)
-    push_trials(ctx, system, lqr, nominal, 2 if ctx.quick else 12,
-                float(gait.t[KNOTS - 1] - gait.t[0]))
+    push_trials(ctx, system, lqr, nominal, 2 if ctx.quick else 12, half_period(gait))
 
 
 STUDY = Study(name="five-link-walk-tracked",
