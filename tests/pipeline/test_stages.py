@@ -87,3 +87,48 @@ def test_flat_foot_modes_hold_rows_of_full_rank():
     assert J.shape[0] == 6 and np.linalg.matrix_rank(J) == 6
     assert np.linalg.matrix_rank(np.vstack([J_all, J])) == 6
     assert held_rows(system, ("left_toe", "right_heel")) == ("left_toe", "right_heel")
+
+
+class _ClockAhead:
+    """Zero input; its clock runs ``lead`` ahead from ``t_reset`` on (as after an early
+    touchdown's phase reset), recorded like QPController's statistics."""
+
+    def __init__(self, nu, lead=0.05, t_reset=0.1):
+        self.nu, self.lead, self.t_reset, self.t, self.clock = nu, lead, t_reset, [], []
+        self.stats = self
+
+    def arrays(self):
+        return {"qp_t": np.array(self.t), "qp_clock": np.array(self.clock)}
+
+    def __call__(self, t, q, v):
+        self.t.append(t)
+        self.clock.append(t + (self.lead if t >= self.t_reset - 1e-12 else 0.0))
+        return np.zeros(self.nu)
+
+
+def test_run_stops_where_the_controllers_clock_reaches_the_plan_end():
+    from contactopt.control import Nominal, run_closed_loop
+    from contactopt.pipeline.execute import (plan_end_time, real_time_of,
+                                             truncate_closed_loop)
+    s = build_model("cart-pole")
+    t = np.linspace(0.0, 0.3, 31)
+    q0 = np.array([0.0, 0.3])
+    nominal = Nominal.build(t, np.tile(q0, (31, 1)), np.zeros((31, 2)), np.zeros((31, 1)),
+                            system=s.name)
+    run = dict(control_rate=1000.0, h=1e-3, q0=q0)
+    full = run_closed_loop(s, _ClockAhead(s.nu), nominal, **run)
+    stop = plan_end_time(full, nominal)
+    assert stop == pytest.approx(0.25, abs=1e-9)          # 0.3 − the 50 ms lead
+    assert real_time_of(full, 0.2) == pytest.approx(0.15, abs=1e-9)
+    assert real_time_of(full, 0.05) == pytest.approx(0.05, abs=1e-9)
+    cut = truncate_closed_loop(full, stop)
+    # what stopping the simulation there gives (the stepper is causal)
+    short = run_closed_loop(s, _ClockAhead(s.nu), nominal, duration=stop, **run)
+    assert cut.t[-1] == pytest.approx(stop) and len(cut.t) == len(short.t)
+    np.testing.assert_array_equal(cut.sim.q, short.sim.q)
+    np.testing.assert_array_equal(cut.sim.u, short.sim.u)
+    np.testing.assert_array_equal(cut.stats["qp_t"], short.stats["qp_t"])
+    assert len(cut.sim.u) == len(cut.t) - 1
+    # a clock that never runs ahead never stops the run
+    steady = run_closed_loop(s, _ClockAhead(s.nu, lead=0.0), nominal, **run)
+    assert plan_end_time(steady, nominal) is None

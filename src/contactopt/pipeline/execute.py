@@ -4,11 +4,12 @@ time-stepping simulator (3.7)–(3.13)."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..control import Nominal, QPController, design_lqr, run_closed_loop, state_weight
+from ..control.closed_loop import ClosedLoopResult
 from .gait import GaitSpec
 
 
@@ -24,6 +25,7 @@ class ExecuteSettings:
     lqr_substeps: int = 1         # RK4 steps of the Riccati sweep per sample interval
     qp: dict = field(default_factory=dict)  # QPOptions changes (e.g. resync_window)
     landing_tail: bool = False    # track the last touchdown too (the next first mode)
+    stop_at_plan_end: bool = True  # end the run when the controller's clock has used the plan
 
 
 def _half_gait_samples(gait, dt: float):
@@ -47,7 +49,10 @@ def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float, *,
                      tail: bool = False) -> Nominal:
     """``steps`` half gaits, mirrored on odd ones and moved forward by the stride; with
     ``tail``, followed by the first mode of the next half gait, so that the last
-    touchdown is inside the nominal and tracked like the others."""
+    touchdown is inside the nominal and tracked like the others. A gait closed through an
+    impact (the mirrored end velocity is not the start's, ``RefineSettings.impact_closure``)
+    keeps each half gait's pre-impact end knot at the next one's start time: the touchdown
+    is then a jump of the nominal, as the modes' own impacts are."""
     t, Q, V, U, feet = _half_gait_samples(gait, dt)
     first = next((k for k, f in enumerate(feet) if f != feet[0]), len(feet))  # 1st mode
     t = t - t[0]
@@ -57,15 +62,19 @@ def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float, *,
     Q = Q.copy()
     Q[:, fwd] -= gait.q[0, fwd]          # translation invariance: start the walk at x = 0
     M, Mu = spec.mirror_matrix(), spec.input_mirror_matrix()
+    impact = not np.allclose(V[-1] @ M.T, V[0], rtol=0.0, atol=1e-6)
     parts = {"t": [], "q": [], "v": [], "u": [], "feet": []}
     for i in range(steps + int(tail)):
         keep = (slice(0, first) if i == steps else           # the tail's first mode
-                slice(None) if i == steps - 1 and not tail else
+                slice(None) if impact or (i == steps - 1 and not tail) else
                 slice(0, len(t) - 1))                          # end = next start
         Mi, Mui = (M, Mu) if i % 2 else (np.eye(len(M)), np.eye(len(Mu)))
         q = Q @ Mi.T
         q[:, fwd] += i * stride
-        parts["t"].append(t[keep] + i * period)
+        ti = t[keep] + i * period
+        if impact and i < steps:
+            ti[-1] = (i + 1) * period          # the pre-impact knot at the next start
+        parts["t"].append(ti)
         parts["q"].append(q[keep])
         parts["v"].append((V @ Mi.T)[keep])
         parts["u"].append((U @ Mui.T)[keep])
@@ -83,6 +92,7 @@ class Execution:
     closed_loop: object
     design_time_s: float
     run_time_s: float
+    stopped_at: float | None = None   # real time the run ended early (None: ran to the end)
 
 
 def execute_walk(system, spec: GaitSpec, gait, settings: ExecuteSettings = ExecuteSettings()):
@@ -97,7 +107,48 @@ def execute_walk(system, spec: GaitSpec, gait, settings: ExecuteSettings = Execu
     start = time.perf_counter()
     res = run_closed_loop(system, QPController(system, lqr, **settings.qp), nominal,
                           control_rate=settings.control_rate, h=settings.h)
-    return Execution(nominal, lqr, res, design, time.perf_counter() - start)
+    run = time.perf_counter() - start
+    stop = plan_end_time(res, nominal) if settings.stop_at_plan_end else None
+    if stop is not None:
+        res = truncate_closed_loop(res, stop)
+    return Execution(nominal, lqr, res, design, run, stop)
+
+
+def real_time_of(result: ClosedLoopResult, tau: float) -> float | None:
+    """The first real time at which the controller's clock (reset at early or late
+    touchdowns, :meth:`QPController.clock`) reached the nominal's time ``tau``; None if it
+    never did or the run kept no clock records."""
+    qt, qc = (np.asarray(result.stats.get(k, ()), float) for k in ("qp_t", "qp_clock"))
+    hit = np.flatnonzero(qc >= tau - 1e-12) if qc.size and qc.size == qt.size else ()
+    return float(qt[hit[0]]) if len(hit) else None
+
+
+def plan_end_time(result: ClosedLoopResult, nominal: Nominal) -> float | None:
+    """The real time at which the controller's clock reached the end of the nominal, when
+    that came before the simulation's end (its clock ran ahead after early touchdowns);
+    past it the controller has no reference left, so the run ends there."""
+    stop = real_time_of(result, float(nominal.t[-1]))
+    return stop if stop is not None and stop < float(result.t[-1]) - 1e-12 else None
+
+
+def truncate_closed_loop(result: ClosedLoopResult, t_end: float) -> ClosedLoopResult:
+    """The run up to real time ``t_end`` (knots with t ≤ t_end, the steps between them,
+    controller calls made before it): what stopping the simulation there would have given,
+    the time stepper being causal."""
+    sim = result.sim
+    n = int(np.searchsorted(sim.t, t_end + 1e-12))          # knots kept
+    if n < 2:
+        raise ValueError(f"cannot stop the run at t = {t_end}: it starts at {sim.t[0]}")
+    knots = {k: getattr(sim, k)[:n] for k in ("t", "q", "v")}
+    steps = {k: getattr(sim, k)[:n - 1] for k in ("u", "lambda_n", "lambda_t", "active",
+                                                    "lcp_iterations", "fallback")}
+    calls = np.asarray(result.stats.get("qp_t", ()), float) < t_end - 1e-12
+    stats = {k: a[calls] if len(a) == calls.size else a for k, a in result.stats.items()}
+    return ClosedLoopResult(replace(sim, **knots, **steps,
+                                    message=f"stopped at t = {t_end:.4f} s: the "
+                                            f"controller's clock reached the plan's end"),
+                            result.q_nominal[:n], result.v_nominal[:n],
+                            result.u_nominal[:n], result.control_rate, stats)
 
 
 def touchdowns_completed(system, spec: GaitSpec, execution: Execution,
@@ -110,7 +161,10 @@ def touchdowns_completed(system, spec: GaitSpec, execution: Execution,
     index = {c.name: c.index for c in system.contacts}
     done = 0
     for ti in nominal.transition_times():
-        k = min(int(round((ti - res.t[0]) / h)) + 20, len(res.t) - 1)
+        # the touchdown as the controller's (reset) clock saw it
+        seen = real_time_of(res, ti)
+        k = min(int(round(((ti if seen is None else seen) - res.t[0]) / h)) + 20,
+                len(res.t) - 1)
         landing = nominal.active_at(ti + 1e-9).contact_names() - \
             nominal.active_at(ti - 1e-9).contact_names()
         phi = system.phi(res.sim.q[k])

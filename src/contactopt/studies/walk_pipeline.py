@@ -105,6 +105,17 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("execute_time_s", ex.run_time_s)
     ex.closed_loop.save(ctx.out / "executed")
     nominal, res = ex.nominal, ex.closed_loop
+    # the controller's clock, reset at early touchdowns, may use up the plan before the
+    # simulation's end: the run ends there (no reference left), and everything below is
+    # measured on what was executed up to then (cost of transport over its own distance)
+    clock = res.stats.get("qp_clock", np.zeros(0))
+    ctx.metric("executed_duration_s", float(res.t[-1] - res.t[0]))
+    ctx.metric("controller_clock_lead_s",
+               float(clock[-1] - res.stats["qp_t"][-1]) if len(clock) else 0.0)
+    if ex.stopped_at is not None:
+        ctx.notes.append(f"the run ended at t = {ex.stopped_at:.3f} s of the plan's "
+                         f"{nominal.duration:.3f} s: the controller's clock, reset at "
+                         f"early touchdowns, had reached the plan's end")
     cot_plan = cost_of_transport(system, nominal.t, nominal.q, nominal.v, nominal.u[:-1])
     cot_exec = cost_of_transport(system, res.t, res.sim.q, res.sim.v, res.sim.u)
     ctx.metric("dircon_cost_of_transport", cot_plan)
