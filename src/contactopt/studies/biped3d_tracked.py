@@ -5,21 +5,42 @@ Pipeline of Figure 5-2 on the quaternion-based biped: the hybrid DIRCON half-gai
 map on q, v and u, the pelvis moved one step each time), sampled every ``DT`` from the
 cubic interpolation; the constrained, jump-Riccati LQR (5.12)–(5.18) is designed in
 tangent coordinates x̃ = (q ⊖ q₀, v − v₀) (:mod:`contactopt.control.tangent`) with the
-thesis's weights (Q = 200 on positions, 1.5 on velocities, R = 0.01), and the QP
-controller (5.19) runs in the time-stepping simulator. The halt (:mod:`biped3d_halt`),
-started from the gait's mid-swing state, is executed the same way.
+thesis's state weights (Q = 200 on positions, 1.5 on velocities) and R = 1 rather than the
+thesis's 0.01 (its robot, not this one), and the QP controller (5.19) runs in the
+time-stepping simulator. The halt (:mod:`biped3d_halt`), started from the gait's
+mid-swing state, is executed the same way with the thesis's R = 0.01 (measured --quick:
+with R = 1 the pelvis still moved at 0.59 m/s 0.3 s after the planned stop).
+
+LQR weights, measured (saved seed-0 gaits, script sweep of design_lqr + run_closed_loop
+only; executed vs nominal cost of transport, "fell" = pelvis below 0.6 m):
+
+- one step of the quick (8 + 4-knot) gait, Q = 200 / 1.5: R = 0.01, 0.1, 0.3, 1, 3, 10
+  gave +23, +3.7, +0.9, −0.3, −0.8, −1.5 %, max tangent position error 0.58, 0.044,
+  0.026, 0.021, 0.021, 0.024; with R = 0.01 the gains grow before the touchdown (as on
+  the five-link biped, docs/control.md) and the saturated corrections cost the work;
+- two steps of the quick gait: R = 0.01, 0.3, 1, 3, 10 gave +750, +9.5, +8.1, +6.6,
+  +3.8 %, Q_v = 15 with R = 1 / 0.3 +21 / +64 %, Q_q = 2000 (R = 1) +11 %, Q_v = 0.15
+  (R = 1) +8.9 %; in every case the swing foot of the second (mirrored) step touches the
+  ground about 70 ms early (unplanned contacts from t = 0.52 s, touchdown planned at
+  0.594 s) and the stance knee error then grows to 0.2–0.6 rad;
+- four steps of the full (10 + 5-knot) gait: R = 0.01, 0.1, 0.3, 1, 3 all fall in the
+  second step or later (lowest pelvis 0.55, 0.76, 0.17, 0.28, 0.37 m).
+
+No setting tracks the second step: the full run fails its 4 % check; ``--quick`` (one
+step) passes it.
 
 Push trials (5.4.3): impulses of 10 N·s in uniformly random 3D directions applied at the
-pelvis mid-stance (the middle of the first left stance), one step simulated; the LQR
-cost-to-go x̃ᵀS x̃ right after the push and one half-period later, and the fraction of
-trials in which it fell. ``--quick`` executes one step, the halt, and 3 pushes.
+pelvis mid-stance (the middle of the first left stance), one half-period simulated (cut
+at the nominal's end: with ``--quick``'s one step, to the end of the double support); the
+LQR cost-to-go x̃ᵀS x̃ right after the push and at the end, and the fraction of trials in
+which it fell. ``--quick`` executes one step, the halt, and 3 pushes.
 
 Sampling: the simulator steps at 0.2 ms and the controller runs at 5 kHz; at 1 ms / 1 kHz
 the thesis's gains were unstable in sampled feedback on the light foot and ankle links.
 
-Status: the study runs end to end and fails two checks (measured --quick: executed cost of
-transport +23% over nominal; the pushes' cost-to-go grows over the step); the halt comes
-to rest (docs/control.md, "Quaternion bases").
+Status: ``--quick`` passes its gait, pelvis, cost-of-transport and halt checks and fails
+the push check (cost-to-go reduced in 0 of 3 pushes at every R swept); the full run falls
+in the second step (docs/control.md, "Quaternion bases").
 """
 from __future__ import annotations
 
@@ -34,7 +55,8 @@ from . import biped3d_walk as walk
 from .contract import Study, StudyRun
 
 DT, H, RATE = 0.005, 2e-4, 5000.0
-Q_POS, Q_VEL, R_U = 200.0, 1.5, 0.01
+Q_POS, Q_VEL, R_U = 200.0, 1.5, 1.0     # R: module docstring
+R_HALT = 0.01                        # the halt: at R = 1 it does not come to rest
 PUSH = 10.0                          # N·s
 STEPS = 4
 
@@ -87,8 +109,8 @@ def nominal_of(system, result) -> Nominal:
     return Nominal.build(t, q, v, u, act, system=system.name)
 
 
-def _execute(system, nominal, **kw):
-    lqr = design_lqr(system, nominal, state_weight(system, Q_POS, Q_VEL), R_U)
+def _execute(system, nominal, r=R_U, **kw):
+    lqr = design_lqr(system, nominal, state_weight(system, Q_POS, Q_VEL), r)
     res = run_closed_loop(system, QPController(system, lqr), nominal, control_rate=RATE,
                           h=H, **kw)
     return lqr, res
@@ -120,6 +142,7 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
     k_sim = int(np.argmin(np.abs(executed.t - nominal.t[k_nom])))
     q0, v0 = executed.sim.q[k_sim], executed.sim.v[k_sim]
     tail = _tail(nominal, k_nom)
+    span = min(T, float(nominal.t[-1]) - t_push)
     after, later, lowest = [], [], []
     rng = ctx.rng
     for _ in range(trials):
@@ -127,13 +150,13 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
         direction /= np.linalg.norm(direction)
         impulse = pelvis_impulse(system, q0, direction)
         res = run_closed_loop(system, QPController(system, lqr), tail, control_rate=RATE,
-                              h=H, duration=T, q0=q0, v0=v0 + np.linalg.solve(
+                              h=H, duration=span, q0=q0, v0=v0 + np.linalg.solve(
                                   system.mass_matrix(q0), impulse))
         after.append(lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]))  # contacts resolved
         later.append(lqr.cost_to_go(res.t[-1], res.sim.q[-1], res.sim.v[-1]))
         lowest.append(float(res.sim.q[:, 2].min()))
     after, later = np.array(after), np.array(later)
-    out = {"push_trials": trials, "push_time_s": t_push,
+    out = {"push_trials": trials, "push_time_s": t_push, "push_span_s": span,
            "push_median_cost_to_go_after_push": float(np.median(after)),
            "push_median_cost_to_go_after_step": float(np.median(later)),
            "push_fraction_reduced": float(np.mean(later < after)),
@@ -152,6 +175,7 @@ def run(ctx: StudyRun) -> None:
     steps = 1 if ctx.quick else STEPS
     ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
                           control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
+                          R_halt=R_HALT,
                           push_N_s=PUSH)
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
                               guess="stepping")
@@ -179,7 +203,7 @@ def run(ctx: StudyRun) -> None:
                                     else halt_study.KNOTS)
     ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
     hnom = nominal_of(system, halt)
-    _, hres = _execute(system, hnom, duration=hnom.t[-1] + 0.3)
+    _, hres = _execute(system, hnom, R_HALT, duration=hnom.t[-1] + 0.3)
     ctx.metric("halt_final_speed_mps", float(np.linalg.norm(hres.sim.v[-1, :3])))
     ctx.metric("halt_max_final_velocity", float(np.abs(hres.sim.v[-1]).max()))
     ctx.check("halt_comes_to_rest", np.linalg.norm(hres.sim.v[-1, :3]) < 0.05
