@@ -83,7 +83,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
                          name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
-    state at 0 (Figures 7-4, 7-6, 7-8)."""
+    state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
+    re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`."""
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 

@@ -4,6 +4,9 @@ with impacts (thesis 7.4.3, Figure 7-6) on the (x, ẋ) slice with every other s
 Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |ẋ| ≤ 3),
 ``solve_time_s_N``, ``degrees_N``, and ``policy_capture_rate_inside_inner``,
 ``captured_outside_outer``. Certificates are saved in the run folder and re-checked.
+An outer basin whose certificate fails is re-solved (``pipeline.outer_fallbacks``): the
+degree-4 (O2) ends "AlmostSolved" (Gram eigenvalue −1.1e-6), backed off a solver error;
+the 1-step outer basin is then the degree-2 (O2) one, chained on the degree-4 (O1).
 """
 from __future__ import annotations
 

@@ -56,8 +56,7 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: Outer
     outs, ins = [], []
     for N in range(steps + 1):
         t0 = time.perf_counter()
-        ob = balancing_outer(model, outer) if N == 0 else stepping_outer(model, outs[-1], outer)
-        ob = _persist(ob, out, f"outer{N}")
+        ob = _outer_basin(model, N, outs, outer, out, log)
         outs.append(ob)
         log(f"[{model.name}] outer N={N}: {ob.message} ({time.perf_counter() - t0:.1f} s)")
         if N > inner_steps:
@@ -73,19 +72,73 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: Outer
             log(f"[{model.name}] inner N={N}: not built: {err}")
             inner_steps = N - 1
             continue
-        ib = _persist(ib, out, f"inner{N}")
+        ib = _persist(ib, out, f"inner{N}", opts.check)
         ins.append(ib)
         log(f"[{model.name}] inner N={N}: {ib.message} ({time.perf_counter() - t0:.1f} s)")
     return ins, outs
 
 
-def _persist(basin: Basin, out: Path | None, name: str) -> Basin:
+BACKED_OFF_MARGIN = 1e-5    # ε of the backed-off re-solve of an outer program
+
+
+def outer_fallbacks(options: OuterOptions) -> list:
+    """The programs tried, in order, when an outer basin's certificate fails its re-check:
+    the same degree backed off by ε (:attr:`OuterOptions.margin`; unbacked if it was
+    backed off), then each lower even degree down to 2, unbacked and then backed off
+    (backing off can make a program infeasible: measured on (O2) of the impact model).
+    Each is an outer approximation of the same basin (looser at a lower degree); none is
+    trusted unless its own certificate re-checks."""
+    eps = options.margin if options.margin > 0.0 else BACKED_OFF_MARGIN
+    tries = [replace(options, margin=0.0 if options.margin > 0.0 else eps)]
+    d = options.degree - 2 if options.degree % 2 == 0 else options.degree - 1
+    while d >= 2:
+        td = None if options.time_degree is None else min(options.time_degree, d)
+        tries += [replace(options, degree=d, margin=mg, time_degree=td) for mg in (0.0, eps)]
+        d -= 2
+    return tries
+
+
+def _outer_basin(model: CaptureModel, N: int, outs: list, options: OuterOptions,
+                 out: Path | None, log) -> Basin:
+    """(O1) or (O2) for N (chained on the last outer basin, verified when the fallbacks
+    could verify one), re-solved by :func:`outer_fallbacks` while its re-loaded
+    certificate fails. A failed attempt is saved as ``outer{N}_failed{k}`` and logged; the
+    returned basin is the first verified one (or the last attempt, unverified, if none
+    is: the callers then report the failure)."""
+    def solve(opts):
+        return balancing_outer(model, opts) if N == 0 else stepping_outer(model, outs[-1], opts)
+
+    ob = _persist(solve(options), out, f"outer{N}", options.check)
+    tries = outer_fallbacks(options)
+    history, spent = [], ob.solve_time_s
+    for k, opts in enumerate(tries):
+        if ob.verified:
+            break
+        history.append(f"degree {ob.degrees.get('V')} (margin {ob.degrees.get('margin', 0.0):g}):"
+                       f" {ob.message.splitlines()[0]}")
+        log(f"[{model.name}] outer N={N}: {history[-1]}; re-solving at degree {opts.degree}, "
+            f"backed off by {opts.margin:g}")
+        if out is not None:
+            ob.save(Path(out) / f"outer{N}_failed{k}")
+        ob = _persist(solve(opts), out, f"outer{N}", opts.check)
+        spent += ob.solve_time_s
+    if history:
+        verdict = "used" if ob.verified else "also failed"
+        ob = replace(ob, solve_time_s=spent, message=f"{ob.message} (fallback {verdict} "
+                     "after: " + "; ".join(history) + ")")
+        if out is not None:
+            ob = _persist(ob, out, f"outer{N}", options.check)
+    return ob
+
+
+def _persist(basin: Basin, out: Path | None, name: str, check=None) -> Basin:
     """Save the basin and its certificate, then load it back: the loaded copy carries the
-    check recomputed from the file (this is the copy that is reported)."""
+    check recomputed from the file with the program's own ``check`` options (this is the
+    copy that is reported)."""
     if out is None:
         return basin
     path = basin.save(Path(out) / name)
-    loaded = Basin.load(path)
+    loaded = Basin.load(path, check)
     return replace(loaded, history=basin.history, solve_time_s=basin.solve_time_s)
 
 
