@@ -81,10 +81,11 @@ def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact
 
 def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_outer_degree: int,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
-                         name: str) -> None:
+                         full_outer_margin: float = 0.0, name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
-    re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`."""
+    re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
+    the outer programs off by ``full_outer_margin`` from the start."""
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 
@@ -92,7 +93,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     if ctx.quick and quick_inner_steps is not None:
         inner_steps = quick_inner_steps
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4)
-    outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5)
+    outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5,
+                         margin=0.0 if ctx.quick else full_outer_margin)
     fixed = {k: 0.0 for k in range(model.n) if k not in (0, model.states.index("xd"))}
     sl = Slice((0, model.states.index("xd")), slice_box[0], slice_box[1], fixed,
                rows=200 if ctx.quick else 800)
