@@ -24,7 +24,6 @@ class ExecuteSettings:
     r_weight: float = 0.01
     lqr_substeps: int = 1         # RK4 steps of the Riccati sweep per sample interval
     qp: dict = field(default_factory=dict)  # QPOptions changes (e.g. resync_window)
-    landing_tail: bool = False    # track the last touchdown too (the next first mode)
     stop_at_plan_end: bool = True  # end the run when the controller's clock has used the plan
 
 
@@ -45,16 +44,9 @@ def _half_gait_samples(gait, dt: float):
     return (np.concatenate(t_all), np.vstack(q_all), np.vstack(v_all), np.vstack(u_all), feet)
 
 
-def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float, *,
-                     tail: bool = False) -> Nominal:
-    """``steps`` half gaits, mirrored on odd ones and moved forward by the stride; with
-    ``tail``, followed by the first mode of the next half gait, so that the last
-    touchdown is inside the nominal and tracked like the others. A gait closed through an
-    impact (the mirrored end velocity is not the start's, ``RefineSettings.impact_closure``)
-    keeps each half gait's pre-impact end knot at the next one's start time: the touchdown
-    is then a jump of the nominal, as the modes' own impacts are."""
+def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float) -> Nominal:
+    """``steps`` half gaits, mirrored on odd ones and moved forward by the stride."""
     t, Q, V, U, feet = _half_gait_samples(gait, dt)
-    first = next((k for k, f in enumerate(feet) if f != feet[0]), len(feet))  # 1st mode
     t = t - t[0]
     period = float(t[-1])
     fwd = system.q_names.index(spec.forward)
@@ -62,19 +54,13 @@ def chain_half_gaits(system, spec: GaitSpec, gait, steps: int, dt: float, *,
     Q = Q.copy()
     Q[:, fwd] -= gait.q[0, fwd]          # translation invariance: start the walk at x = 0
     M, Mu = spec.mirror_matrix(), spec.input_mirror_matrix()
-    impact = not np.allclose(V[-1] @ M.T, V[0], rtol=0.0, atol=1e-6)
     parts = {"t": [], "q": [], "v": [], "u": [], "feet": []}
-    for i in range(steps + int(tail)):
-        keep = (slice(0, first) if i == steps else           # the tail's first mode
-                slice(None) if impact or (i == steps - 1 and not tail) else
-                slice(0, len(t) - 1))                          # end = next start
+    for i in range(steps):
+        keep = slice(None) if i == steps - 1 else slice(0, len(t) - 1)  # end = next start
         Mi, Mui = (M, Mu) if i % 2 else (np.eye(len(M)), np.eye(len(Mu)))
         q = Q @ Mi.T
         q[:, fwd] += i * stride
-        ti = t[keep] + i * period
-        if impact and i < steps:
-            ti[-1] = (i + 1) * period          # the pre-impact knot at the next start
-        parts["t"].append(ti)
+        parts["t"].append(t[keep] + i * period)
         parts["q"].append(q[keep])
         parts["v"].append((V @ Mi.T)[keep])
         parts["u"].append((U @ Mui.T)[keep])
@@ -97,8 +83,7 @@ class Execution:
 
 def execute_walk(system, spec: GaitSpec, gait, settings: ExecuteSettings = ExecuteSettings()):
     """Chain, design the LQR along the chain, run the QP controller in the simulator."""
-    nominal = chain_half_gaits(system, spec, gait, settings.steps, settings.sample_dt,
-                               tail=settings.landing_tail)
+    nominal = chain_half_gaits(system, spec, gait, settings.steps, settings.sample_dt)
     start = time.perf_counter()
     lqr = design_lqr(system, nominal, state_weight(system, settings.q_weight,
                                                    settings.v_weight), settings.r_weight,

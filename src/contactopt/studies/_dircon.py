@@ -17,6 +17,17 @@ def record_seed(ctx, seed: int, result) -> None:
     ctx.metric(f"seed_{seed}_iterations", result.program.iterations)
 
 
+def check_integration(ctx, chk, bound: float, note: str = "") -> None:
+    """The ``integration_error`` check: every interval re-integrated by DOP853 from its
+    knot (the independent check's one-step state error) below ``bound``; the open-loop
+    error over a mode is quoted beside it, with ``note``."""
+    err, shown = chk.integration_error, (lambda x: "none" if x is None else f"{x:.2e}")
+    ctx.check("integration_error", err is not None and err < bound,
+              f"every interval re-integrated by DOP853 from its knot: max one-step state "
+              f"error {shown(err)} (bound {bound:g}; open loop over a mode "
+              f"{shown(chk.open_loop_error)}{note})")
+
+
 def record_check(ctx, result, chk, *, manifold: bool = True) -> None:
     """Solve times, iterations, the machine load and ``chk.metrics()`` as metrics; the
     recomputed residuals (and, with ``manifold``, |φ| at the knots) as checks."""

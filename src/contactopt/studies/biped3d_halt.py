@@ -24,7 +24,7 @@ from ..robots import build_model
 from ..robots.biped3d import corner_contacts
 from ..trajopt.dircon import DirconProblem, Mode
 from . import biped3d_walk as walk
-from ._dircon import record_check
+from ._dircon import check_integration, record_check
 from .contract import Study, StudyRun
 
 KNOTS = (6, 8)
@@ -117,8 +117,7 @@ def run(ctx: StudyRun) -> None:
     ctx.check("guards", walk.guard_violation(system, halt) < 1e-6,
               f"max penetration of inactive corners and knee limits at knots "
               f"{walk.guard_violation(system, halt):.1e}")
-    ctx.check("integration_error", chk.integration_error < 1e-1,
-              f"max one-step DOP853 error {chk.integration_error:.2e}")
+    check_integration(ctx, chk, 1e-1)
     if not halt.success:
         halt.save(ctx.out / "failed_last_iterate")
     halt.save(ctx.out / "halt")

@@ -45,7 +45,7 @@ from ..robots import build_model
 from ..robots.biped3d import corner_contacts, mirror_maps
 from ..trajopt.dircon import DirconProblem, Mode
 from ..trajopt.quaternion import add_unit_quaternion, quaternion_norm_error
-from ._dircon import record_check, record_seed
+from ._dircon import check_integration, record_check, record_seed
 from .contract import Study, StudyRun
 
 SPEED = 1.1            # m/s, lower bound on the average forward speed
@@ -314,10 +314,7 @@ def report_gait(ctx, system, best, wall, knots) -> None:
               f"max |‖quat‖ − 1| at knots {g['quaternion_norm_error']:.2e} (pinned at "
               f"knot 0, O(h⁴) elsewhere)")
     # quick (8 + 4 knots, h ≈ 0.04 s): measured 0.076
-    ctx.check("integration_error", chk.integration_error < (2e-2 if fine else 0.1),
-              f"every interval re-integrated by DOP853 from its knot: max one-step state "
-              f"error {chk.integration_error:.2e} (open loop over a mode: "
-              f"{chk.open_loop_error:.2e})")
+    check_integration(ctx, chk, 2e-2 if fine else 0.1)
     _plot(ctx, best)
 
 

@@ -56,7 +56,7 @@ from ..pipeline.gait import gait_spec
 from ..robots import build_model
 from ..trajopt.dircon import DirconProblem, Mode
 from ..trajopt.manifold import NORMAL_ONLY, ActiveSet
-from ._dircon import record_check, record_seed, seed_from_result
+from ._dircon import check_integration, record_check, record_seed, seed_from_result
 from .contract import Study, StudyRun
 
 STEP = 0.4                      # m, stance toe to stance toe
@@ -330,11 +330,7 @@ def run(ctx: StudyRun) -> None:
     ctx.check("step_length", abs(ctx.metrics["step_length"] - STEP) < 1e-6,
               f"stance toe moved {ctx.metrics['step_length']:.6f} m")
     tol = 1e-2 if knots == KNOTS else 5e-2
-    ctx.check("integration_error", chk.integration_error is not None
-              and chk.integration_error < tol,
-              f"every interval re-integrated by DOP853 from its knot under the constrained "
-              f"dynamics: max one-step state error {chk.integration_error:.2e} (bound "
-              f"{tol:g}; open loop over a mode {chk.open_loop_error:.2e})")
+    check_integration(ctx, chk, tol)
     best.save(ctx.out / "gait")
     _plot(ctx, best, plt)
 

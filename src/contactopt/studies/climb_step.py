@@ -44,7 +44,7 @@ from ..robots import build_model
 from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, planar_humanoid,
                                stance_pose)
 from ..trajopt.dircon import DirconProblem, Mode
-from ._dircon import record_check, record_seed, seed_from_result
+from ._dircon import check_integration, record_check, record_seed, seed_from_result
 from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)
@@ -284,10 +284,7 @@ def run(ctx: StudyRun) -> None:
               f"knots re-evaluated on the sharp step: active |φ| ≤ {active_gap:.1e} m, "
               f"inactive φ ≥ {inactive_gap:.3f} m")
     tol = 5e-2 if ctx.quick else 1e-2
-    ctx.check("integration_error", chk.integration_error < tol,
-              f"every interval re-integrated by DOP853 from its knot: max one-step state "
-              f"error {chk.integration_error:.2e} (open loop over a mode: "
-              f"{chk.open_loop_error:.2e})")
+    check_integration(ctx, chk, tol)
     best.save(ctx.out / "climb")
     _plot(ctx, system, best)
 

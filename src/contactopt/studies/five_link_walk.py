@@ -23,7 +23,7 @@ import numpy as np
 
 from ..robots import build_model
 from ..trajopt.dircon import DirconProblem, Mode
-from ._dircon import record_check, record_seed
+from ._dircon import check_integration, record_check, record_seed
 from .contract import Study, StudyRun
 
 STEP_LENGTH = 0.3
@@ -127,10 +127,7 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("build_and_solve_cpu_s", wall[1])
     ctx.check("step_length", abs(step_length(best) - STEP_LENGTH) < 1e-6,
               f"stance foot moved {step_length(best):.6f} m")
-    ctx.check("integration_error", chk.integration_error < (1e-2 if knots >= KNOTS else 5e-2),
-              f"every interval re-integrated by DOP853 from its knot: max one-step state "
-              f"error {chk.integration_error:.2e} (open loop over a mode: "
-              f"{chk.open_loop_error:.2e}, the gait is unstable)")
+    check_integration(ctx, chk, 1e-2 if knots >= KNOTS else 5e-2, "; the gait is unstable")
     best.save(ctx.out / "gait")
     _plot(ctx, best, plt)
 
