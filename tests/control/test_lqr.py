@@ -123,3 +123,31 @@ def test_rank_deficient_contacts_get_a_full_rank_basis():
     assert len(rows) == 6
     lin = dyn.linearize(q, np.zeros(system.nv), np.zeros(system.nu), rows)
     assert np.linalg.matrix_rank(lin.F) == 12
+
+
+def _pendulum_nominal(t):
+    theta, omega, u = pendulum_swing(t)
+    q = np.array([maximal_of(a, w)[0] for a, w in zip(theta, omega)])
+    v = np.array([maximal_of(a, w)[1] for a, w in zip(theta, omega)])
+    return Nominal.build(t, q, v, u[:, None])
+
+
+def test_end_layer_holds_the_left_limit_of_the_constrained_solution():
+    """``end_layer = δ``: S on the last δ of a mode is S(t_N − δ) of the exact sweep. The
+    reference is the same design on a grid that has a sample at t_N − δ; a heavy terminal
+    weight and a cheap input make the boundary layer (S falls fast near t_N) real."""
+    maximal = pendulum_maximal_actuated()
+    Qx, R = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 1.0]), np.array([[1e-3]])
+    Qf = np.diag([1.0, 1.0, 50.0, 1.0, 1.0, 400.0])
+    t = np.linspace(0.0, 0.1, 21)                       # samples 5 ms apart
+    delta = 5e-4
+    exact = design_lqr(maximal, _pendulum_nominal(t), Qx, R, Qf)
+    held = design_lqr(maximal, _pendulum_nominal(t), Qx, R, Qf, end_layer=delta)
+    t_ref = np.linspace(0.0, 0.1, 201)                   # has t_N − δ = 0.0995
+    ref = design_lqr(maximal, _pendulum_nominal(t_ref), Qx, R, Qf)
+    k_ref = int(np.flatnonzero(np.isclose(t_ref, t[-1] - delta))[0])
+    # the layer is there: the exact terminal value is far from its left limit
+    assert np.abs(exact.S[-1] - ref.S[k_ref]).max() > 0.5 * np.abs(ref.S[k_ref]).max()
+    assert np.abs(held.S[-1] - ref.S[k_ref]).max() < 1e-4 * np.abs(ref.S[k_ref]).max()
+    np.testing.assert_array_equal(held.S[:-1], exact.S[:-1])      # only the layer changes
+    np.testing.assert_allclose(held.K[-1], gains(held.B[-1:], R, held.S[-1:])[0])

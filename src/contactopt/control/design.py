@@ -15,6 +15,15 @@ state-dependent impact time (guard φ_i(q) = 0 of the contact that closes):
 
 At a transition without a velocity jump (lift-off) Ξ = I. With no active constraints the
 result is the standard TVLQR of (5.12).
+
+Mode ends of a sampled controller (``end_layer``): where a mode's terminal value has
+weight on directions the inputs move fast (a light swing foot), the exact S(t) has a
+boundary layer far thinner than one control period: S falls by one to two orders of
+magnitude within the last fraction of a millisecond. Interpolated between samples 5 ms
+apart, and held there when a touchdown is late, that layer becomes gains a zero-order
+hold cannot realize (the QP chatters between its input limits). With ``end_layer = δ``,
+S on the last δ of each mode is its value at t_N − δ, integrated by the same constrained
+sweep; δ = one control period keeps what a sampled controller can follow.
 """
 from __future__ import annotations
 
@@ -168,13 +177,36 @@ def saltation(dyn: ConstrainedDynamics, nominal: Nominal, before: Segment, after
     return Dd + np.outer(f_plus - Dd @ f_minus, Dg) / rate
 
 
+def _left_limit(nominal: Nominal, seg: Segment, lins, A, B, Qm, Rm, S_end, delta: float,
+                alpha: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """(samples of ``seg`` within ``delta`` of its end, S(t_N − δ)): the constrained
+    sweep (5.13)–(5.17) from t_N to t_N − δ, A, B, F linear between samples."""
+    t = nominal.t[seg.start:seg.stop]
+    t_a = t[-1] - delta
+    inside = seg.start + np.flatnonzero(t > t_a + 1e-12)
+    if delta <= 0 or len(t) < 2 or t_a <= t[0]:
+        return inside[:0], S_end
+    k = seg.start + int(np.searchsorted(t, t_a, side="right")) - 1   # t[k] ≤ t_a < t[k+1]
+    w = (t_a - nominal.t[k]) / (nominal.t[k + 1] - nominal.t[k])
+    lerp = lambda X: (1 - w) * X[k] + w * X[k + 1]                    # noqa: E731
+    F_a = (1 - w) * lins[k].F + w * lins[k + 1].F
+    end = seg.stop - 1
+    S_a, _, _ = constrained_riccati(np.array([t_a, t[-1]]), np.stack([lerp(A), A[end]]),
+                                    np.stack([lerp(B), B[end]]),
+                                    np.stack([F_a, lins[end].F]), Qm, Rm, S_end,
+                                    alpha=alpha, substeps=max(substeps, 16))
+    return inside, S_a[0]
+
+
 def design_lqr(system: ContactSystem, nominal: Nominal, Q, R, Qf=None, *,
-               alpha: float = 10.0, substeps: int = 1,
+               alpha: float = 10.0, substeps: int = 1, end_layer: float = 0.0,
                dynamics: ConstrainedDynamics | None = None) -> TrackingLQR:
     """The constrained time-varying LQR of a (hybrid) nominal (5.12)–(5.18) with jumps.
 
     ``Q`` (2n), ``R`` (nu) and ``Qf`` (2n, default Q) are scalars, diagonals or matrices;
-    ``alpha`` regularizes the null-space ODE (5.16); ``substeps`` refines the RK4 sweep.
+    ``alpha`` regularizes the null-space ODE (5.16); ``substeps`` refines the RK4 sweep;
+    ``end_layer`` (s, default 0: exact) holds S on the last δ of every mode at its value
+    at t_N − δ (module docstring), typically one control period.
     """
     n, nu = system.nv, system.nu
     if nominal.q.shape[1] != system.nq or nominal.u.shape[1] != nu:
@@ -198,6 +230,9 @@ def design_lqr(system: ContactSystem, nominal: Nominal, Q, R, Qf=None, *,
         S_seg, P, _ = constrained_riccati(nominal.t[sl], A[sl], B[sl], F, Qm, Rm, S_end,
                                           alpha=alpha, substeps=substeps)
         S[sl] = S_seg
+        layer, S_left = _left_limit(nominal, seg, lins, A, B, Qm, Rm, S_end, end_layer,
+                                    alpha, substeps)
+        S[layer] = S_left
         P_all[j], F_all[j] = P, F
         residual = max(residual, manifold_residual(P, F))
         if j > 0:
@@ -209,6 +244,6 @@ def design_lqr(system: ContactSystem, nominal: Nominal, Q, R, Qf=None, *,
     K = gains(B, Rm, S)
     vdot = np.array([lin.vdot for lin in lins])
     info = {"segments": [(s.start, s.stop, sorted(s.active.names)) for s in segments],
-            "alpha": alpha, "substeps": substeps}
+            "alpha": alpha, "substeps": substeps, "end_layer": end_layer}
     return TrackingLQR(nominal, S, K, A, B, vdot, tuple(P_all), tuple(F_all), Qm, Rm,
                        tuple(sorted(jumps)), residual, info)
