@@ -6,7 +6,7 @@ The half gait (single support on a graded mesh, then double support, mirrored ev
 step, closed through a third impact):
 
 0. single support on the left foot flat, as three modes of the same active set —
-   ``liftoff`` (LIFTOFF), ``left_flat`` (the swing) and ``prestrike`` (PRESTRIKE s) —
+   ``liftoff``, ``left_flat`` (the swing) and ``prestrike`` (durations: GRADING) —
    because each DIRCON mode has one uniform step and the passive swing ankle is stiff
    (its damper's time constant I/b ≈ 8 ms): a uniform 10-knot single support (h ≈ 0.066
    s) missed the next knot by 0.36 rad/s in the swing ankle after lift-off and by 0.54
@@ -61,15 +61,17 @@ from .contract import Study, StudyRun
 
 STEP = 0.4                      # m, stance toe to stance toe
 T_MIN, T_MAX = 0.35, 0.8        # s, half period: average speed ≥ 0.5 m/s
-PRESTRIKE = (0.01, 0.08)        # s
 CLEARANCE = 0.03                # m, swing foot above the ground mid single support
-KNOTS = (6, 20, 6, 6)           # lift-off, swing, pre-strike, double support
+KNOTS = (6, 28, 6, 6)           # lift-off, swing, pre-strike, double support
 QUICK_KNOTS = (4, 12, 4, 5)     # and one white-noise seed
 COARSE_KNOTS = (10, 5)          # single and double support: the first, coarse solve
-# per graded mesh: the lift-off mode's duration bounds (s) and the lift-off / pre-strike
-# durations cut from the coarse gait (s). The full mesh's lift-off lasts ≥ 3.5 time
-# constants of the swing ankle's damper (8 ms); the quick mesh's coarser lift-off as measured.
-LIFTOFF = {KNOTS: ((0.03, 0.08), 0.04), QUICK_KNOTS: ((0.01, 0.08), 0.03)}
+# per graded mesh: the lift-off mode's duration bounds (s), the lift-off / pre-strike
+# durations cut from the coarse gait (s) and the pre-strike mode's duration bounds (s).
+# The full mesh's lift-off lasts ≥ 3.5 time constants of the swing ankle's damper (8 ms)
+# and its pre-strike steps are ≤ 10 ms (with ≤ 16 ms its last interval carried the worst
+# one-step error, 0.0103 in the swing ankle's rate; measured); the quick mesh as measured.
+GRADING = {KNOTS: ((0.03, 0.08), 0.04, (0.01, 0.05)),
+           QUICK_KNOTS: ((0.01, 0.08), 0.03, (0.01, 0.08))}
 ACCEL_WEIGHT = 1e-4
 SEED_MAX_ITER = 800             # a white-noise seed "converges" within this many iterations
 KNEE_MIN = 0.3                  # rad: a nearly straight stance knee is a fast mode
@@ -88,14 +90,16 @@ def modes(knots=KNOTS) -> list[Mode]:
     if len(knots) != 4:
         raise ModelError(f"biped-walk: knots must give 2 or 4 modes' knot counts, got "
                          f"{knots!r}")
-    return [Mode("liftoff", flat, knots[0], _liftoff(knots)[0]),
+    liftoff, _, prestrike = _grading(knots)
+    return [Mode("liftoff", flat, knots[0], liftoff),
             Mode("left_flat", flat, knots[1], (0.15, T_MAX)),
-            Mode("prestrike", flat, knots[2], PRESTRIKE), double]
+            Mode("prestrike", flat, knots[2], prestrike), double]
 
 
-def _liftoff(knots):
-    """(duration bounds, cut) of the lift-off mode for a graded mesh (LIFTOFF)."""
-    return LIFTOFF.get(tuple(knots), LIFTOFF[KNOTS])
+def _grading(knots):
+    """(lift-off bounds, cut, pre-strike bounds) of a graded mesh (GRADING; another mesh
+    takes the full mesh's)."""
+    return GRADING.get(tuple(knots), GRADING[KNOTS])
 
 
 def build_gait(system, *, knots=KNOTS, knee_min: float = None) -> DirconProblem:
@@ -245,10 +249,10 @@ def solve_gait(system, rng, *, knots=KNOTS, options=None, guided: bool = False):
 
 def refine(prob: DirconProblem, coarse) -> None:
     """Seed the four-mode gait from a solved two-mode one: its single support cut into
-    lift-off (its first LIFTOFF cut), swing and pre-strike (its last cut), its double
+    lift-off (its first GRADING cut), swing and pre-strike (its last cut), its double
     support as it was, the toe-strike impulse as it was."""
     T = coarse.t[coarse.pieces[0].knots[-1]] - coarse.t[0]
-    f = _liftoff([m.knots for m in prob.modes])[1] / T
+    f = _grading([m.knots for m in prob.modes])[1] / T
     seed_from_result(prob, coarse, [(0, 0.0, f), (0, f, 1 - f), (0, 1 - f, 1.0), (1, 0, 1)])
     prob.program.set_guess("impulse:toe_strike",
                            coarse.program.values["impulse:toe_strike"].ravel())
