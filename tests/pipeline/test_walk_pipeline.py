@@ -23,18 +23,37 @@ def test_walk_pipeline_quick(tmp_path):
         assert (out / f"{name}.json").exists()
 
 
-@pytest.mark.slow
-def test_walk_pipeline_spring_flamingo_refinement(tmp_path):
-    """Spring Flamingo (4 discovered modes, flat feet): the refinement on h ≤ 0.025 s with
-    flat-foot modes of full row rank is feasible and ≥ 10× more accurate than the
-    discovery by the same measure (measured ×5510). The executed walk does not yet pass
-    its cost-of-transport check (docs/pipeline.md, Known failure), so only the plan-level
-    checks are asserted here."""
-    out = tmp_path / "walk"
-    main(["run", "walk-pipeline", "--robot", "spring-flamingo", "--quick", "--out", str(out)])
+def _assert_flamingo_walk(out, code, touchdowns):
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["modes_discovered"] >= 2
-    assert metrics["checks"]["discovered_gait_feasible"] is True
-    assert metrics["checks"]["refined_gait_feasible"] is True
+    assert code == 0, metrics["checks"]
+    assert metrics["modes_discovered"] == 4             # toe + flat, flat + flat, ...
     assert metrics["integration_error_ratio"] >= 10.0
-    assert metrics["dircon_integration_error"] < 0.1 * metrics["cito_integration_error"]
+    assert metrics["touchdowns_planned"] == touchdowns
+    assert metrics["steps_completed"] == touchdowns
+    plan, executed = metrics["dircon_cost_of_transport"], metrics["executed_cost_of_transport"]
+    assert abs(executed / plan - 1.0) <= 0.05
+    assert metrics["min_torso_height_m"] > 0.7
+    return metrics
+
+
+def test_walk_pipeline_spring_flamingo_quick(tmp_path):
+    """Spring Flamingo (4 discovered modes, flat feet), two half gaits executed: the
+    refinement on h ≤ 0.035 s (measured ×60 over the discovery), R = 0.1 with the
+    mode-end layer of the Riccati solution held (control.design ``end_layer``): every
+    touchdown happens and the executed cost of transport is the plan's (measured −1.1 %;
+    it was +16.5 % and, before the run was cut at the plan's end, +244 %)."""
+    out = tmp_path / "walk"
+    code = main(["run", "walk-pipeline", "--robot", "spring-flamingo", "--quick",
+                 "--out", str(out)])
+    _assert_flamingo_walk(out, code, touchdowns=3)
+
+
+@pytest.mark.slow
+def test_walk_pipeline_spring_flamingo_four_half_gaits(tmp_path):
+    """The default run: refinement on h ≤ 0.025 s (measured ×5510), four half gaits, 7 of
+    7 touchdowns (it fell in the third before the mode-end layer was held), executed cost
+    of transport within 5 % (measured 0.59860 against 0.59861)."""
+    out = tmp_path / "walk"
+    code = main(["run", "walk-pipeline", "--robot", "spring-flamingo", "--out", str(out)])
+    metrics = _assert_flamingo_walk(out, code, touchdowns=7)
+    assert metrics["dircon_integration_error"] < 1e-3 * metrics["cito_integration_error"]

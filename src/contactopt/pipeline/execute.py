@@ -85,9 +85,11 @@ def execute_walk(system, spec: GaitSpec, gait, settings: ExecuteSettings = Execu
     """Chain, design the LQR along the chain, run the QP controller in the simulator."""
     nominal = chain_half_gaits(system, spec, gait, settings.steps, settings.sample_dt)
     start = time.perf_counter()
+    # S held over the last control period of every mode: the exact boundary layer there
+    # is thinner than a zero-order hold can follow (control.design, ``end_layer``)
     lqr = design_lqr(system, nominal, state_weight(system, settings.q_weight,
                                                    settings.v_weight), settings.r_weight,
-                     substeps=settings.lqr_substeps)
+                     substeps=settings.lqr_substeps, end_layer=1.0 / settings.control_rate)
     design = time.perf_counter() - start
     start = time.perf_counter()
     res = run_closed_loop(system, QPController(system, lqr, **settings.qp), nominal,

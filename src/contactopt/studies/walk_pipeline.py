@@ -36,10 +36,17 @@ from .contract import Study, StudyRun
 # 0.0013; mode durations within [0.8, 1.25] × the discovered ones (measured: 257 IPOPT
 # iterations from the discovery, against 1368–1712 with [0.5, 2] and the coarse mesh)
 REFINE = {"spring-flamingo": RefineSettings(max_step=0.025, duration_range=(0.8, 1.25))}
-# ... and gentler feedback: with R = 0.01 the QP saturated the swing ankle (300 N·m on a
-# 0.35 kg foot) and the swing toe scuffed; a flat-foot landing is footfall-timing
-# sensitive, so the controller's clock is reset at touchdowns up to 30 ms early
-EXECUTE = {"spring-flamingo": dict(r_weight=1.0, qp={"resync_window": 0.03})}
+# --quick: h ≤ 0.035 s (34 knots) took 228 iterations, 35 s at load 4, ×60 against the
+# discovery, and tracks (−1.1 % over two half gaits). The mesh is not monotone in effort:
+# h ≤ 0.03 s took 598 iterations to a plan of cost of transport 2.57, h ≤ 0.05 s 1394
+QUICK_REFINE = {"spring-flamingo": RefineSettings(max_step=0.035,
+                                                  duration_range=(0.8, 1.25))}
+# ... and R = 0.1. The flat-foot landings arrive at rest: the mode-end boundary layer of
+# the Riccati solution (held over one control period, execute.py) had made the QP chatter
+# between ±300 N·m at every touchdown (measured, 4 half gaits: with the layer held,
+# R = 0.1 −0.00 % CoT, 7/7 touchdowns; R = 0.3 / 0.5 / 1 fall; without the hold R = 0.1
+# falls); resetting the clock at early touchdowns (30 ms window) then costs +9 %
+EXECUTE = {"spring-flamingo": dict(r_weight=0.1)}
 
 
 def run(ctx: StudyRun) -> None:
@@ -47,7 +54,8 @@ def run(ctx: StudyRun) -> None:
     system = build_model(robot, jit=True)
     spec = gait_spec(system)
     discovery = DiscoverySettings(steps=10)
-    refine = REFINE.get(robot, RefineSettings())
+    refine = (QUICK_REFINE if ctx.quick else REFINE).get(robot, REFINE.get(
+        robot, RefineSettings()))
     execute = ExecuteSettings(steps=2 if ctx.quick else 4, **EXECUTE.get(robot, {}))
     ctx.parameters.update(robot=robot, stride_m=spec.stride, discovery=discovery.__dict__,
                           refine=refine.__dict__, execute=execute.__dict__)
