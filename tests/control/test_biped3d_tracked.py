@@ -124,3 +124,36 @@ def test_biped3d_tracked_quick(run_study):
     # the known failure stays visible: a failed check makes the study fail
     assert checks["push_cost_to_go_reduced"] == (metrics["push_fraction_reduced"] >= 0.5)
     assert metrics["success"] == all(checks.values()) and (code == 0) == metrics["success"]
+
+
+@pytest.mark.slow
+def test_midpoint_guards_keep_the_second_step_on_plan(biped):
+    """The quick gait with φ ≥ 0 also at the collocation points: every swing corner is
+    above ground at every interval's midpoint of the solved plan (recomputed here), and
+    two chained steps track within the 4 % of 5.4.3 (measured +0.15 %; +8.15 % with
+    knot guards only, the second step landing ~70 ms early)."""
+    from contactopt.control import (QPController, cost_of_transport, design_lqr,
+                                    run_closed_loop, state_weight)
+    from contactopt.studies import biped3d_tracked as bt, biped3d_walk as walk
+    from contactopt.trajopt.collocation import hermite
+
+    gait, _ = walk.solve_walk(biped, np.random.default_rng(0), knots=walk.QUICK_KNOTS,
+                              guess="stepping", midpoint_guards=True)
+    assert gait.success
+    worst = 0.0
+    for piece in gait.pieces:
+        swing = [c.index for c in biped.contacts if c.name not in piece.active]
+        for k in piece.knots[:-1]:
+            q0, q1, v0, v1 = gait.q[k], gait.q[k + 1], gait.v[k], gait.v[k + 1]
+            qc = hermite(0.5, q0, q1, biped.qdot(q0, v0), biped.qdot(q1, v1), piece.h)[0][0]
+            worst = max(worst, -float(np.min(biped.phi(qc)[swing])))
+    assert worst < 1e-6, worst
+    nominal = bt.chain(biped, gait, 2)
+    lqr = design_lqr(biped, nominal, state_weight(biped, bt.Q_POS, bt.Q_VEL), bt.R_U)
+    res = run_closed_loop(biped, QPController(biped, lqr), nominal, control_rate=bt.RATE,
+                          h=bt.H)
+    plan = cost_of_transport(biped, nominal.t, nominal.q, nominal.v, nominal.u[:-1])
+    executed = cost_of_transport(biped, res.t, res.sim.q, res.sim.v, res.sim.u)
+    assert abs(executed / plan - 1.0) <= 0.04, (plan, executed)
+    assert res.sim.q[:, 2].min() > 0.9
+    assert int(np.sum(res.stats["qp_unplanned"] > 0)) == 0

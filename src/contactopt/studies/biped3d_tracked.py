@@ -38,9 +38,19 @@ which it fell. ``--quick`` executes one step, the halt, and 3 pushes.
 Sampling: the simulator steps at 0.2 ms and the controller runs at 5 kHz; at 1 ms / 1 kHz
 the thesis's gains were unstable in sampled feedback on the light foot and ankle links.
 
+Swing feet between knots: φ ≥ 0 at knots only left the nominal's swing corners (the cubic
+interpolation the controller tracks) 1–4 mm below the ground before each touchdown, and
+the second step landed ~70 ms early. With φ ≥ 0 also at every collocation point
+(``biped3d_walk.add_guards(midpoints=True)``, the full run's gait; measured on the quick
+gait, R = 1): two steps +8.15 % → +0.15 % with no unplanned contact, the dip 0.8 mm;
+four steps still fall, now in the third: each landing leaves a foothold error the
+time-indexed tracking does not remove (left foot 12.7 mm behind and 1.0° of yaw at the
+second touchdown, right foot 16 mm and −1.1° at the third), and the fourth step's swing
+foot lands early (unplanned contacts from 0.84 s, touchdown planned at 0.931 s).
+
 Status: ``--quick`` passes its gait, pelvis, cost-of-transport and halt checks and fails
 the push check (cost-to-go reduced in 0 of 3 pushes at every R swept); the full run falls
-in the second step (docs/control.md, "Quaternion bases").
+(docs/control.md, "Quaternion bases").
 """
 from __future__ import annotations
 
@@ -175,10 +185,13 @@ def run(ctx: StudyRun) -> None:
     steps = 1 if ctx.quick else STEPS
     ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
                           control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
+                          midpoint_guards=not ctx.quick,
                           R_halt=R_HALT,
                           push_N_s=PUSH)
+    # the full run's gait keeps the swing corners above ground at the collocation points
+    # too (module docstring); --quick's single step does not need it
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
-                              guess="stepping")
+                              guess="stepping", midpoint_guards=not ctx.quick)
     ctx.check("gait_solved", gait.success, f"walking gait: {gait.status.value}")
     nominal = chain(system, gait, steps)
     lqr, res = _execute(system, nominal)

@@ -100,14 +100,20 @@ def add_force_regularization(prob: DirconProblem, weight: float = FORCE_REG) -> 
                        * ca.sumsqr(view[f"lambda:{j}"]), knots=prob.knots(j))
 
 
-def add_guards(prob: DirconProblem, implied: dict) -> None:
+def add_guards(prob: DirconProblem, implied: dict, *, midpoints: bool = False) -> None:
     """φ ≥ 0 for every inactive unilateral constraint (swing corners, knee limits) at every
     knot whose q is free, except where φ = 0 is implied by the equalities already (given
     in ``implied``: knot ↦ contact names): such an inequality is degenerate (its gradient
-    lies in the span of the equalities'), and IPOPT's multipliers grow without bound."""
+    lies in the span of the equalities'), and IPOPT's multipliers grow without bound.
+    ``midpoints``: also at every interval's collocation point q_c (the cubic Hermite
+    spline's midpoint, which the tracked nominal samples)."""
     s, p = prob.system, prob.program
     for j, m in enumerate(prob.modes):
         inactive = prob.sets[j].inactive_unilateral()
+        if midpoints and inactive:
+            p.add_constraint(f"guard:mid:{m.name}", lambda view, rows=inactive:
+                             s.sym.phi(prob._interval(view.knot)["view"].q)[rows],
+                             lower=0.0, upper=np.inf, knots=prob.knots(j)[:-1])
         for k in prob.knots(j):
             if prob._fixed("q", k):
                 continue
@@ -139,7 +145,8 @@ def swing_clearance(prob: DirconProblem, mode: int, side: str, height: float) ->
                      knots=mid)
 
 
-def build_walk(system, *, knots=KNOTS, speed: float = SPEED) -> DirconProblem:
+def build_walk(system, *, knots=KNOTS, speed: float = SPEED,
+               midpoint_guards: bool = False) -> DirconProblem:
     """The periodic half-gait problem of the module docstring (not yet seeded)."""
     prob = DirconProblem(system, walk_modes(knots), friction="polyhedral", guards=False,
                          step_bounds=(0.01, 0.1), name="biped3d walk")
@@ -161,7 +168,7 @@ def build_walk(system, *, knots=KNOTS, speed: float = SPEED) -> DirconProblem:
                          first=0, last=last)
     implied = {0: corner_contacts("right")[:2],           # = the left toe at the end
                prob.knots(1)[0]: corner_contacts("left")[2:]}  # the heel just left flat
-    add_guards(prob, implied)
+    add_guards(prob, implied, midpoints=midpoint_guards)
     swing_clearance(prob, 0, "right", CLEARANCE)
     add_effort_cost(prob)
     return prob
@@ -234,10 +241,10 @@ def stepping_guess(prob: DirconProblem, speed: float = SPEED) -> np.ndarray:
 
 
 def solve_walk(system, rng, *, knots=KNOTS, options=None, speed: float = SPEED,
-               guess: str = "constant"):
+               guess: str = "constant", midpoint_guards: bool = False):
     """Build, seed (``guess``: "constant" pose with white-noise inputs, 5.5, or the
     kinematic "stepping" guess) and solve; returns the result and (wall, CPU) seconds."""
-    prob = build_walk(system, knots=knots, speed=speed)
+    prob = build_walk(system, knots=knots, speed=speed, midpoint_guards=midpoint_guards)
     seed_walk(prob, rng, speed=speed)
     if guess == "stepping":
         Q = stepping_guess(prob, speed)
