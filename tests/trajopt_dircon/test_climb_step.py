@@ -105,6 +105,18 @@ def test_climb_step_quick(tmp_path):
     assert m["integration_error"] < 5e-2
 
 
+def test_swing_constraint_knots():
+    """Up to the published schedule the swing rules as written (coarse 3/4-knot swings, the
+    published 4 and 6); a finer swing gets them at the published fractions: right lifted at
+    1/3 and clear at 2/3, left lifted at 1/5 and clear from 3/5 to 4/5 of the mode."""
+    from contactopt.studies.climb_step import swing_knots
+
+    assert swing_knots(3, "right") == ([], [1]) and swing_knots(4, "right") == ([1], [2])
+    assert swing_knots(4, "left") == ([1], [2]) and swing_knots(6, "left") == ([1], [3, 4])
+    assert swing_knots(16, "right") == ([5], [10])
+    assert swing_knots(16, "left") == ([3], [9, 10, 11, 12])
+
+
 def test_flat_foot_heel_normal_only_keeps_full_rank(humanoid):
     """A flat sole's toe and heel tangent rows coincide (rank 3 of 4); "heel/normal" holds
     the heel's normal row only: 3 rows, full rank, the same rows of J_N and J_T."""

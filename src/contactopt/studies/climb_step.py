@@ -29,8 +29,8 @@ not isolated from the other changes). The planning model smooths the step's edge
 
 The plan (:func:`plan_climb`) is solved on a coarse schedule (4, 3, 3, 4, 4) from q
 linear between the crouch and a pose on the step, with white-noise inputs; the full run
-refines it onto the published (5, 4, 4, 6, 5). Robustness (5.5, full run only): five
-solves of the coarse schedule from the constant crouch and white-noise inputs
+refines it onto FINE_KNOTS (steps of ~0.03–0.05 s; see there). Robustness (5.5, full run
+only): five solves of the coarse schedule from the constant crouch and white-noise inputs
 (``seeds_converged``).
 """
 from __future__ import annotations
@@ -47,8 +47,12 @@ from ..trajopt.dircon import DirconProblem, Mode
 from ._dircon import check_integration, record_check, record_seed, seed_from_result
 from .contract import Study, StudyRun
 
-KNOTS = (5, 4, 4, 6, 5)
+KNOTS = (5, 4, 4, 6, 5)              # MODELS.md's published schedule
 COARSE_KNOTS = (4, 3, 3, 4, 4)
+# the full run's mesh, seeded from the coarse plan: steps ≤ ~0.05 s in every mode (on the
+# published schedule one step from a knot missed the next by up to 6.5, in the swings'
+# 0.13–0.26 s intervals; its 0.03–0.05 s intervals by ≤ 0.08; measured)
+FINE_KNOTS = (15, 17, 5, 15, 7)
 MAX_DURATION = 2.9
 CLEARANCE = 0.06
 EDGE_MARGIN = 0.05
@@ -109,6 +113,24 @@ def point_function(system, names) -> ca.Function:
     return ca.Function("points", [q], [ca.horzcat(*cols)])
 
 
+def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
+    """Local knots of a swing mode of ``n`` knots where the foot is lifted and behind the
+    edge (early) and clear above the step's top (late). Up to the published schedule's
+    count the rules as written for it; a finer swing (FINE_KNOTS) places them at the same
+    fractions of the mode as the published schedule does, the late ones every knot between."""
+    ref = KNOTS[1] if side == "right" else KNOTS[3]
+
+    def rule(m):
+        if side == "right":
+            return ([1] if m > 3 else []), [m - 2]
+        return [1], list(range(max(2, m - 3), m - 1))
+
+    if n <= ref:
+        return rule(n)
+    early, late = ([round(k * (n - 1) / (ref - 1)) for k in ks] for ks in rule(ref))
+    return early, list(range(min(late), max(late) + 1))
+
+
 def build_climb(system, knots=KNOTS) -> DirconProblem:
     """The problem of the module docstring (not yet seeded)."""
     par = system.parameters
@@ -146,9 +168,8 @@ def build_climb(system, knots=KNOTS) -> DirconProblem:
             p.add_constraint(f"swing_clear:{k}", P[2, :].T, lower=above, upper=np.inf,
                              knots=0)
 
-    n1, n3 = prob.modes[1].knots, prob.modes[3].knots
-    swing(1, [2, 3], [1] if n1 > 3 else [], [n1 - 2])
-    swing(3, [0, 1], [1], list(range(max(2, n3 - 3), n3 - 1)))
+    swing(1, [2, 3], *swing_knots(prob.modes[1].knots, "right"))
+    swing(3, [0, 1], *swing_knots(prob.modes[3].knots, "left"))
     # at rest in static balance at the end: v = v̇ = 0 on the base and the arm; the feet's
     # manifold rows then fix the legs (bounding all of v would leave zero-gradient rows)
     last, n = prob.n_knots - 1, system.q_names
@@ -225,19 +246,21 @@ def climb_summary(system, result) -> dict:
 def plan_climb(system, seed: int, *, quick: bool):
     """The plan: the coarse schedule COARSE_KNOTS from q seeded linearly from the crouch
     to a pose on the step (white-noise inputs), then (unless ``quick``) refined onto the
-    published schedule KNOTS from it. Returns (result, wall time, coarse result)."""
+    finer FINE_KNOTS from its last iterate. Returns (result, wall time, coarse result)."""
     rng = np.random.default_rng(seed)
     coarse, wall = solve_climb(system, rng, knots=COARSE_KNOTS, interpolate=True)
-    if quick or not coarse.success:
+    if quick:
         return coarse, wall, coarse
-    fine, wall_fine = solve_climb(system, rng, knots=KNOTS, coarse=coarse)
+    # the coarse plan is only the fine mesh's seed: its last iterate seeds it even when
+    # IPOPT stopped at its iteration limit (the fine result is what is checked)
+    fine, wall_fine = solve_climb(system, rng, knots=FINE_KNOTS, coarse=coarse)
     return fine, wall + wall_fine, coarse
 
 
 def run(ctx: StudyRun) -> None:
     system = planning_model(jit=True)
     sharp = build_model("planar-humanoid")
-    knots = COARSE_KNOTS if ctx.quick else KNOTS
+    knots = COARSE_KNOTS if ctx.quick else FINE_KNOTS
     n_seeds = 0 if ctx.quick else 5
     ctx.parameters.update(knots_per_mode=list(knots), coarse_knots=list(COARSE_KNOTS),
                           modes=[m.name for m in modes(knots)], seeds=n_seeds,
