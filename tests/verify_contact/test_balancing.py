@@ -71,3 +71,29 @@ def test_volume_objective_measure_and_bad_input():
     with pytest.raises(ValueError, match="objective"):
         verify_region(robot_form(1), degree=2, G_I0=np.eye(7), G_O0=np.eye(7),
                       V0=robot_form(1).energy, options=VerifyOptions(objective="area"))
+
+
+@pytest.mark.slow
+def test_full_form_initialize_with_sdsos_blocks():
+    # the thesis-size INITIALIZE (cubic Taylor, quartic V, PD law): dense, it needed
+    # > 10 GiB; with the Gram blocks of ≥ 50 monomials SDSOS (an inner approximation) it
+    # is feasible and its certificate passes the independent check (≈ 1.5 min, 0.35 GiB)
+    from contactopt.sos import SolveOptions, SosKind
+    from contactopt.studies.balancing_robot_control import MIRROR, RELAX
+    from contactopt.verify.contact.builder import Pieces
+    from contactopt.verify.contact.programs import VerifyOptions, _solve
+    from contactopt.verify.contact.symmetry import reflection
+
+    form = robot_form(3)
+    opts = VerifyOptions(solve=SolveOptions(raise_on_failure=False, time_limit_s=900))
+    u0 = (-KP * form.var("torso") - KD * form.var("v_torso"),)
+    pieces = Pieces(V=4, G_O=energy_shape(form, 1.4), G_I=energy_shape(form, 0.5), u=u0,
+                    symmetry=reflection(form, MIRROR), friction="vertices", u_bound=30.0,
+                    boost=2, boost_up_to=4, relax=RELAX)
+    built, res, check, _ = _solve(form, pieces, opts, "INITIALIZE")
+    grams = built.prog.grams
+    assert max(g.size for g in grams) == 120
+    assert all((g.kind is SosKind.SDSOS) == (g.size >= RELAX[0]) for g in grams if g.vars)
+    assert res.status.value in ("solved", "inaccurate")
+    assert check.verified, check.summary()
+    assert check.worst_margin > -1e-6

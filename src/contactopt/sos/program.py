@@ -33,7 +33,19 @@ if TYPE_CHECKING:
 class SosProgram:
     """A sums-of-squares program (see module docstring)."""
 
-    def __init__(self, name: str = "sos"):
+    def __init__(self, name: str = "sos", relax: tuple | None = None):
+        """``relax = (size, kind)``: every polynomial Gram block (SOS part or multiplier)
+        of at least ``size`` monomials is constrained ``kind`` (SosKind.SDSOS or DSOS)
+        instead of PSD — an inner approximation (DSOS ⊂ SDSOS ⊂ SOS), so a solution is
+        still an SOS certificate, with far smaller cones for the largest blocks."""
+        if relax is not None:
+            size, kind = relax
+            kind = SosKind(kind)
+            if int(size) < 1 or kind is SosKind.SOS:
+                raise ModelError(f"relax must be (size >= 1, SosKind.SDSOS or DSOS), got "
+                                 f"{relax!r}")
+            relax = (int(size), kind)
+        self.relax = relax
         self.name = name
         self.ndecision = 0
         self.blocks: list[tuple[str, int, int]] = []   # (name, start, size) of variable blocks
@@ -91,6 +103,9 @@ class SosProgram:
 
     def _new_gram(self, name: str, vars: tuple, basis: np.ndarray, kind: SosKind) -> GramHandle:
         n = basis.shape[0]
+        if self.relax is not None and kind is SosKind.SOS and basis.shape[1] \
+                and n >= self.relax[0]:
+            kind = self.relax[1]          # a large polynomial Gram block: (S)DSOS
         start = self._new_block(name, n * (n + 1) // 2)
         handle = GramHandle(name, vars, basis, start, n, kind)
         self.grams.append(handle)

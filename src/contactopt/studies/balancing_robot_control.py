@@ -14,7 +14,12 @@ the level (29.43 z ≤ ℓ becomes (29.43 z/ℓ)² ≤ 1), the pitch the same wa
 gap slope (11.26 |θ| ≤ ℓ), the torso and velocities the energy's Hessian / ℓ. The
 controller's coefficients are bounded (``VerifyOptions.u_bound``): a feasibility step
 otherwise returns arbitrarily stiff gains. The mirror symmetry (pitch, torso, ẋ and the
-angular rates flipped, input sign −1) and λ_T = ±μ are used as in the wheel.
+angular rates flipped, input sign −1) and λ_T = ±μ are used as in the wheel. In the
+full run every Gram block of at least ``RELAX[0]`` monomials (the SOS parts: 120 for the
+contact conditions, 65 and 55 for the others) is scaled diagonally dominant (SDSOS,
+``VerifyOptions.relax``): an inner approximation, so the certificates are still SOS and
+pass the same check, in 2 × 2 cones instead of dense blocks (one INITIALIZE: 0.35 GiB
+and 1.5 min instead of > 10 GiB and > 11 min unfinished; docs/verify.md).
 
 Checked independently: every certificate by :func:`~..verify.contact.certify.certify`;
 the closed loop by time-stepping simulation of the full (non-Taylor) model from sampled
@@ -29,7 +34,7 @@ import time
 import numpy as np
 
 from ..robots import BalancingRobotParams, balancing_robot
-from ..sos import SolveOptions
+from ..sos import SolveOptions, SosKind
 from ..verify.contact import FormOptions, VerifyOptions, polynomial_form
 from ..verify.contact.builder import quadratic
 from ..verify.contact.control import design_controller, feedback
@@ -39,6 +44,7 @@ from .contract import Study, StudyRun
 
 MIRROR = ("hub_pitch", "torso", "v_hub_x", "v_hub_pitch", "v_torso")
 KP, KD = 10.0, 1.0
+RELAX = (50, SosKind.SDSOS)     # the full run: Gram blocks of ≥ 50 monomials SDSOS
 
 
 def robot_form(degree: int, p: BalancingRobotParams = BalancingRobotParams()):
@@ -103,9 +109,12 @@ def run(ctx: StudyRun) -> None:
     G_O0, G_I0 = energy_shape(form, 1.4), energy_shape(form, 0.5)
     options = VerifyOptions(symmetry=R, friction="vertices", max_iters=iters, rel_tol=1e-2,
                             u_bound=30.0, boost_up_to=2 if quick else 4,
+                            relax=None if quick else RELAX,
+                            u_room=1e-3 if quick else 0.05, back_off=None if quick else 0.1,
                             solve=SolveOptions(raise_on_failure=False, time_limit_s=1800))
     ctx.parameters.update(taylor_degree=taylor, V_degree=dV, u_degree=du, kp=KP, kd=KD,
-                          max_iterations=iters, u_bound=30.0, level_G_O0=1.4, level_G_I0=0.5)
+                          max_iterations=iters, u_bound=30.0, level_G_O0=1.4, level_G_I0=0.5,
+                          sdsos_blocks_from=None if quick else RELAX[0])
     if quick:
         ctx.notes.append("--quick: Taylor degree 1 (linear dynamics and gaps), quadratic V, "
                          "linear u; the full run uses the thesis's cubic dynamics, quartic V "

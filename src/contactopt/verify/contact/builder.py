@@ -59,6 +59,7 @@ class Pieces:
     contact_boost: int = 0               # raise the contact conditions' top degree by this
     u_bound: float | None = None         # u a decision: every coefficient within ±u_bound
     boost_up_to: int = 2                 # the largest target degree that gets ``boost``
+    relax: tuple | None = None           # (size, SosKind): Gram blocks ≥ size (S)DSOS
 
 
 @dataclass
@@ -118,7 +119,7 @@ def _origin_value(form: PolynomialForm, p: Poly):
 def build(form: PolynomialForm, pieces: Pieces, name: str = "verify") -> Built:
     """Assemble the SOS program of a verification from its pieces (V, G_I, G_O, conditions):
     every condition's S-procedure with multipliers of balanced degree."""
-    prog = SosProgram(name)
+    prog = SosProgram(name, relax=pieces.relax)
     xi = form.coordinates()
     imposed: dict[str, Imposed] = {}
     trivial: list[str] = []

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -39,7 +40,7 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
                   symmetry=options.symmetry, friction=options.friction,
                   contact_boost=options.contact_boost, u_bound=options.u_bound,
-                  boost_up_to=options.boost_up_to)
+                  boost_up_to=options.boost_up_to, relax=options.relax)
     history = []
 
     def record(step, res, check, t0):
@@ -73,7 +74,7 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
         cost = new_cost
         fixed = _fixed_from_state(_multiplier_state(bA, rA))
         t0 = time.perf_counter()
-        bu, ru, cu, _ = _solve(form, Pieces(V=V, G_O=DECISION, G_I=G_I * (1 + 1e-3),
+        bu, ru, cu, _ = _solve(form, Pieces(V=V, G_O=DECISION, G_I=G_I * (1 + options.u_room),
                                             u=degree_u, fixed=fixed, **common), options,
                                "ITERATIONA u, G_O")
         record(f"A{it}.controller", ru, cu, t0)
@@ -88,9 +89,17 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
             fixed = _fixed_from_state(_multiplier_state(bA, rA))
         # ITERATIONB: V, G_O, G_I with u and the multipliers fixed
         t0 = time.perf_counter()
-        bB, rB, cB, _ = _solve(form, Pieces(V=degree_V, G_O=DECISION, G_I=DECISION, u=u,
-                                            fixed=fixed, **common), options, "ITERATIONB")
+        pB = Pieces(V=degree_V, G_O=DECISION, G_I=DECISION, u=u, fixed=fixed, **common)
+        bB, rB, cB, _ = _solve(form, pB, options, "ITERATIONB")
         record(f"B{it}", rB, cB, t0)
+        if not _ok(rB, cB) and options.back_off is not None and \
+                rB.status.value in ("solved", "inaccurate") and np.isfinite(rB.objective):
+            # an optimum on the cone's boundary: a feasibility program with room is interior
+            t0 = time.perf_counter()
+            bB, rB, cB, _ = _solve(form, replace(pB, trace_bound=(1 + options.back_off) *
+                                                 max(rB.objective, 0.0)), options,
+                                   "ITERATIONB backed off")
+            record(f"backed-off B{it}", rB, cB, t0)
         if not _ok(rB, cB):
             break
         V = rB.value(bB.V) * (1.0 + options.final_margin)

@@ -47,6 +47,10 @@ class VerifyOptions(_FromDict):
     objective: str = "trace"     # "volume": min Trace(G_prev⁻¹ G_I), linearized log det
     u_bound: float | None = None  # control design: |each coefficient of u| ≤ u_bound
     boost_up_to: int = 2          # conditions of degree ≤ this on a region get ``boost``
+    relax: tuple | None = None    # (size, SosKind.SDSOS/DSOS): Gram blocks ≥ size relaxed
+    u_room: float = 1e-3          # control design: the u-step's G_I is (1 + u_room)·G_I
+    back_off: float | None = None  # control design: a step B that fails its check is
+    #                               re-solved with Trace(G_I) ≤ (1 + back_off)·its optimum
 
 
 def _solve(form, pieces: Pieces, options: VerifyOptions, name: str):
@@ -161,7 +165,7 @@ def verify_region(form: PolynomialForm, *, degree: int, G_I0: np.ndarray, G_O0: 
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
                   u=None if u is None else tuple(u), symmetry=options.symmetry,
                   friction=options.friction, contact_boost=options.contact_boost,
-                  boost_up_to=options.boost_up_to)
+                  boost_up_to=options.boost_up_to, relax=options.relax)
     history = []
     if V0 is None:
         built, res, check, _ = _solve(form, Pieces(V=degree, G_O=G_O0, G_I=G_I0, **common),
