@@ -154,6 +154,25 @@ def test_biped_walk_quick(tmp_path):
     assert m["success"] == all(m["checks"].values())
 
 
+@pytest.mark.slow
+def test_biped_walk_full_mesh_integration():
+    """The full graded mesh (KNOTS = 6, 28, 6, 6, pre-strike steps ≤ 10 ms) seeded from the
+    coarse gait: every interval re-integrated by DOP853 from its knot lands within 1e-2 of
+    the next knot (measured 0.0062, 874 iterations, ~5 min at load 4; on 6, 20, 6, 6 it was
+    0.0103), with the recomputed residuals and the closure."""
+    s = build_model("toe-heel-biped")
+    r, _ = bw.solve_gait(s, np.random.default_rng(0), knots=bw.KNOTS, guided=True)
+    assert r.success, r.status
+    pre = r.pieces[[p.name for p in r.pieces].index("prestrike")]
+    assert pre.h <= 0.05 / (bw.KNOTS[2] - 1) + 1e-9
+    chk = r.check()
+    assert chk.passed and chk.manifold_violation < 1e-6
+    assert chk.integration_error < 1e-2
+    assert max(bw.toe_strike_residuals(s, r).values()) < 1e-6
+    assert bw.step_length(s, r) == pytest.approx(0.4, abs=1e-6)
+    assert 0.05 < bw.nominal_cost_of_transport(s, r) < 0.5     # measured 0.333
+
+
 def test_seed_from_result_cuts_a_mode_exactly():
     """Mesh refinement onto more modes (studies._dircon.seed_from_result): a bean bag's
     flight (quadratic, so its cubic spline is exact) cut into two modes of the same
