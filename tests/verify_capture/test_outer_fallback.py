@@ -39,9 +39,10 @@ def test_unbacked_O1_fails_an_exact_check_and_the_backed_off_resolve_passes_it(t
     # the reported basin is the one on disk, re-checked on load; the failed one is kept
     assert Basin.load(tmp_path / "outer0", EXACT).verified
     assert not Basin.load(tmp_path / "outer0_failed0", EXACT).verified
-    # still an outer basin (β = ω: exact when unbacked); ε = 1e-5 loosens it by 0.2 %
+    # still an outer basin (β = ω: exact when unbacked); ε = 1e-5 loosens it by 0.53 %
+    # (0.2 % while the multipliers σ_i were not backed off: they were not re-checked either)
     a, exact = area(basin_rows([ob], SL), SL), exact_area(P, 0)
-    assert exact * (1 - 2e-3) <= a <= exact * 1.005
+    assert exact * (1 - 2e-3) <= a <= exact * 1.007
 
 
 def test_fallback_that_never_verifies_returns_the_last_attempt_unverified(tmp_path):

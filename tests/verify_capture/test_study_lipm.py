@@ -21,6 +21,9 @@ def test_capture_lipm_quick_runs_and_passes_its_checks(tmp_path):
     for name in ("inner0", "outer0", "inner1", "outer1"):
         assert (tmp_path / f"{name}.cert.json").exists()
     assert (tmp_path / "lipm_basins.png").exists()
+    # --quick runs below issue 9's degree 6 (outer 4, inner 2 in x + 2 in t) and says so
+    assert (metrics["degree_target"], metrics["outer_degree_max"],
+            metrics["inner_degree_max"], metrics["degree_target_met"]) == (6, 4, 4, False)
 
 
 @pytest.mark.slow
@@ -37,3 +40,6 @@ def test_capture_lipm_full_within_2pct_and_sound(tmp_path):
         assert 0.98 * exact <= metrics[f"inner_area_{N}"] <= exact * 1.002
     assert metrics["policy_capture_rate_inside_inner"] == 1.0
     assert metrics["captured_outside_outer"] == 0
+    # degree 6: outer (O1)/(O2) V of degree 6, inner V_N quadratic in x and quartic in t
+    assert (metrics["outer_degree_max"], metrics["inner_degree_max"]) == (6, 6)
+    assert metrics["degree_target_met"]

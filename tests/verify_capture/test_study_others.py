@@ -21,6 +21,10 @@ def test_quick_capture_study_passes_its_checks(study, tmp_path):
     assert metrics["outer_area_0"] >= 0.5998 * 0.99
     assert metrics["inner_area_0"] > 0
     assert (tmp_path / "inner0.cert.json").exists() and (tmp_path / "outer1.cert.json").exists()
+    # issue 9's degree target is recorded against what --quick used (below it)
+    assert metrics["degree_target"] == (4 if study == "capture-height-inertia" else 6)
+    assert metrics["outer_degree_max"] == metrics["degrees_1"]["outer"]["V"]
+    assert not metrics["degree_target_met"]
     if study == "capture-impacts":
         # the inner 1-step basin through program (R) (impulse eliminated), certified
         assert metrics["checks"]["inner_certificate_1"]

@@ -47,6 +47,18 @@ def record_common(ctx, reports, prefix: str = "") -> None:
               f"{captured} sampled states outside an outer basin were captured")
 
 
+def record_degrees(ctx, ins, outs, target: int, prefix: str = "") -> None:
+    """Record the largest polynomial degrees used (outer: V of (O1)/(O2); inner: V_N's
+    degree in the state plus in t) against issue 9's target (6 for the LIPM-class models,
+    4 for height and inertia), as metrics: a shortfall is reported, not hidden."""
+    outer = max((b.degrees.get("V", 0) for b in outs), default=0)
+    inner = max((b.degrees.get("V_x", 0) + b.degrees.get("V_t", 0) for b in ins), default=0)
+    ctx.metric(f"{prefix}outer_degree_max", outer)
+    ctx.metric(f"{prefix}inner_degree_max", inner)
+    ctx.metric(f"{prefix}degree_target", target)
+    ctx.metric(f"{prefix}degree_target_met", bool(outer >= target and inner >= target))
+
+
 def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact=None):
     """Plot inner and outer basins (and the exact one, if known) on a 2D slice."""
     import matplotlib.pyplot as plt
@@ -79,9 +91,19 @@ def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact
     ctx.figure(fig, name, caption)
 
 
+def rest_slice(states, box, rows: int) -> Slice:
+    """The (x, ẋ) slice of the figures of 7.4 with every other state at rest (0), over
+    ``box`` = ((x_lo, ẋ_lo), (x_hi, ẋ_hi)); ``states``: the model's state names."""
+    states = tuple(states)
+    axes = (states.index("x"), states.index("xd"))
+    fixed = {k: 0.0 for k in range(len(states)) if k not in axes}
+    return Slice(axes, tuple(box[0]), tuple(box[1]), fixed, rows=rows)
+
+
 def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_outer_degree: int,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
-                         full_outer_margin: float = 0.0, name: str) -> None:
+                         full_outer_margin: float = 0.0, degree_target: int = 6,
+                         name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
     re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
@@ -95,9 +117,7 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4)
     outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5,
                          margin=0.0 if ctx.quick else full_outer_margin)
-    fixed = {k: 0.0 for k in range(model.n) if k not in (0, model.states.index("xd"))}
-    sl = Slice((0, model.states.index("xd")), slice_box[0], slice_box[1], fixed,
-               rows=200 if ctx.quick else 800)
+    sl = rest_slice(model.states, slice_box, rows=200 if ctx.quick else 800)
     ctx.parameters.update({"model": model.name, **model.parameters, "inner": repr(inner),
                            "outer": repr(outer)})
     ins, outs, reports = run_model(ctx, model, steps, inner, outer, sl,
@@ -117,5 +137,6 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
             ctx.metric(f"degrees_{N}", {"outer": ob.degrees})
             ctx.check(f"outer_certificate_{N}", ob.verified, ob.message)
     record_common(ctx, reports)
+    record_degrees(ctx, ins, outs, degree_target)
     plot_slices(ctx, model, ins, outs, sl, name,
                 f"{model.name}: inner (solid) and outer (dashed) basins, slice at rest")

@@ -16,7 +16,7 @@ from .contract import Study, StudyRun
 def run(ctx: StudyRun) -> None:
     run_centroidal_study(ctx, height_inertia_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
                          outer_degree=4, quick_outer_degree=2, inner_steps=1,
-                         quick_inner_steps=0,
+                         quick_inner_steps=0, degree_target=4,
                          name="height_inertia_basins")
 
 

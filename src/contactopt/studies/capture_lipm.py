@@ -14,7 +14,7 @@ from ..verify.capture.exact import exact_area, exact_row
 from ..verify.capture.inner import InnerOptions
 from ..verify.capture.outer import OuterOptions
 from ..verify.capture.slices import Slice, basin_rows, boundary_gap, reference_rows
-from .capture_common import plot_slices, record_common, run_model
+from .capture_common import plot_slices, record_common, record_degrees, run_model
 from .contract import Study, StudyRun
 
 BOX = Slice((0, 1), (-1.0, -3.0), (1.0, 3.0), rows=1200)
@@ -38,6 +38,7 @@ def run(ctx: StudyRun) -> None:
     ins, outs, reports = run_model(ctx, model, steps, inner, outer, sl,
                                    samples=100 if ctx.quick else 600)
     record_common(ctx, reports, prefix="")
+    record_degrees(ctx, ins, outs, target=6)
     refs = []
     for N, rep in enumerate(reports):
         ref = reference_rows(exact_row(p, N), sl)

@@ -38,14 +38,15 @@ import scipy.linalg as sla
 
 from ...errors import ModelError
 from ...sos import CheckOptions, Poly, SolveOptions, SosProgram
+from ...sos.handles import SosKind
 from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisect
 from ...sos.monomials import monomial_basis
 from ...sos.options import SolveStatus, _FromDict
 from .basin import Basin
 from .linkage import GoalOptions, StepLinkage
 from .model import TIME_VAR, CaptureModel
-from .terms import (ball, coefficients_on, ellipsoid_integral, lie, on_basis, time_interval,
-                    tv_basis)
+from .terms import (ball, checked_sos_poly, coefficients_on, ellipsoid_integral, lie, on_basis,
+                    time_interval, tv_basis)
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,8 @@ class InnerOptions(_FromDict):
     linkage_degree: int = 2          # degree of the three step conditions of Appendix 7.A
     linkage_products: bool = False   # add σ·g₁g₂ to the two-condition sets of Appendix 7.A
     goal_degree: int = 4             # program (R) (impact models): S-procedure degree
+    kind: SosKind = SosKind.SOS      # Gram cone of (A)/(B) and the certificate (not of the
+                                     # step condition (7.7) nor (R)): SOS, SDSOS or DSOS
     max_iters: int = 6
     rel_tol: float = 1e-2            # ε of Algorithm 7.1
     bisection_rel_tol: float = 1e-2
@@ -73,6 +76,15 @@ class InnerOptions(_FromDict):
     verbose: bool = False
     solve: SolveOptions = SolveOptions(raise_on_failure=False)
     check: CheckOptions = CheckOptions()
+
+
+    def __post_init__(self):
+        if not isinstance(self.kind, SosKind):
+            try:
+                object.__setattr__(self, "kind", SosKind(self.kind))
+            except ValueError:
+                raise ModelError(f"InnerOptions.kind must be one of "
+                                 f"{[k.value for k in SosKind]}, got {self.kind!r}") from None
 
 
 @dataclass
@@ -120,38 +132,43 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
         expr = -rate
         if st.timed:
             expr = expr - V.diff(TIME_VAR)
-        expr = expr - sos_multiplier(prog, st, dg.ball, f"sigR{k}") * R
+        expr = expr - sos_multiplier(prog, st, dg.ball, f"sigR{k}", certify) * R
         if st.timed:
-            expr = expr - sos_multiplier(prog, st, dg.interval, f"sigT{k}") * Tint
+            expr = expr - sos_multiplier(prog, st, dg.interval, f"sigT{k}", certify) * Tint
         qk = q[k] if q is not None else prog.new_free_poly(
             vars, 0, basis=_half(st, dg.q, full=True), name=f"q{k}")
         expr = expr - qk * (1.0 - V)
         sk = []
         for i, Ii in enumerate(I):
-            si = sig[k][i] if sig is not None else sos_multiplier(prog, st, dg.switch,
-                                                                   f"sig{k}_{i}")
+            if sig is not None:
+                si = sig[k][i]
+                if certify:      # a fixed multiplier is re-checked SOS as well
+                    prog.add_sos(si, name=f"sig{k}_{i}.fixed")
+            else:
+                si = sos_multiplier(prog, st, dg.switch, f"sig{k}_{i}", certify)
             expr = expr - si * (Ii * S[i])
             sk.append(si)
-        prog.add_sos(expr, slack=gamma, name=f"decrease{k}")
+        prog.add_sos(expr, slack=gamma, kind=o.kind, name=f"decrease{k}")
         qs.append(qk)
         sigs.append(sk)
-    _safety(prog, st, V, gamma)
+    _safety(prog, st, V, gamma, certify)
     if st.timed:
         st.linkage.add(prog, V, gamma, certify=certify)
     if "V" in free:
         if not st.timed:
             eps = o.psd_margin
             squares = sum(Poly.monomial(vars, e) for e in 2 * np.eye(len(xs), dtype=int))
-            prog.add_sos(V - eps * squares, name="V_positive")
+            prog.add_sos(V - eps * squares, kind=o.kind, name="V_positive")
         elif o.nonnegative_start:
-            prog.add_sos(V.subs({TIME_VAR: 0.0}).with_vars(xs), name="V_start_nonnegative")
+            prog.add_sos(V.subs({TIME_VAR: 0.0}).with_vars(xs), kind=o.kind,
+                         name="V_start_nonnegative")
         if bound is not None:
             prog.add_inequality(bound - _objective(st, V), name="volume_bound")
     prog.minimize(gamma)
     return prog, {"gamma": gamma, "V": V, "S": S, "q": qs, "sig": sigs}
 
 
-def _safety(prog, st: _Setup, V, gamma) -> None:
+def _safety(prog, st: _Setup, V, gamma, certify: bool = False) -> None:
     m, o, vars = st.model, st.options, st.vars
     xs = m.states
     unsafe = [-(ball(xs, o.radius, vars))] + [z.with_vars(vars) for z in m.unsafe]
@@ -159,11 +176,11 @@ def _safety(prog, st: _Setup, V, gamma) -> None:
     for j, zeta in enumerate(unsafe):
         expr = V - 1.0
         expr = expr - sos_multiplier(prog, st, (_even(dg.vz - zeta.degree), dg.vt),
-                                     f"sigZ{j}") * zeta
+                                     f"sigZ{j}", certify) * zeta
         if st.timed:
             expr = expr - sos_multiplier(prog, st, (dg.vz, _even(dg.vt - 2)),
-                                         f"sigZT{j}") * time_interval(m.period, vars)
-        prog.add_sos(expr, slack=gamma, name=f"safety{j}")
+                                         f"sigZT{j}", certify) * time_interval(m.period, vars)
+        prog.add_sos(expr, slack=gamma, kind=o.kind, name=f"safety{j}")
 
 
 @dataclass(frozen=True)
@@ -201,17 +218,17 @@ def _half(st: "_Setup", degrees: tuple, full: bool = False) -> np.ndarray:
     return tv_basis(st.model.n, dz, dt)
 
 
-def sos_multiplier(prog: SosProgram, st: "_Setup", degrees: tuple, name: str) -> Poly:
+def sos_multiplier(prog: SosProgram, st: "_Setup", degrees: tuple, name: str,
+                   checked: bool = False) -> Poly:
     """An SOS polynomial m(x, t)ᵀ Q m(x, t) whose basis has state degree ≤ dz/2 and time
-    degree ≤ dt/2 (the engine's new_sos_poly takes one total degree)."""
+    degree ≤ dt/2 (the engine's new_sos_poly takes one total degree), tied to its Gram
+    matrix by an SOS constraint (re-checked). A constant one is the engine's 1 × 1 Gram
+    block in the alternation's steps, a re-checked one in a certificate (``checked``)."""
     half = _half(st, degrees)
-    if half.shape[0] == 1:
+    if half.shape[0] == 1 and not checked:
         sigma, _ = prog.new_sos_poly(st.vars, 0, name=name)
         return sigma
-    pair = np.unique((half[:, None, :] + half[None, :, :]).reshape(-1, half.shape[1]), axis=0)
-    sigma = prog.new_free_poly(st.vars, 0, basis=pair, name=name)
-    prog.add_sos(sigma, basis=half, name=name + ".gram")
-    return sigma
+    return checked_sos_poly(prog, st.vars, half, name, st.options.kind)
 
 
 def _even(d) -> int:
@@ -354,7 +371,9 @@ def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0:
                **({"step_condition": max(st.options.linkage_degree, 2)} if st.timed else {}),
                **({"goal_R": st.options.goal_degree}
                   if st.timed and st.linkage.goal is not None else {}),
-               "sos_max": max(c.expr.degree for c in res.sos_constraints)}
+               "sos_max": max(c.expr.degree for c in res.sos_constraints),
+               **({"kind": st.options.kind.value} if st.options.kind is not SosKind.SOS
+                  else {})}
     return Basin("inner", kind_steps, st.model.name, st.model.states, source.scale, V, 1.0,
                  st.options.radius, res, report, tuple(S), degrees,
                  time.perf_counter() - t0, msg, history, gamma)

@@ -26,7 +26,7 @@ from ...sos.certificate import SosResult
 from ...sos.options import _FromDict
 from .basin import Basin
 from .model import IMPULSE_VAR, STEP_VAR, TIME_VAR, CaptureModel
-from .terms import ball, reset_composition
+from .terms import ball, multiplier, reset_composition
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ class StepLinkage:
                 g = g / float(np.max(np.abs(g.const)))
                 d = max(0, top - max(g.degree, 0))
                 d -= d % 2
-                sigma, _ = prog.new_sos_poly(xs, d, name=f"link{k}_{j}")
+                sigma = multiplier(prog, xs, d, f"link{k}_{j}", checked=certify)
                 expr = expr - sigma * g
             prog.add_sos(expr, slack=gamma, name=f"step_linkage{k}")
         if certify and self.goal is not None:
@@ -151,7 +151,8 @@ class ImpactGoal:
     def add(self, prog: SosProgram, W: Poly | None = None) -> None:
         """Impose program (R)'s goal conditions on ``W`` (default: the goal's own) in ``prog``."""
         _goal_constraint(prog, self.model, W if W is not None else self.W, self.Vr,
-                         self.radius, self.options, self.eliminated, self.frame)
+                         self.radius, self.options, self.eliminated, self.frame,
+                         checked=True)
 
 
 def split_powers(p: Poly, var: str) -> list[Poly]:
@@ -199,14 +200,15 @@ def _eliminated_target(model: CaptureModel, V: Poly, level: float) -> Poly | Non
 
 
 def _goal_constraint(prog, model, W, Vr, radius, o: GoalOptions, eliminated: bool,
-                     frame=None) -> None:
+                     frame=None, checked: bool = False) -> None:
     """q_w (W − 1) − σ_V (V_{N−1}(0, r) − 1) − q_h h − σ_R (R² − xᵀx) − σ_s (1 − s²) SOS:
     on h = 0, x ∈ B_R, |s| ≤ 1, W < 1 forces V_{N−1}(0, r) < 1 (the printed (R) writes
     +q_V(·), i.e. q_V ≤ 0; we write −σ_V with σ_V SOS). ``eliminated``: ``Vr`` is the
     Λ-free target of :func:`_eliminated_target` over (x, s) and there is no q_h.
     ``o.form == "shaped"``: the S-procedure on the goal set instead,
     −(V_{N−1}(0, r) − 1) − σ_W (1 − W) − q_h h − σ_R (R² − xᵀx) − σ_s (1 − s²) SOS
-    (W < 1 ⇒ V_{N−1}(0, r) < 1 directly; see :func:`impact_goal`)."""
+    (W < 1 ⇒ V_{N−1}(0, r) < 1 directly; see :func:`impact_goal`). ``checked``: the
+    multipliers are re-checked SOS constraints (:func:`.terms.multiplier`; certificates)."""
     xs = model.states
     ws = xs + (STEP_VAR,)
     full = ws if eliminated else Vr.vars
@@ -235,7 +237,7 @@ def _goal_constraint(prog, model, W, Vr, radius, o: GoalOptions, eliminated: boo
         expr = -target
         for j, g in enumerate(gens):
             k = max(0, d - g.degree)
-            sigma, _ = prog.new_sos_poly(over, k - k % 2, name=f"goal_sigma{j}")
+            sigma = multiplier(prog, over, k - k % 2, f"goal_sigma{j}", checked=checked)
             expr = expr - sigma.with_vars(expr.vars) * g.with_vars(expr.vars)
         if not eliminated:
             h = model.impulse.with_vars(full)
@@ -254,7 +256,7 @@ def _goal_constraint(prog, model, W, Vr, radius, o: GoalOptions, eliminated: boo
     d += d % 2
     for j, g in enumerate([Vr, ball(xs, radius, full), 1.0 - s * s]):
         k = o.sigma_degree if j == 0 else max(0, d - g.degree)
-        sigma, _ = prog.new_sos_poly(ws, k - k % 2, name=f"goal_sigma{j}")
+        sigma = multiplier(prog, ws, k - k % 2, f"goal_sigma{j}", checked=checked)
         expr = expr - sigma.with_vars(full) * g
     if eliminated:
         prog.add_sos(expr, slack=-float(o.margin), name="goal_R")

@@ -37,10 +37,12 @@ import numpy as np
 
 from ...errors import ModelError
 from ...sos import CheckOptions, Poly, SolveOptions, SosProgram
+from ...sos.handles import SosKind
 from ...sos.options import _FromDict
 from .basin import Basin
 from .model import IMPULSE_VAR, STEP_VAR, TIME_VAR, CaptureModel
-from .terms import ball, lie, reset_composition, safe_set, time_interval, tv_basis
+from .terms import (ball, checked_nonnegative_on, lie, reset_composition, safe_set,
+                    time_interval, tv_basis)
 
 
 @dataclass(frozen=True)
@@ -50,12 +52,23 @@ class OuterOptions(_FromDict):
     discount: float | None = None   # β of (O1); None: largest unstable eigenvalue
     time_degree: int | None = None  # degree of V in t for (O2); None: the total degree
     margin: float = 0.0             # ε ≥ 0: every SOS part backed off, p − ε·m(x)ᵀm(x) SOS
+    kind: SosKind = SosKind.SOS     # Gram cone of every constraint: SOS, SDSOS or DSOS
     solve: SolveOptions = SolveOptions(raise_on_failure=False)
     check: CheckOptions = CheckOptions()
 
     def __post_init__(self):
+        if not isinstance(self.kind, SosKind):
+            object.__setattr__(self, "kind", _kind(self.kind))
         if not (self.margin >= 0.0 and np.isfinite(self.margin)):
             raise ModelError(f"OuterOptions.margin must be a finite ε ≥ 0, got {self.margin}")
+
+
+def _kind(value) -> SosKind:
+    try:
+        return SosKind(value)
+    except ValueError:
+        raise ModelError(f"OuterOptions.kind must be one of {[k.value for k in SosKind]}, "
+                         f"got {value!r}") from None
 
 
 def _slack(options: OuterOptions):
@@ -64,6 +77,17 @@ def _slack(options: OuterOptions):
     solution a few 1e-7 outside the cone (Clarabel's "AlmostSolved") is still PSD when
     re-checked. Any such V is feasible for the unbacked program: still an outer basin."""
     return Poly.constant(-float(options.margin)) if options.margin > 0.0 else None
+
+
+def _adder(prog: SosProgram, options: OuterOptions):
+    """The S-procedure (:func:`.terms.checked_nonnegative_on`: every multiplier re-checked)
+    with the options' back-off (``margin``) and Gram cone
+    (``kind``: DSOS ⊂ SDSOS ⊂ SOS restrict V, so {V ≥ 0} stays an outer basin)."""
+    eps = _slack(options)
+
+    def add(expr, **kw):
+        return checked_nonnegative_on(prog, expr, slack=eps, kind=options.kind, **kw)
+    return add
 
 
 def default_discount(model: CaptureModel) -> float:
@@ -82,8 +106,8 @@ def balancing_outer(model: CaptureModel, options: OuterOptions = OuterOptions())
     xs, d = m.states, options.degree
     beta = default_discount(m) if options.discount is None else float(options.discount)
     t0 = time.perf_counter()
-    eps = _slack(options)
     prog = SosProgram(f"{m.name}.outer0")
+    add = _adder(prog, options)
     V = prog.new_free_poly(xs, d, name="V")
     W = prog.new_free_poly(xs, d, name="W")
     X = _domain(m, xs, options.radius)
@@ -91,15 +115,15 @@ def balancing_outer(model: CaptureModel, options: OuterOptions = OuterOptions())
     for i, col in enumerate(m.g):
         Vg = lie(V, col, xs)
         p = prog.new_free_poly(xs, max(Vg.degree, 0), name=f"p{i}")
-        prog.add_nonnegative_on(p - Vg, ineqs=X, slack=eps, name=f"p{i}_pos")
-        prog.add_nonnegative_on(p + Vg, ineqs=X, slack=eps, name=f"p{i}_neg")
+        add(p - Vg, ineqs=X, name=f"p{i}_pos")
+        add(p + Vg, ineqs=X, name=f"p{i}_neg")
         terms.append(p)
     decrease = beta * V - lie(V, m.f, xs)
     for p in terms:
         decrease = decrease - p
-    prog.add_nonnegative_on(decrease, ineqs=X, slack=eps, name="discounted_decrease")
-    prog.add_nonnegative_on(W, ineqs=X, slack=eps, name="W_nonneg")
-    prog.add_nonnegative_on(W - V - 1.0, ineqs=X, slack=eps, name="W_above_V")
+    add(decrease, ineqs=X, name="discounted_decrease")
+    add(W, ineqs=X, name="W_nonneg")
+    add(W - V - 1.0, ineqs=X, name="W_above_V")
     prog.minimize(W.integrate_ball(options.radius))
     result = prog.solve(options.solve)
     return _finish(m, model, 0, result, V, options, time.perf_counter() - t0,
@@ -115,8 +139,8 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     xs, d = m.states, options.degree
     tx = xs + (TIME_VAR,)
     t0 = time.perf_counter()
-    eps = _slack(options)
     prog = SosProgram(f"{m.name}.outer{previous.steps + 1}")
+    add = _adder(prog, options)
     td = d if options.time_degree is None else options.time_degree
     V = prog.new_free_poly(tx, d, basis=_total_capped(tv_basis(len(xs), d, td), d), name="V")
     W = prog.new_free_poly(xs, d, name="W")
@@ -125,13 +149,13 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     for i, col in enumerate(m.g):
         Vg = lie(V, col, xs)
         p = prog.new_free_poly(tx, max(Vg.degree, 0), name=f"p{i}")
-        prog.add_nonnegative_on(p - Vg, ineqs=X, slack=eps, name=f"p{i}_pos")
-        prog.add_nonnegative_on(p + Vg, ineqs=X, slack=eps, name=f"p{i}_neg")
+        add(p - Vg, ineqs=X, name=f"p{i}_pos")
+        add(p + Vg, ineqs=X, name=f"p{i}_neg")
         terms.append(p)
     decrease = -V.diff(TIME_VAR) - lie(V, m.f, xs)
     for p in terms:
         decrease = decrease - p
-    prog.add_nonnegative_on(decrease, ineqs=X, slack=eps, name="decrease")
+    add(decrease, ineqs=X, name="decrease")
     # goal linkage (7.8): V(T, x) ≥ 0 wherever a step lands in the (N−1)-step outer set
     goal = reset_composition(previous.at_start(), m)
     hv = goal.vars
@@ -141,11 +165,11 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     if s:
         ineqs.append(ball((STEP_VAR,), 1.0, hv))
     eqs = [m.impulse.with_vars(hv)] if m.impulse is not None and IMPULSE_VAR in hv else []
-    prog.add_nonnegative_on(VT, ineqs=ineqs, eqs=eqs, slack=eps, name="step_linkage")
+    add(VT, ineqs=ineqs, eqs=eqs, name="step_linkage")
     V0 = V.subs({TIME_VAR: 0.0}).with_vars(xs)
     Xs = _domain(m, xs, options.radius)
-    prog.add_nonnegative_on(W, ineqs=Xs, slack=eps, name="W_nonneg")
-    prog.add_nonnegative_on(W - V0 - 1.0, ineqs=Xs, slack=eps, name="W_above_V")
+    add(W, ineqs=Xs, name="W_nonneg")
+    add(W - V0 - 1.0, ineqs=Xs, name="W_above_V")
     prog.minimize(W.integrate_ball(options.radius))
     result = prog.solve(options.solve)
     return _finish(m, model, previous.steps + 1, result, V, options,
@@ -153,7 +177,9 @@ def stepping_outer(model: CaptureModel, previous: Basin,
 
 
 def _margin(options: OuterOptions) -> dict:
-    return {"margin": options.margin} if options.margin > 0.0 else {}
+    """The non-default reductions of the program, recorded with its degrees."""
+    out = {"margin": options.margin} if options.margin > 0.0 else {}
+    return out | ({"kind": options.kind.value} if options.kind is not SosKind.SOS else {})
 
 
 def _total_capped(basis: np.ndarray, d: int) -> np.ndarray:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -45,18 +46,24 @@ class StageReport:
     notes: list = field(default_factory=list)
 
 
-def run_chain(model: CaptureModel, steps: int, inner: InnerOptions, outer: OuterOptions,
-              out: Path | None = None, log=print, inner_steps: int | None = None
-              ) -> tuple[list, list]:
+def run_chain(model: CaptureModel, steps: int, inner: InnerOptions,
+              outer: OuterOptions | Sequence[OuterOptions], out: Path | None = None, log=print,
+              inner_steps: int | None = None) -> tuple[list, list]:
     """Outer and inner basins for N = 0 … ``steps`` (inner ones up to ``inner_steps``);
-    saved (and re-loaded) under ``out``. An inner basin that cannot be built (a
-    ModelError, e.g. program (R) certifying only an empty goal) ends the inner chain; the
-    reason is logged and the chain is shorter (callers report it as a failed check)."""
+    saved (and re-loaded) under ``out``. ``outer`` is one OuterOptions for every N or one
+    per N (the last one repeats), e.g. a lower degree for (O2) than for (O1). An inner
+    basin that cannot be built (a ModelError, e.g. program (R) certifying only an empty
+    goal) ends the inner chain; the reason is logged and the chain is shorter (callers
+    report it as a failed check)."""
     inner_steps = steps if inner_steps is None else inner_steps
+    per_n = [outer] if isinstance(outer, OuterOptions) else list(outer)
+    if not per_n or not all(isinstance(o, OuterOptions) for o in per_n):
+        raise ModelError(f"run_chain: outer must be an OuterOptions or a non-empty sequence "
+                         f"of them, got {outer!r}")
     outs, ins = [], []
     for N in range(steps + 1):
         t0 = time.perf_counter()
-        ob = _outer_basin(model, N, outs, outer, out, log)
+        ob = _outer_basin(model, N, outs, per_n[min(N, len(per_n) - 1)], out, log)
         outs.append(ob)
         log(f"[{model.name}] outer N={N}: {ob.message} ({time.perf_counter() - t0:.1f} s)")
         if N > inner_steps:
@@ -142,6 +149,30 @@ def _persist(basin: Basin, out: Path | None, name: str, check=None) -> Basin:
     return replace(loaded, history=basin.history, solve_time_s=basin.solve_time_s)
 
 
+def counted_basins(basins: list, N: int) -> list:
+    """The basins that make up the reported N-step basin (the union over k ≤ N): only
+    verified ones count. Inner: the prefix up to the first unverified basin (the policy of
+    basin k steps into basin k − 1); outer: all of basins 0 … N, or none if one of them is
+    unverified (an outer union with a piece missing is no outer approximation)."""
+    if basins and basins[0].kind == "outer":
+        return list(basins[:N + 1]) if all(b.verified for b in basins[:N + 1]) else []
+    good = []
+    for b in basins[:N + 1]:
+        if not b.verified:
+            break
+        good.append(b)
+    return good
+
+
+def union_area(basins: list, N: int, sl: Slice) -> float:
+    """Slice area of the reported N-step basin (:func:`counted_basins`): 0 for an inner
+    basin with nothing verified, NaN for an unverified outer one."""
+    good = counted_basins(basins, N)
+    if not good:
+        return 0.0 if basins and basins[0].kind == "inner" else float("nan")
+    return area(basin_rows(good, sl), sl)
+
+
 def validate(model: CaptureModel, ins: list, outs: list, sl: Slice, rng, samples: int,
              horizon: float = 2.0, outer_horizon: float = 4.0, dt: float = 2e-3) -> list:
     """Areas on ``sl`` and the two simulation checks for every N. States just outside
@@ -150,19 +181,12 @@ def validate(model: CaptureModel, ins: list, outs: list, sl: Slice, rng, samples
     for N, (ib, ob) in enumerate(zip(ins, outs)):
         rep = StageReport(N, ib, ob, inner_verified=all(b.verified for b in ins[:N + 1]),
                           outer_verified=all(b.verified for b in outs[:N + 1]))
-        # only verified basins count (the prefix up to the first unverified one: the policy
-        # of basin k steps into basin k − 1): an unverified basin is never reported
-        good_in = []
-        for b in ins[:N + 1]:
-            if not b.verified:
-                break
-            good_in.append(b)
-        good_out = outs[:N + 1] if rep.outer_verified else []
+        good_in, good_out = counted_basins(ins, N), counted_basins(outs, N)
         if len(good_in) <= N:
             rep.notes.append(f"inner basins {[b.steps for b in ins[:N + 1] if not b.verified]} "
                              "are not verified and are left out of the union")
-        rep.inner_area = area(basin_rows(good_in, sl), sl) if good_in else 0.0
-        rep.outer_area = area(basin_rows(good_out, sl), sl) if good_out else float("nan")
+        rep.inner_area = union_area(ins, N, sl)
+        rep.outer_area = union_area(outs, N, sl)
         a = rng.uniform(sl.lower[0], sl.upper[0], samples)
         b = rng.uniform(sl.lower[1], sl.upper[1], samples)
         x = sl.points(a, b, model.n)

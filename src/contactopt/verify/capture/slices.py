@@ -54,22 +54,33 @@ class Slice:
         return x
 
 
-def _row_intervals(poly: Poly, basin: Basin, sl: Slice, row: float) -> Intervals:
-    """Intervals of the first axis (physical) where the row belongs to ``basin``."""
+def _row_coefficients(poly: Poly, basin: Basin, sl: Slice, rows: np.ndarray) -> np.ndarray:
+    """Per row, the coefficients (highest power first, level subtracted) of the univariate
+    polynomial in the first axis (normalized) that ``poly`` becomes on that row: one
+    vectorized evaluation of every monomial's other factors over all rows."""
     i, j = sl.axes
+    sc, names = basin.scale, basin.states
+    p = poly.with_vars(tuple(names))          # the states only (t already substituted)
+    exps, const = p.exps, np.asarray(p.const, dtype=float)
+    factor = np.ones((rows.size, const.size)) * const[None, :]
+    for k, v in sl.fixed.items():
+        factor *= (v / sc[k]) ** exps[None, :, k]
+    factor *= (rows[:, None] / sc[j]) ** exps[None, :, j]
+    deg = int(exps[:, i].max()) if const.size else 0
+    coeffs = np.zeros((rows.size, deg + 1))
+    np.add.at(coeffs.T, deg - exps[:, i], factor.T)
+    coeffs[:, -1] -= basin.level
+    return coeffs
+
+
+def _row_intervals(coeffs: np.ndarray, basin: Basin, sl: Slice) -> Intervals:
+    """Intervals of the first axis (physical) where the row with univariate polynomial
+    ``coeffs`` (:func:`_row_coefficients`) belongs to ``basin``."""
+    i = sl.axes[0]
     sc = basin.scale
-    names = basin.states
-    sub = {names[k]: v / sc[k] for k, v in sl.fixed.items()}
-    sub[names[j]] = row / sc[j]
-    uni = poly.subs(sub).with_vars((names[i],))
-    deg = max(uni.degree, 0)
-    coeffs = np.zeros(deg + 1)
-    for e, c in zip(uni.exps[:, 0], uni.const):
-        coeffs[deg - e] += c
-    coeffs[-1] -= basin.level
     lo, hi = sl.lower[0] / sc[i], sl.upper[0] / sc[i]
     cuts = [lo, hi]
-    if deg > 0 and np.any(coeffs[:-1]):
+    if coeffs.size > 1 and np.any(coeffs[:-1]):
         roots = np.roots(np.trim_zeros(coeffs, "f"))
         cuts += [r.real for r in roots if abs(r.imag) < 1e-9 and lo < r.real < hi]
     cuts = np.sort(np.asarray(cuts))
@@ -111,11 +122,12 @@ def measure(iv: Intervals) -> float:
 
 def basin_rows(basins: Sequence[Basin], sl: Slice) -> list:
     """Per row, the union of the basins' intervals (the union of several basins)."""
-    polys = [b.at_start() for b in basins]
+    values = sl.row_values()
+    coeffs = [_row_coefficients(b.at_start(), b, sl, values) for b in basins]
     out = []
-    for row in sl.row_values():
-        sets = [_ball_clip(b, sl, row, _row_intervals(p, b, sl, row))
-                for b, p in zip(basins, polys)]
+    for r, row in enumerate(values):
+        sets = [_ball_clip(b, sl, row, _row_intervals(c[r], b, sl))
+                for b, c in zip(basins, coeffs)]
         out.append(union(*sets))
     return out
 

@@ -12,6 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from ...sos import Poly, variable
+from ...sos.handles import SosKind
 from ...sos.monomials import monomial_basis, row_lookup, unique_rows
 from .model import STEP_VAR, TIME_VAR, CaptureModel
 
@@ -114,3 +115,63 @@ def step_vars(model: CaptureModel) -> tuple:
 
 __all__ = ["ball", "time_interval", "lie", "reset_composition", "ellipsoid_integral",
            "tv_basis", "coefficients_on", "on_basis", "safe_set", "step_vars", "STEP_VAR"]
+
+
+def checked_sos_poly(prog, vars: Sequence[str], half: np.ndarray, name: str,
+                     kind: SosKind = SosKind.SOS, slack: Poly | None = None) -> Poly:
+    """An S-procedure multiplier σ = m(x)ᵀ Q m(x) (3.25)–(3.26) with m(x) = ``half`` (rows
+    of exponents), made as a free polynomial tied to its Gram matrix by an SOS constraint
+    of the program, so that the certificate's independent check (``SosResult.check``)
+    recomputes Q ⪰ 0 and the identity — also after saving and loading. (The engine's
+    ``new_sos_poly`` Gram blocks are solver-enforced but neither saved nor re-checked.)
+    ``slack``: the engine's ``slack=`` of that constraint (e.g. a fixed back-off −ε)."""
+    half = np.asarray(half, dtype=np.int64).reshape(-1, len(tuple(vars)))
+    pair = unique_rows((half[:, None, :] + half[None, :, :]).reshape(-1, half.shape[1]))[0]
+    sigma = prog.new_free_poly(tuple(vars), 0, basis=pair, name=name)
+    prog.add_sos(sigma, basis=half, kind=kind, slack=slack, name=name + ".gram")
+    return sigma
+
+
+def multiplier(prog, vars: Sequence[str], degree: int, name: str, checked: bool,
+               kind: SosKind = SosKind.SOS) -> Poly:
+    """An SOS multiplier of even ``degree`` over ``vars``: :func:`checked_sos_poly` in a
+    certificate (``checked``), the engine's ``new_sos_poly`` in the intermediate solves of
+    an alternation (only the final certificate is trusted; those solves keep the
+    numerics the alternations were tuned with)."""
+    if checked:
+        return checked_sos_poly(prog, vars, monomial_basis(len(tuple(vars)), degree // 2),
+                                name, kind)
+    sigma, _ = prog.new_sos_poly(tuple(vars), degree, kind=kind, name=name)
+    return sigma
+
+
+def checked_nonnegative_on(prog, p: Poly, *, ineqs: Sequence = (), eqs: Sequence = (),
+                           slack: Poly | None = None, kind: SosKind = SosKind.SOS,
+                           name: str):
+    """p ≥ 0 on {g_i ≥ 0, h_j = 0} by the S-procedure (3.22)–(3.24), as the engine's
+    ``add_nonnegative_on`` (same default multiplier degrees: deg p − deg g_i, rounded up
+    to even, and deg p − deg h_j) but with every σ_i from :func:`checked_sos_poly`, so the
+    saved certificate re-checks each σ_i ⪰ 0. ``slack`` applies to the SOS part and to
+    every σ_i. Registered as a claim (sampled by the check)."""
+    from ...sos.handles import NonnegativeOn
+    from ...sos.polynomial import as_poly
+
+    p = as_poly(p)
+    ineqs, eqs = [as_poly(g) for g in ineqs], [as_poly(h) for h in eqs]
+    vars = tuple(dict.fromkeys(p.vars + tuple(v for g in ineqs + eqs for v in g.vars)))
+    expr = p.with_vars(vars)
+    sigmas, qs = [], []
+    for i, g in enumerate(ineqs):
+        d = max(0, p.degree - max(g.degree, 0))
+        d += d % 2
+        sigma = checked_sos_poly(prog, vars, monomial_basis(len(vars), d // 2),
+                                 f"{name}.sigma{i}", kind, slack=slack)
+        sigmas.append(sigma)
+        expr = expr - sigma * g
+    for j, h in enumerate(eqs):
+        q = prog.new_free_poly(vars, max(0, p.degree - max(h.degree, 0)), name=f"{name}.q{j}")
+        qs.append(q)
+        expr = expr - q * h
+    sos = prog.add_sos(expr, slack=slack, kind=kind, name=f"{name}.sos")
+    return prog.add_claim(NonnegativeOn(name, p, tuple(ineqs), tuple(eqs), tuple(sigmas), (),
+                                        tuple(qs), sos))
