@@ -16,7 +16,7 @@ maximum resident set size after each case (ru_maxrss).
   ``balancing-robot-control``: ``--quick`` its quick form (Taylor degree 1, quadratic V,
   linear u; also the default), with ``--balancing-full`` the thesis's (cubic Taylor
   dynamics, quartic V, cubic u); one iteration (ITERATIONA + ITERATIONB) after
-  INITIALIZE (goal ≤ 3 min, ≤ 8 GiB).
+  INITIALIZE (goal ≤ 3 min, ≤ 8 GiB), the full form with the study's SDSOS blocks (RELAX).
 
 Writes bench/results/verify.json (``--quick``: verify_quick.json).
 
@@ -55,8 +55,8 @@ def _balancing(quick: bool) -> list:
     import numpy as np
 
     from contactopt.sos import SolveOptions
-    from contactopt.studies.balancing_robot_control import (KD, KP, MIRROR, energy_shape,
-                                                            robot_form)
+    from contactopt.studies.balancing_robot_control import (KD, KP, MIRROR, RELAX,
+                                                            energy_shape, robot_form)
     from contactopt.verify.contact.control import design_controller
     from contactopt.verify.contact.symmetry import reflection
 
@@ -65,6 +65,8 @@ def _balancing(quick: bool) -> list:
     u0 = (-KP * form.var("torso") - KD * form.var("v_torso"),)
     opts = VerifyOptions(symmetry=reflection(form, MIRROR), friction="vertices", max_iters=1,
                          u_bound=30.0, boost_up_to=2 if quick else 4,
+                         relax=None if quick else RELAX, u_room=1e-3 if quick else 0.05,
+                         back_off=None if quick else 0.3,
                          solve=SolveOptions(raise_on_failure=False, time_limit_s=3600))
     t0 = time.perf_counter()
     res = design_controller(form, u0=u0, degree_V=dV, degree_u=du,

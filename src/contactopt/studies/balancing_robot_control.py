@@ -110,7 +110,7 @@ def run(ctx: StudyRun) -> None:
     options = VerifyOptions(symmetry=R, friction="vertices", max_iters=iters, rel_tol=1e-2,
                             u_bound=30.0, boost_up_to=2 if quick else 4,
                             relax=None if quick else RELAX,
-                            u_room=1e-3 if quick else 0.05, back_off=None if quick else 0.1,
+                            u_room=1e-3 if quick else 0.05, back_off=None if quick else 0.3,
                             solve=SolveOptions(raise_on_failure=False, time_limit_s=1800))
     ctx.parameters.update(taylor_degree=taylor, V_degree=dV, u_degree=du, kp=KP, kd=KD,
                           max_iterations=iters, u_bound=30.0, level_G_O0=1.4, level_G_I0=0.5,
