@@ -109,21 +109,19 @@ def test_impact_map_tangent_derivative(biped, dyn):
 
 @pytest.mark.slow
 def test_biped3d_tracked_quick(run_study):
-    """--quick (one step, the halt, 3 pushes; about 4 minutes under load): the step is
-    executed within 4 % of the nominal cost of transport (R = 1), the halt comes to rest
-    (R = 0.01); the push check fails (0 of 3, thesis 96 %) and is reported as failed."""
+    """--quick (one step, the halt, 3 pushes; about 5 minutes under load), gait and halt
+    with swing guards at the collocation points: the step is executed within 4 % of the
+    nominal cost of transport (R = 0.1; measured −0.53 %), the halt comes to rest (R =
+    0.01; 0.023 m/s), the cost-to-go falls over the step after a push in 2 of 3 (it was 0
+    of 3 with guards at knots only and R = 1)."""
     code, metrics, _ = run_study("biped3d-tracked")
-    checks = metrics["checks"]
-    for name in ("gait_solved", "pelvis_stays_up", "cost_of_transport_within_4_percent",
-                 "halt_solved", "halt_comes_to_rest"):
-        assert checks[name], name
+    assert code == 0 and metrics["success"], metrics["checks"]
     ratio = metrics["executed_cost_of_transport"] / metrics["nominal_cost_of_transport"]
     assert abs(ratio - 1) <= 0.04
     assert metrics["max_position_error"] < 0.05 and metrics["qp_failures"] == 0
     assert metrics["halt_final_speed_mps"] < 0.05
-    # the known failure stays visible: a failed check makes the study fail
-    assert checks["push_cost_to_go_reduced"] == (metrics["push_fraction_reduced"] >= 0.5)
-    assert metrics["success"] == all(checks.values()) and (code == 0) == metrics["success"]
+    assert metrics["push_fraction_reduced"] >= 0.5
+    assert metrics["push_lowest_pelvis_height_m"] > 0.6
 
 
 @pytest.mark.slow

@@ -46,16 +46,18 @@ def mid_swing(result, mode: int = 0) -> tuple[int, np.ndarray, np.ndarray]:
     return k, result.q[k], result.v[k]
 
 
-def build_halt(system, q0, v0, max_duration: float, *, knots=KNOTS) -> DirconProblem:
+def build_halt(system, q0, v0, max_duration: float, *, knots=KNOTS,
+               midpoint_guards: bool = False) -> DirconProblem:
     """The halt program from the walk's mid-swing state (q0, v0): come to rest within
-    ``max_duration``."""
+    ``max_duration``; ``midpoint_guards`` as in :func:`biped3d_walk.add_guards`."""
     prob = DirconProblem(system, halt_modes(knots, max_duration), friction="polyhedral",
                          guards=False, step_bounds=(0.005, 0.1), name="biped3d halt")
     p = prob.program
     prob.set_total_duration(0.05, max_duration)
     walk.bound_joints(prob)
     prob.set_initial_state(q0, v0)
-    walk.add_guards(prob, {prob.knots(1)[0]: corner_contacts("left")[2:]})
+    walk.add_guards(prob, {prob.knots(1)[0]: corner_contacts("left")[2:]},
+                    midpoints=midpoint_guards)
     last = prob.n_knots - 1
     nv = system.nv
     lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
@@ -72,10 +74,12 @@ def seed_halt(prob: DirconProblem, q0, rng, noise: float = 1.0) -> None:
     walk.seed_forces(prob)
 
 
-def solve_halt(system, gait, rng, *, knots=KNOTS, options=None):
+def solve_halt(system, gait, rng, *, knots=KNOTS, options=None,
+               midpoint_guards: bool = False):
     """The halt from ``gait``'s mid-swing, within its half-period."""
     _, q0, v0 = mid_swing(gait)
-    prob = build_halt(system, q0, v0, gait.duration, knots=knots)
+    prob = build_halt(system, q0, v0, gait.duration, knots=knots,
+                      midpoint_guards=midpoint_guards)
     seed_halt(prob, q0, rng)
     t0, c0 = time.perf_counter(), time.process_time()
     result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})

@@ -5,14 +5,15 @@ Pipeline of Figure 5-2 on the quaternion-based biped: the hybrid DIRCON half-gai
 map on q, v and u, the pelvis moved one step each time), sampled every ``DT`` from the
 cubic interpolation; the constrained, jump-Riccati LQR (5.12)–(5.18) is designed in
 tangent coordinates x̃ = (q ⊖ q₀, v − v₀) (:mod:`contactopt.control.tangent`) with the
-thesis's state weights (Q = 200 on positions, 1.5 on velocities) and R = 1 rather than the
-thesis's 0.01 (its robot, not this one), and the QP controller (5.19) runs in the
+thesis's state weights (Q = 200 on positions, 1.5 on velocities) and R = 0.1 rather than
+the thesis's 0.01 (its robot, not this one), and the QP controller (5.19) runs in the
 time-stepping simulator. The halt (:mod:`biped3d_halt`), started from the gait's
 mid-swing state, is executed the same way with the thesis's R = 0.01 (measured --quick:
 with R = 1 the pelvis still moved at 0.59 m/s 0.3 s after the planned stop).
 
-LQR weights, measured (saved seed-0 gaits, script sweep of design_lqr + run_closed_loop
-only; executed vs nominal cost of transport, "fell" = pelvis below 0.6 m):
+LQR weights, measured on the gaits with guards at knots only (saved seed-0 gaits, script
+sweep of design_lqr + run_closed_loop only; executed vs nominal cost of transport, "fell"
+= pelvis below 0.6 m):
 
 - one step of the quick (8 + 4-knot) gait, Q = 200 / 1.5: R = 0.01, 0.1, 0.3, 1, 3, 10
   gave +23, +3.7, +0.9, −0.3, −0.8, −1.5 %, max tangent position error 0.58, 0.044,
@@ -26,8 +27,7 @@ only; executed vs nominal cost of transport, "fell" = pelvis below 0.6 m):
 - four steps of the full (10 + 5-knot) gait: R = 0.01, 0.1, 0.3, 1, 3 all fall in the
   second step or later (lowest pelvis 0.55, 0.76, 0.17, 0.28, 0.37 m).
 
-No setting tracks the second step: the full run fails its 4 % check; ``--quick`` (one
-step) passes it.
+No setting tracked the second step of those gaits.
 
 Push trials (5.4.3): impulses of 10 N·s in uniformly random 3D directions applied at the
 pelvis mid-stance (the middle of the first left stance), one half-period simulated (cut
@@ -40,17 +40,26 @@ the thesis's gains were unstable in sampled feedback on the light foot and ankle
 
 Swing feet between knots: φ ≥ 0 at knots only left the nominal's swing corners (the cubic
 interpolation the controller tracks) 1–4 mm below the ground before each touchdown, and
-the second step landed ~70 ms early. With φ ≥ 0 also at every collocation point
-(``biped3d_walk.add_guards(midpoints=True)``, the full run's gait; measured on the quick
-gait, R = 1): two steps +8.15 % → +0.15 % with no unplanned contact, the dip 0.8 mm;
-four steps still fall, now in the third: each landing leaves a foothold error the
-time-indexed tracking does not remove (left foot 12.7 mm behind and 1.0° of yaw at the
-second touchdown, right foot 16 mm and −1.1° at the third), and the fourth step's swing
-foot lands early (unplanned contacts from 0.84 s, touchdown planned at 0.931 s).
+the second step landed ~70 ms early. The gait now has φ ≥ 0 also at every collocation
+point (``biped3d_walk.add_guards(midpoints=True)``). Measured with it (script sweep of
+design_lqr + run_closed_loop, seed-0 gaits):
 
-Status: ``--quick`` passes its gait, pelvis, cost-of-transport and halt checks and fails
-the push check (cost-to-go reduced in 0 of 3 pushes at every R swept); the full run falls
-(docs/control.md, "Quaternion bases").
+- quick gait, two steps, R = 1: +8.15 % → +0.15 %, no unplanned contact;
+- quick gait, four steps: R = 0.1, 0.3, 0.5, 1, 3 gave +2.0, +9.1, +536, +449, +509 %
+  (from R = 0.5 on the swing feet touch down early and the stance errors blow up);
+  R = 0.1 with no unplanned contact;
+- full gait, four steps: R = 0.1 **+1.03 %**, no unplanned contact, lowest pelvis
+  0.947 m; R = 0.2 +10.5 %; quick gait, one step, R = 0.1: −0.53 %.
+
+The halt is solved with the same guards: from the new gait's mid-swing, with knot guards
+only, its pelvis still moved at 0.087 m/s (R = 0.01; 0.096 at R = 0.1) 0.3 s after the
+planned stop; with them 0.023 m/s (R = 0.01; 0.135 at R = 0.1).
+
+At R = 1 the swing foot lands 13–18 mm behind its foothold at each touchdown (soft gains
+on a light foot) and the errors add up; re-anchoring the plan at each foothold did not
+help (docs/control.md).
+
+Status: measured in docs/control.md ("Quaternion bases").
 """
 from __future__ import annotations
 
@@ -65,7 +74,7 @@ from . import biped3d_walk as walk
 from .contract import Study, StudyRun
 
 DT, H, RATE = 0.005, 2e-4, 5000.0
-Q_POS, Q_VEL, R_U = 200.0, 1.5, 1.0     # R: module docstring
+Q_POS, Q_VEL, R_U = 200.0, 1.5, 0.1     # R: module docstring
 R_HALT = 0.01                        # the halt: at R = 1 it does not come to rest
 PUSH = 10.0                          # N·s
 STEPS = 4
@@ -185,13 +194,12 @@ def run(ctx: StudyRun) -> None:
     steps = 1 if ctx.quick else STEPS
     ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
                           control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
-                          midpoint_guards=not ctx.quick,
+                          midpoint_guards=True,
                           R_halt=R_HALT,
                           push_N_s=PUSH)
-    # the full run's gait keeps the swing corners above ground at the collocation points
-    # too (module docstring); --quick's single step does not need it
+    # the swing corners stay above ground at the collocation points too (docstring)
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
-                              guess="stepping", midpoint_guards=not ctx.quick)
+                              guess="stepping", midpoint_guards=True)
     ctx.check("gait_solved", gait.success, f"walking gait: {gait.status.value}")
     nominal = chain(system, gait, steps)
     lqr, res = _execute(system, nominal)
@@ -213,7 +221,7 @@ def run(ctx: StudyRun) -> None:
     # the halt, executed from its own start
     halt, _ = halt_study.solve_halt(system, gait, np.random.default_rng(ctx.seed + 100),
                                     knots=halt_study.QUICK_KNOTS if ctx.quick
-                                    else halt_study.KNOTS)
+                                    else halt_study.KNOTS, midpoint_guards=True)
     ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
     hnom = nominal_of(system, halt)
     _, hres = _execute(system, hnom, R_HALT, duration=hnom.t[-1] + 0.3)
