@@ -109,7 +109,8 @@ class _Setup:
 
 # ---- the program (A), (B) and the certificate share one builder -------------------------
 def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | None = None,
-             name: str, certify: bool = False) -> tuple[SosProgram, dict]:
+             name: str, certify: bool = False, sigma_margin: float = 0.0
+             ) -> tuple[SosProgram, dict]:
     """Build the program with the given fixed pieces (None: a decision polynomial)."""
     m, o, vars = st.model, st.options, st.vars
     xs = m.states
@@ -123,6 +124,7 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
         S = [prog.new_free_poly(vars, 0, basis=st.sbasis, name=f"S{i}") for i in range(m.m)]
         free["S"] = S
     dg = _Degrees.of(st)
+    back = Poly.constant(-float(sigma_margin)) if sigma_margin > 0.0 else None
     R = ball(xs, o.radius, vars)
     Tint = time_interval(m.period, vars) if st.timed else None
     qs, sigs = [], []
@@ -132,9 +134,10 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
         expr = -rate
         if st.timed:
             expr = expr - V.diff(TIME_VAR)
-        expr = expr - sos_multiplier(prog, st, dg.ball, f"sigR{k}", certify) * R
+        expr = expr - sos_multiplier(prog, st, dg.ball, f"sigR{k}", certify, back) * R
         if st.timed:
-            expr = expr - sos_multiplier(prog, st, dg.interval, f"sigT{k}", certify) * Tint
+            expr = expr - sos_multiplier(prog, st, dg.interval, f"sigT{k}", certify,
+                                         back) * Tint
         qk = q[k] if q is not None else prog.new_free_poly(
             vars, 0, basis=_half(st, dg.q, full=True), name=f"q{k}")
         expr = expr - qk * (1.0 - V)
@@ -145,13 +148,13 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
                 if certify:      # a fixed multiplier is re-checked SOS as well
                     prog.add_sos(si, name=f"sig{k}_{i}.fixed")
             else:
-                si = sos_multiplier(prog, st, dg.switch, f"sig{k}_{i}", certify)
+                si = sos_multiplier(prog, st, dg.switch, f"sig{k}_{i}", certify, back)
             expr = expr - si * (Ii * S[i])
             sk.append(si)
         prog.add_sos(expr, slack=gamma, kind=o.kind, name=f"decrease{k}")
         qs.append(qk)
         sigs.append(sk)
-    _safety(prog, st, V, gamma, certify)
+    _safety(prog, st, V, gamma, certify, back)
     if st.timed:
         st.linkage.add(prog, V, gamma, certify=certify)
     if "V" in free:
@@ -168,7 +171,7 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
     return prog, {"gamma": gamma, "V": V, "S": S, "q": qs, "sig": sigs}
 
 
-def _safety(prog, st: _Setup, V, gamma, certify: bool = False) -> None:
+def _safety(prog, st: _Setup, V, gamma, certify: bool = False, back=None) -> None:
     m, o, vars = st.model, st.options, st.vars
     xs = m.states
     unsafe = [-(ball(xs, o.radius, vars))] + [z.with_vars(vars) for z in m.unsafe]
@@ -176,10 +179,10 @@ def _safety(prog, st: _Setup, V, gamma, certify: bool = False) -> None:
     for j, zeta in enumerate(unsafe):
         expr = V - 1.0
         expr = expr - sos_multiplier(prog, st, (_even(dg.vz - zeta.degree), dg.vt),
-                                     f"sigZ{j}", certify) * zeta
+                                     f"sigZ{j}", certify, back) * zeta
         if st.timed:
             expr = expr - sos_multiplier(prog, st, (dg.vz, _even(dg.vt - 2)),
-                                         f"sigZT{j}", certify) * time_interval(m.period, vars)
+                                         f"sigZT{j}", certify, back) * time_interval(m.period, vars)
         prog.add_sos(expr, slack=gamma, kind=o.kind, name=f"safety{j}")
 
 
@@ -219,7 +222,7 @@ def _half(st: "_Setup", degrees: tuple, full: bool = False) -> np.ndarray:
 
 
 def sos_multiplier(prog: SosProgram, st: "_Setup", degrees: tuple, name: str,
-                   checked: bool = False) -> Poly:
+                   checked: bool = False, slack: Poly | None = None) -> Poly:
     """An SOS polynomial m(x, t)ᵀ Q m(x, t) whose basis has state degree ≤ dz/2 and time
     degree ≤ dt/2 (the engine's new_sos_poly takes one total degree), tied to its Gram
     matrix by an SOS constraint (re-checked). A constant one is the engine's 1 × 1 Gram
@@ -228,7 +231,7 @@ def sos_multiplier(prog: SosProgram, st: "_Setup", degrees: tuple, name: str,
     if half.shape[0] == 1 and not checked:
         sigma, _ = prog.new_sos_poly(st.vars, 0, name=name)
         return sigma
-    return checked_sos_poly(prog, st.vars, half, name, st.options.kind)
+    return checked_sos_poly(prog, st.vars, half, name, st.options.kind, slack=slack)
 
 
 def _even(d) -> int:
@@ -354,7 +357,10 @@ def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0:
     strictly feasible (numerics), with q_I, σ_{I,i} fixed as in the step (B) that found V."""
     V, S = _unpack(st, state)
     name = f"{st.model.name}.inner{kind_steps}.certificate"
-    attempts = [{}] + ([{"q": fixed[0], "sig": fixed[1]}] if fixed is not None else [])
+    # the last attempt backs every multiplier off by 1e-4 (its Gram matrix at least
+    # 1e-4·I), so that an "inaccurate" solution a little outside the cone still re-checks
+    attempts = [{}] + ([{"q": fixed[0], "sig": fixed[1]}] if fixed is not None else []) \
+        + [{"sigma_margin": 1e-4}]
     for extra in attempts:
         prog, h = _program(st, V=V, S=S, name=name, certify=True, **extra)
         res = prog.solve(st.options.solve)
