@@ -265,3 +265,46 @@ def test_basis_reductions_never_lose_a_true_sos(seed):
         res = prog.solve()
     assert res.status in (SolveStatus.SOLVED, SolveStatus.INACCURATE), con.basis.tolist()
     assert res.check().valid
+
+
+def test_check_refuses_a_multiplier_that_is_not_sos():
+    """p = u² + 1 ≥ 0 on {1 − u² ≥ 0} with a constant multiplier σ: the identity
+    p − σ·(1 − u²) = (1 + σ)u² + (1 − σ) holds with an SOS right side for σ = −0.5 too,
+    so only the multiplier's own eigenvalue tells that this "certificate" is not one."""
+    from contactopt.sos.monomials import triu_indices_colmajor
+
+    (u,) = variables("u")
+    prog = SosProgram("multiplier")
+    prog.add_nonnegative_on(u ** 2 + 1, ineqs=[1 - u ** 2], multiplier_degree=0)
+    res = prog.solve()
+    assert res.check().valid and len(res.multipliers) == 1
+    x = res.x.copy()
+    sigma = res.multipliers[0]
+    x[sigma.start] = -0.5
+    for gram in res.sos_constraints[0].grams:       # (1 + σ)u² + (1 − σ) = 0.5u² + 1.5
+        rows, cols = triu_indices_colmajor(gram.size)
+        for k, (i, j) in enumerate(zip(rows, cols)):
+            e = gram.basis[i, 0]
+            x[gram.start + k] = 0.0 if i != j else (1.5 if e == 0 else 0.5)
+    forged = type(res)(**{**res.__dict__, "x": x})
+    report = forged.check()
+    assert not report.valid
+    failed = [item for item in report.items if not item.passed]
+    assert [item.name for item in failed] == [sigma.name]
+    # and the identity itself holds, so the old check would have passed it
+    assert all(item.passed for item in report.items if item.name != sigma.name)
+
+
+def test_saved_results_keep_their_multipliers(tmp_path):
+    from contactopt.sos import SosResult
+
+    (u,) = variables("u")
+    prog = SosProgram("multiplier")
+    prog.add_nonnegative_on(u ** 2 + 1, ineqs=[1 - u ** 2], multiplier_degree=2)
+    res = prog.solve()
+    back = SosResult.load(res.save(tmp_path / "r"))
+    assert [g.name for g in back.multipliers] == [g.name for g in res.multipliers]
+    assert back.multipliers[0].size == 2
+    np.testing.assert_array_equal(back.multipliers[0].matrix(back.x),
+                                  res.multipliers[0].matrix(res.x))
+    assert back.check().valid

@@ -95,6 +95,7 @@ class SosResult:
     duals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     dual_rows: dict = field(default_factory=dict)
     dual_monomials: dict = field(default_factory=dict)
+    multipliers: tuple = ()      # Gram blocks of SOS polynomials made by new_sos_poly
 
     @staticmethod
     def from_solve(program, conic, raw, build_time_s: float) -> "SosResult":
@@ -106,7 +107,8 @@ class SosResult:
                          tuple(program.sos_constraints), tuple(program.equalities),
                          tuple(program.inequalities), tuple(program.psd_constraints),
                          tuple(program.claims), np.asarray(raw.y, dtype=float),
-                         dict(conic.rows), dict(conic.row_monomials))
+                         dict(conic.rows), dict(conic.row_monomials),
+                         free_grams(program))
 
     @property
     def success(self) -> bool:
@@ -161,6 +163,7 @@ class SosResult:
         items += [_check_equality(e, self.x, options) for e in self.equalities]
         items += [_check_inequality(e, self.x, options) for e in self.inequalities]
         items += [_check_psd(p.name, p.gram, self.x, options) for p in self.psd_constraints]
+        items += [_check_psd(g.name, g, self.x, options) for g in self.multipliers]
         items += [_check_claim(c, self.x, options, rng) for c in self.claims]
         return CertificateReport(tuple(items), self.status)
 
@@ -191,6 +194,17 @@ class SosResult:
         from .serialize import result_from_files
 
         return result_from_files(Path(path))
+
+
+def free_grams(program) -> tuple:
+    """The Gram blocks of ``program`` that no SOS or PSD constraint holds: those of SOS
+    polynomials made by ``new_sos_poly`` (S-procedure multipliers σ_i of
+    ``add_nonnegative_on``, 3.27). An identity p − Σ σ_i g_i ∈ Σ certifies p ≥ 0 on the
+    set only if every σ_i is SOS too, so :meth:`SosResult.check` checks these blocks'
+    eigenvalues like any other Gram matrix (a DSOS/SDSOS block is PSD as well)."""
+    held = {id(g) for c in program.sos_constraints for g in c.grams}
+    held |= {id(p.gram) for p in program.psd_constraints}
+    return tuple(g for g in program.grams if id(g) not in held and g.size)
 
 
 def _slack_value(con: SosConstraint, x: np.ndarray) -> float:

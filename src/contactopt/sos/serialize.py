@@ -114,6 +114,7 @@ def result_to_files(result, path: Path) -> Path:
         "equalities": [{"name": e.name, "expr": w.poly(e.expr)} for e in result.equalities],
         "inequalities": [{"name": e.name, "expr": w.poly(e.expr)} for e in result.inequalities],
         "psd": [{"name": p.name, "gram": w.gram(p.gram)} for p in result.psd_constraints],
+        "multipliers": [w.gram(g) for g in result.multipliers],
         "dual_rows": {k: list(v) for k, v in result.dual_rows.items()},
         "dual_monomials": dual_monomials,
         "claims": [{"name": c.name, "target": w.poly(c.target),
@@ -156,6 +157,7 @@ def result_from_files(path: Path):
             tuple(PsdConstraint(p["name"], r.gram(p["gram"])) for p in meta["psd"]),
             claims, arrays.get("duals", np.zeros(0)),
             {str(k): (int(a), int(b)) for k, (a, b) in meta.get("dual_rows", {}).items()},
-            {str(k): r._get(v) for k, v in meta.get("dual_monomials", {}).items()})
+            {str(k): r._get(v) for k, v in meta.get("dual_monomials", {}).items()},
+            tuple(r.gram(g) for g in meta.get("multipliers", ())))
     except (KeyError, TypeError, ValueError) as err:
         raise ModelError(f"{path}: malformed SOS result ({err})") from err
