@@ -1,5 +1,6 @@
 """SOS programs with known answers, infeasibility, certificates that must fail, and the
 errors users see."""
+import dataclasses
 import math
 import warnings
 
@@ -286,7 +287,7 @@ def test_check_refuses_a_multiplier_that_is_not_sos():
         for k, (i, j) in enumerate(zip(rows, cols)):
             e = gram.basis[i, 0]
             x[gram.start + k] = 0.0 if i != j else (1.5 if e == 0 else 0.5)
-    forged = type(res)(**{**res.__dict__, "x": x})
+    forged = dataclasses.replace(res, x=x)
     report = forged.check()
     assert not report.valid
     failed = [item for item in report.items if not item.passed]

@@ -54,8 +54,7 @@ def run(ctx: StudyRun) -> None:
     system = build_model(robot, jit=True)
     spec = gait_spec(system)
     discovery = DiscoverySettings(steps=10)
-    refine = (QUICK_REFINE if ctx.quick else REFINE).get(robot, REFINE.get(
-        robot, RefineSettings()))
+    refine = (ctx.quick and QUICK_REFINE.get(robot)) or REFINE.get(robot, RefineSettings())
     execute = ExecuteSettings(steps=2 if ctx.quick else 4, **EXECUTE.get(robot, {}))
     ctx.parameters.update(robot=robot, stride_m=spec.stride, discovery=discovery.__dict__,
                           refine=refine.__dict__, execute=execute.__dict__)

@@ -122,9 +122,10 @@ def checked_sos_poly(prog, vars: Sequence[str], half: np.ndarray, name: str,
     """An S-procedure multiplier σ = m(x)ᵀ Q m(x) (3.25)–(3.26) with m(x) = ``half`` (rows
     of exponents), made as a free polynomial tied to its Gram matrix by an SOS constraint
     of the program, so that the certificate's independent check (``SosResult.check``)
-    recomputes Q ⪰ 0 and the identity — also after saving and loading. (The engine's
-    ``new_sos_poly`` Gram blocks are solver-enforced but neither saved nor re-checked.)
-    ``slack``: the engine's ``slack=`` of that constraint (e.g. a fixed back-off −ε)."""
+    recomputes Q ⪰ 0 and the identity — also after saving and loading. Unlike the
+    engine's ``new_sos_poly`` (whose Gram blocks ``check()`` also covers) it takes a
+    ``slack``: the engine's ``slack=`` of that constraint (e.g. a fixed back-off −ε,
+    Q − εI ⪰ 0), which the certificates' last attempts need."""
     half = np.asarray(half, dtype=np.int64).reshape(-1, len(tuple(vars)))
     pair = unique_rows((half[:, None, :] + half[None, :, :]).reshape(-1, half.shape[1]))[0]
     sigma = prog.new_free_poly(tuple(vars), 0, basis=pair, name=name)
