@@ -77,7 +77,8 @@ def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 
     return np.array(qs)
 
 
-def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycle=False):
+def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycle=False,
+                 max_speed=None):
     """Half-gait program: symmetry (4.23) (if ``periodic``), speed ≥ ``speed``, per-step
     h within [0.5, 1.5] × the mean (as flamingo-walk), the two knee clutches, and with
     ``clutch_cycle`` their (4.26) across the cycle boundary (:func:`add_clutch_cycle`)."""
@@ -90,8 +91,11 @@ def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycl
         rows = [i for i, name in enumerate(system.q_names) if name != "torso_x"]
         prob.add_periodicity(q_map=S, v_map=S, q_rows=rows)
     total = ca.sum1(ca.vertcat(*[p.var("h", k) for k in range(1, N + 1)]))
-    p.add_constraint("speed", p.var("q", N)[0] - p.var("q", 0)[0] - speed * total,
-                     lower=0.0, upper=np.inf, knots=0)
+    travel = p.var("q", N)[0] - p.var("q", 0)[0]
+    p.add_constraint("speed", travel - speed * total, lower=0.0, upper=np.inf, knots=0)
+    if max_speed is not None:
+        p.add_constraint("speed_cap", travel - max_speed * total, lower=-np.inf, upper=0.0,
+                         knots=0)
     par = system.parameters
     clutches = [add_clutch(prob, f"{side}_knee", stiffness=par.clutch_stiffness,
                            neutral=par.clutch_neutral) for side in SIDES]
@@ -103,6 +107,9 @@ def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycl
     lo[n.index("torso_z")], up[n.index("torso_z")] = 0.6, 1.3
     lo[n.index("torso_pitch")], up[n.index("torso_pitch")] = -0.5, 0.5
     prob.bound("q", lo, up)
+    if periodic:    # the gait is invariant to a shift in x: pin it (x_0 = 0)
+        lo[0] = up[0] = 0.0
+        prob.bound("q", lo, up, knots=0)
     return prob, clutches
 
 
@@ -173,11 +180,11 @@ def cycle_modes(modes) -> set:
     return set(modes) | {tuple(np.asarray(m)[MIRROR_ROWS]) for m in modes}
 
 
-def solve_initial(system, n_steps, speed, duration, stance, options):
+def solve_initial(system, n_steps, speed, duration, stance, options, clutch_cycle=True):
     """Stage 1: track a kinematic running half step to get a dynamically feasible gait."""
     T = 0.5 * (duration[0] + duration[1])
     q_nom = kinematic_half_step(system, n_steps, speed * T, stance=stance)
-    prob, clutches = gait_problem(system, n_steps, speed, duration)
+    prob, clutches = gait_problem(system, n_steps, speed, duration, clutch_cycle=clutch_cycle)
     guess_from_poses(system, prob, q_nom, T, stance)
     Q = ca.DM(q_nom[1:].T)
     p = prob.program
@@ -190,14 +197,26 @@ def solve_initial(system, n_steps, speed, duration, stance, options):
     return prob.solve(options), clutches, q_nom
 
 
-def solve_efficient(system, n_steps, speed, duration, start, options):
+# the cost of transport divides by the travel d: without a cap IPOPT lowers it by letting
+# x run away while violating the kinematics (measured: "Diverging_Iterates" at a speed of
+# 1.5e5 m/s after 34 iterations); the cap never binds at the answers
+MAX_SPEED_FACTOR = 1.5
+
+
+def solve_efficient(system, n_steps, speed, duration, start, options, clutch_cycle=True,
+                    fix_clutch=False):
     """Stage 2: minimize the hips' cost of transport (plus contact work) from ``start``
     (stage 1's gait, or a gait on a coarser grid: resampled to ``n_steps``)."""
-    prob, clutches = gait_problem(system, n_steps, speed, duration)
+    prob, clutches = gait_problem(system, n_steps, speed, duration, clutch_cycle=clutch_cycle,
+                                  max_speed=MAX_SPEED_FACTOR * speed)
     prob.set_initial_guess(start)           # resampled in time if start.N ≠ n_steps
     steps = np.minimum((np.arange(n_steps) + 0.5) * start.N / n_steps, start.N - 1)
     for c in clutches:
-        prob.program.set_guess(c.block, clutch_state(c, start)[steps.astype(int), None])
+        c_start = clutch_state(c, start)[steps.astype(int), None]
+        prob.program.set_guess(c.block, c_start)
+        if fix_clutch:
+            block = prob.program.block(c.block)
+            block.lower[:], block.upper[:] = np.round(c_start), np.round(c_start)
     add_cost_of_transport(prob, "torso_x", contact_work=True,
                           actuators=motor_columns(system))
     prob.program.add_cost("regularization", lambda view: 1e-6 * view.h * ca.sumsqr(view.u),
@@ -286,7 +305,7 @@ def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, s
     system = runner(terrain=terrain)
     N = 2 * n_steps
     prob, clutches = gait_problem(system, N, speed, (2 * duration[0], 2 * duration[1]),
-                                  periodic=False)
+                                  periodic=False, max_speed=MAX_SPEED_FACTOR * speed)
     second = _mirror(gait.system, gait)
     q_end = second["q"][-1].copy()
     q_end[1] += dz
