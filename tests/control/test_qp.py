@@ -84,6 +84,41 @@ def test_unplanned_contact_enters_the_qp(biped):
     assert np.all(np.isfinite(u)) and ctrl.stats.unplanned == [1]
 
 
+def test_unplanned_contact_modes_sticking_released_best(biped):
+    """An unplanned contact (the right foot on the ground, planned 3 cm up): "sticking"
+    holds its normal acceleration at zero; "released" gives it no force and only keeps it
+    from accelerating into the ground; "best" applies the cheaper of the two QPs, their
+    costs recomputed here from the data each one solves."""
+    from contactopt.control import Nominal
+    from contactopt.control.qp import _solve
+    system, q, _, _ = biped
+    q_plan = q.copy()
+    q_plan[1] += 0.03
+    t = np.linspace(0.0, 1.0, 11)
+    plan = Nominal.build(t, np.tile(q_plan, (11, 1)), np.zeros((11, 7)), np.zeros((11, 4)),
+                         ["left_foot"])
+    lqr = design_lqr(system, plan, state_weight(system, 100.0, 1.0), 0.01)
+    right = {c.name: c.index for c in system.contacts}["right_foot"]
+    v = np.zeros(system.nv)
+    out = {}
+    for mode in ("sticking", "released"):
+        ctrl = QPController(system, lqr, unplanned=mode)
+        data, ctx = ctrl.build(0.0, q, v)
+        sol = _solve(ctrl.backend, data, ctx["n_ineq"])
+        assert sol.success and ctx["unplanned"] == 1
+        vdot = ctx["M"] @ sol.z + ctx["m0"]
+        out[mode] = (system.J_n(q)[right] @ vdot, 0.5 * sol.z @ data[0] @ sol.z
+                     + data[1] @ sol.z, sol.z[:system.nu], ctx)
+    assert abs(out["sticking"][0]) < 1e-8
+    assert out["released"][0] > -1e-9 and out["released"][3]["n_ineq"] == 1
+    assert out["released"][3]["nb"] < out["sticking"][3]["nb"]    # no force on it
+    best = QPController(system, lqr, unplanned="best")
+    cheaper = min(out.values(), key=lambda o: o[1])
+    assert np.allclose(best(0.0, q, v), cheaper[2], atol=1e-9)
+    with pytest.raises(ValueError, match="unplanned"):
+        QPController(system, lqr, unplanned="maybe")
+
+
 class FailingBackend:
     name = "failing"
 

@@ -19,7 +19,15 @@ and ``"name/normal"`` constraints have one frictionless generator.
 The contact set is chosen at every step: every planned contact whose gap is below
 ``planned_gap``, and every other unilateral constraint in contact (gap ≤
 ``contact_gap``) where the nominal is clear of it (nominal gap > ``plan_margin``) — an
-unplanned contact the controller may push on. A failed QP never stops the loop: the
+unplanned contact the controller may push on. By default (``unplanned="sticking"``) an
+unplanned contact enters like a planned one, J_c v̇ + J̇_c v = 0 on its normal and tangent
+rows. With ``unplanned="released"`` it carries no force and only J_n v̇ + J̇_n v ≥ 0
+(it may separate, never penetrate), so a swing foot that scuffs the ground can still be
+lifted; with ``unplanned="best"`` both QPs are solved when an unplanned contact is made
+and the one of lower cost is applied — the opportunity to push of 5.3, taken only when
+it pays. (Force and separation together, without complementarity, would let the QP use
+the contact as a free actuator: a knee limit pushing while the knee leaves it.)
+A failed QP never stops the loop: the
 controller logs it and returns the fallback action (the saturated LQR input by default).
 """
 from __future__ import annotations
@@ -59,6 +67,9 @@ class QPOptions:
     planned_gap : a planned contact enters the QP only when its gap is below this (m)
     contact_gap : a contact counts as made at gaps below this (m)
     plan_margin : an unplanned contact enters when the nominal's gap exceeds this (m)
+    unplanned : how an unplanned contact enters the QP: "sticking" (default; as a planned
+        contact: normal and tangent accelerations zero, forces in the cone), "released"
+        (no force, normal acceleration ≥ 0) or "best" (both solved, the cheaper applied)
     slack_weight : weight of the contact-acceleration slacks of the relaxed QP that is
         tried when the exact one fails (infeasible: no sticking forces exist); None skips
     fallback : the action when both fail (Fallback)
@@ -80,7 +91,13 @@ class QPOptions:
     slack_weight: float | None = 1e4
     fallback: Fallback = Fallback.LQR
     resync_window: float = 0.0
+    unplanned: str = "sticking"
     solver_settings: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.unplanned not in ("sticking", "released", "best"):
+            raise DimensionError(f"QPOptions.unplanned must be 'sticking', 'released' or "
+                                 f"'best', got {self.unplanned!r}")
 
 
 @dataclass
@@ -105,6 +122,11 @@ class QPStats:
                           "unplanned", "failed", "relaxed", "clock")}
 
 
+def _solve(backend, data, n_ineq: int) -> QPSolution:
+    """backend.solve on (H, f, A, b, lb, ub), the last ``n_ineq`` rows as A z ≥ b."""
+    return backend.solve(*data, n_ineq=n_ineq) if n_ineq else backend.solve(*data)
+
+
 class QPController:
     """u = π(t, q, v) by the QP (5.19) around ``lqr``'s nominal; call it like a function."""
 
@@ -116,6 +138,8 @@ class QPController:
         self.backend = make_backend(self.options.solver, **self.options.solver_settings)
         self._relaxed_backend = make_backend(self.options.solver,
                                              **self.options.solver_settings)
+        self._released_backend = make_backend(self.options.solver,
+                                              **self.options.solver_settings)
         self.stats = QPStats()
         self._B = np.asarray(system.B, float).reshape(system.nv, system.nu)
         lim = np.asarray(system.effort_limits, float).reshape(-1)
@@ -198,18 +222,27 @@ class QPController:
         return chosen, unplanned
 
     # ------------------------------------------------------------------ the QP
-    def build(self, t: float, q, v):
-        """The QP data (H, f, A, b, lb, ub) at (t, q, v), and what it needs afterwards."""
+    def build(self, t: float, q, v, release: bool | None = None):
+        """The QP data (H, f, A, b, lb, ub) at (t, q, v), and what it needs afterwards
+        (``ctx["n_ineq"]``: the last rows of A that are inequalities A z ≥ b);
+        ``release`` (default: ``unplanned == "released"``) frees the unplanned contacts
+        (no force, J_n v̇ + J̇_n v ≥ 0)."""
         s, o, n, nu = self.system, self.options, self.system.nv, self.system.nu
         _, _, x0, u0, S, K = self.lqr.at(t)
         xt = state_error(q, v, x0, n)
         H, C, phi, Jn, Jt = s.contact_terms(q, v)
         contacts, unplanned = self.contact_set(t, q, phi)
         jn_v, jt_v = s.Jdot_v(q, v) if contacts else (None, None)
-        gens, rows, rhs = [], [], []
+        gens, rows, rhs, ineq, ineq_rhs = [], [], [], [], []
+        if release is None:
+            release = o.unplanned == "released"
+        planned = self.lqr.nominal.active_at(t).contact_names() if release else None
         for c, sticking in contacts:
             n_row = Jn[c.index]
-            if sticking:
+            if planned is not None and c.name not in planned:
+                ineq.append(n_row)                  # no force; may separate
+                ineq_rhs.append(-jn_v[c.index])
+            elif sticking:
                 Jc = Jt[list(c.tangent_rows)]
                 gens.extend(n_row + c.mu * (d @ Jc) for d in self._D)
                 rows.extend([n_row, *Jc])
@@ -223,7 +256,7 @@ class QPController:
         if n_eq:
             rows.extend(Jeq)
             rhs.extend(-s.bilateral_Jdot_v(q, v))
-        G = np.array(gens).reshape(-1, n).T
+        G = np.array(gens, float).reshape(-1, n).T
         nb = G.shape[1]
         cols = np.hstack([self._B, G, Jeq.T])
         HiM = np.linalg.solve(H, np.hstack([cols, C[:, None]]))
@@ -232,6 +265,11 @@ class QPController:
         keep = independent_rows(Ja) if len(Ja) else np.zeros(0, int)
         A = Ja[keep] @ M
         b = np.asarray(rhs, float).reshape(-1)[keep] - Ja[keep] @ m0
+        n_ineq = len(ineq)
+        if n_ineq:                                  # J_n v̇ + J̇_n v ≥ 0, last rows
+            Jin = np.array(ineq).reshape(-1, n)
+            A = np.vstack([A, Jin @ M])
+            b = np.concatenate([b, np.asarray(ineq_rhs, float) - Jin @ m0])
         nz = nu + nb + n_eq
         eps = o.force_regularization
         R = self.lqr.R
@@ -245,6 +283,7 @@ class QPController:
         ub = np.concatenate([self._umax, np.full(nb, np.inf), np.full(n_eq, np.inf)])
         ctx = dict(u0=u0, K=K, xt=xt, n_contacts=len(contacts),
                    unplanned=unplanned, M=M, m0=m0, nb=nb)
+        ctx["n_ineq"] = n_ineq
         return (Hq, f, A, b, lb, ub), ctx
 
     def __call__(self, t: float, q, v) -> np.ndarray:
@@ -253,12 +292,24 @@ class QPController:
         start = time.perf_counter()
         t_real, t = t, self.clock(t, q, v, s.phi(q)) if self._impacts else t
         data, ctx = self.build(t, q, v)
-        sol = self.backend.solve(*data)
+        sol = _solve(self.backend, data, ctx["n_ineq"])
+        if self.options.unplanned == "best" and ctx["unplanned"]:
+            data2, ctx2 = self.build(t, q, v, release=True)
+            sol2 = _solve(self._released_backend, data2, ctx2["n_ineq"])
+            cost = lambda d, z: 0.5 * z @ d[0] @ z + d[1] @ z       # noqa: E731
+            if sol2.success and (not sol.success or cost(data2, sol2.z)
+                                 < cost(data, sol.z)):
+                sol, data, ctx = (QPSolution(sol2.z, True, sol2.status, sol2.iterations,
+                                             sol2.solve_time + sol.solve_time), data2, ctx2)
+            else:
+                sol = QPSolution(sol.z, sol.success, sol.status, sol.iterations,
+                                 sol.solve_time + sol2.solve_time)
         nu, msg, relaxed = s.nu, "", False
         if not sol.success and self.options.slack_weight is not None:
             relaxed = True
             first = sol
-            sol = self._relaxed_backend.solve(*self.relax(*data))
+            sol = _solve(self._relaxed_backend, self.relax(*data),
+                         ctx["n_ineq"])
             sol = QPSolution(sol.z, sol.success, sol.status, sol.iterations,
                              sol.solve_time + first.solve_time)
             msg = f"t = {t_real:.4f} s: exact QP failed ({first.status}); relaxed QP used"
@@ -286,7 +337,8 @@ class QPController:
         return u
 
     def relax(self, H, f, A, b, lb, ub):
-        """The QP with slacks s on the contact rows: A z + s = b, cost + w‖s‖²."""
+        """The QP with slacks s on the contact rows: A z + s = b (or ≥ b on inequality
+        rows), cost + w‖s‖²."""
         me, nz = A.shape[0], len(f)
         w = self.options.slack_weight
         H2 = np.zeros((nz + me, nz + me))
@@ -309,6 +361,8 @@ class QPController:
         self.backend = make_backend(self.options.solver, **self.options.solver_settings)
         self._relaxed_backend = make_backend(self.options.solver,
                                              **self.options.solver_settings)
+        self._released_backend = make_backend(self.options.solver,
+                                              **self.options.solver_settings)
         self._last_u = None
         self._offset = 0.0
         self._accepted = set()

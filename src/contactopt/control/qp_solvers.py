@@ -4,7 +4,7 @@ Each backend solves
 
     minimize ½ zᵀ H z + fᵀ z   subject to  A z = b,  lb ≤ z ≤ ub
 
-and keeps its workspace between calls, so consecutive control steps warm-start:
+(the last ``n_ineq`` rows of A, if any, as inequalities A z ≥ b) and keeps its workspace between calls, so consecutive control steps warm-start:
 
 - ``"daqp"`` (default): DAQP's dense active-set method through ``daqp.Model``; the
   workspace is set up again only when the problem's size changes (a contact is made or
@@ -51,23 +51,25 @@ class DaqpBackend:
         self._model = None
         self._shape = None
 
-    def solve(self, H, f, A, b, lb, ub) -> QPSolution:
-        """min ½zᵀHz + fᵀz s.t. Az = b, lb ≤ z ≤ ub."""
+    def solve(self, H, f, A, b, lb, ub, n_ineq: int = 0) -> QPSolution:
+        """min ½zᵀHz + fᵀz s.t. Az = b (the last ``n_ineq`` rows: Az ≥ b), lb ≤ z ≤ ub."""
         n, me = len(f), len(b)
-        bu = np.ascontiguousarray(np.concatenate([np.minimum(ub, INF), b]), dtype=float)
+        b_up = np.array(b, float)
+        b_up[me - n_ineq:] = INF
+        bu = np.ascontiguousarray(np.concatenate([np.minimum(ub, INF), b_up]), dtype=float)
         bl = np.ascontiguousarray(np.concatenate([np.maximum(lb, -INF), b]), dtype=float)
         H = np.ascontiguousarray(H, dtype=float)
         f = np.ascontiguousarray(f, dtype=float)
         A = np.ascontiguousarray(A.reshape(me, n), dtype=float)
         start = time.perf_counter()
-        if self._model is None or self._shape != (n, me):
+        if self._model is None or self._shape != (n, me, n_ineq):
             sense = np.zeros(n + me, dtype=np.int32)
-            sense[n:] = 5                                   # equality rows
+            sense[n:n + me - n_ineq] = 5                    # equality rows
             self._model = self._daqp.Model()
             self._model.setup(H, f, A, bu, bl, sense)
             for key, value in self._settings.items():
                 self._model.settings = {key: value}
-            self._shape = (n, me)
+            self._shape = (n, me, n_ineq)
         else:
             self._model.update(H=H, f=f, A=A if me else None, bupper=bu, blower=bl)
         x, _, flag, info = self._model.solve()
@@ -98,8 +100,8 @@ class OsqpBackend:
         self._solver = None
         self._shape = None
 
-    def solve(self, H, f, A, b, lb, ub) -> QPSolution:
-        """min ½zᵀHz + fᵀz s.t. Az = b, lb ≤ z ≤ ub."""
+    def solve(self, H, f, A, b, lb, ub, n_ineq: int = 0) -> QPSolution:
+        """min ½zᵀHz + fᵀz s.t. Az = b (the last ``n_ineq`` rows: Az ≥ b), lb ≤ z ≤ ub."""
         sp = self._sp
         n, me = len(f), len(b)
         # constraints: [A; I] z in [b; lb] … [b; ub]; dense patterns keep the structure fixed
@@ -108,6 +110,7 @@ class OsqpBackend:
         Ms = sp.csc_matrix(M + 1e-30 * (M == 0))
         lo = np.concatenate([b, np.maximum(lb, -np.inf)])
         hi = np.concatenate([b, np.minimum(ub, np.inf)])
+        hi[me - n_ineq:me] = np.inf
         start = time.perf_counter()
         if self._solver is None or self._shape != (n, me):
             self._solver = self._osqp.OSQP()
