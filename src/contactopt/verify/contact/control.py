@@ -2,9 +2,12 @@
 the Lyapunov function by the alternation of Algorithm 6.1.
 
 - INITIALIZE: u, G_O, G_I fixed; V from (6.25) with "V ≤ 1 on A ∩ G_I" (line 12).
-- ITERATIONA: V fixed (and the S-procedure multipliers of G_O); search u and G_O with the
-  closed-loop condition (6.27) — linear, since V is fixed — then, with u, V and G_O fixed,
-  the multipliers for Ω_1 and G_I (the step A of :func:`~.programs.verify_region`).
+- ITERATIONA: with V, u and G_O fixed, the multipliers for Ω_1 and G_I (the step A of
+  :func:`~.programs.verify_region`); then, with V, G_I and those multipliers fixed, u and
+  G_O by the closed-loop condition (6.27) — linear, since V is fixed. The second program's
+  certificate holds with the same multipliers, so they pass to ITERATIONB unchanged
+  (re-solving for them after the u-step cost a fifth of each iteration and is not part
+  of the thesis's two-program iteration).
 - ITERATIONB: u, G_O and the multipliers fixed; search V, G_O and G_I, min Trace(G_I).
 
 Decision recorded here: the scale factor γ of the thesis's ITERATIONA (V ← γV,
@@ -45,7 +48,9 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
 
     def record(step, res, check, t0):
         history.append({"step": step, "status": res.status.value, "verified": check.verified,
-                        "time_s": time.perf_counter() - t0})
+                        "time_s": time.perf_counter() - t0, "solve_s": res.solve_time_s,
+                        "solver_iterations": res.iterations,
+                        "objective": float(res.objective)})
 
     t0 = time.perf_counter()
     built, res, check, _ = _solve(form, Pieces(V=degree_V, G_O=G_O0, G_I=G_I0, u=tuple(u0),
@@ -66,8 +71,8 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
         record(f"A{it}.multipliers", rA, cA, t0)
         if not _ok(rA, cA):
             break
-        best = (bA, rA, cA, V, u, G_O)
         G_I = rA.gram(bA.G_I)
+        best = (rA, cA, V, u, G_O, G_I, bA.prog)
         new_cost = float(np.trace(G_I))
         if new_cost > cost * (1 - options.rel_tol):
             break
@@ -79,14 +84,11 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
                                "ITERATIONA u, G_O")
         record(f"A{it}.controller", ru, cu, t0)
         if _ok(ru, cu):
+            # the u-step kept the multipliers fixed, so its checked certificate already
+            # holds for (V, u, G_O, G_I) and those multipliers serve ITERATIONB as they are
             u = tuple(ru.value(p) for p in bu.u)
             G_O = ru.gram(bu.G_O)
-            bA, rA, cA, _ = _solve(form, Pieces(V=V, G_O=G_O, G_I=DECISION, u=u, **common),
-                                   options, "ITERATIONA multipliers")
-            if not _ok(rA, cA):
-                break
-            best = (bA, rA, cA, V, u, G_O)
-            fixed = _fixed_from_state(_multiplier_state(bA, rA))
+            best = (ru, cu, V, u, G_O, G_I * (1 + options.u_room), bu.prog)
         # ITERATIONB: V, G_O, G_I with u and the multipliers fixed
         t0 = time.perf_counter()
         pB = Pieces(V=degree_V, G_O=DECISION, G_I=DECISION, u=u, fixed=fixed, **common)
@@ -107,10 +109,10 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
     if best is None:
         return Verification("control design (Algorithm 6.1)", form.name, None, check,
                             u=u, history=tuple(history), message="no step passed the check")
-    bA, rA, cA, V, u, G_O = best
+    rA, cA, V, u, G_O, G_I, prog = best
     return Verification("control design (Algorithm 6.1)", form.name, V, cA,
-                        G_I=rA.gram(bA.G_I), G_O=np.asarray(G_O), u=tuple(u),
-                        size=program_size(bA.prog), solve_time_s=rA.solve_time_s,
+                        G_I=np.asarray(G_I), G_O=np.asarray(G_O), u=tuple(u),
+                        size=program_size(prog), solve_time_s=rA.solve_time_s,
                         history=tuple(history),
                         message=f"{sum(1 for h in history if h['step'].startswith('B'))} "
                                 "iterations")
