@@ -109,17 +109,20 @@ def test_impact_map_tangent_derivative(biped, dyn):
 
 @pytest.mark.slow
 def test_biped3d_tracked_quick(run_study):
-    """--quick (one step, the halt, 3 pushes; about 5 minutes under load), gait and halt
-    with swing guards at the collocation points: the step is executed within 4 % of the
-    nominal cost of transport (R = 0.1; measured −0.53 %), the halt comes to rest (R =
-    0.01; 0.023 m/s), the cost-to-go falls over the step after a push in 2 of 3 (it was 0
-    of 3 with guards at knots only and R = 1)."""
+    """--quick (one step, the halt, 3 pushes; 5–7 minutes under load), gait and halt
+    with swing guards at the collocation points, unplanned contacts "best" in the QP: the
+    step is executed within 4 % of the nominal cost of transport (R = 0.1; measured
+    −0.53 %), the halt plan re-integrates within 0.1 of its knots (0.019) and, held at
+    its rest pose afterwards, comes to rest (R = 0.01; 0.006 m/s), the cost-to-go falls
+    over the step after a push in 2 of 3 (it was 0 of 3 with guards at knots only and
+    R = 1)."""
     code, metrics, _ = run_study("biped3d-tracked")
     assert code == 0 and metrics["success"], metrics["checks"]
     ratio = metrics["executed_cost_of_transport"] / metrics["nominal_cost_of_transport"]
     assert abs(ratio - 1) <= 0.04
     assert metrics["max_position_error"] < 0.05 and metrics["qp_failures"] == 0
     assert metrics["halt_final_speed_mps"] < 0.05
+    assert metrics["halt_plan_integration_error"] < 0.1
     assert metrics["push_fraction_reduced"] >= 0.5
     assert metrics["push_lowest_pelvis_height_m"] > 0.6
 

@@ -32,8 +32,33 @@ No setting tracked the second step of those gaits.
 Push trials (5.4.3): impulses of 10 N·s in uniformly random 3D directions applied at the
 pelvis mid-stance (the middle of the first left stance), one half-period simulated (cut
 at the nominal's end: with ``--quick``'s one step, to the end of the double support); the
-LQR cost-to-go x̃ᵀS x̃ right after the push and at the end, and the fraction of trials in
-which it fell. ``--quick`` executes one step, the halt, and 3 pushes.
+LQR cost-to-go x̃ᵀS x̃ right after the push (one 0.2 ms step, the stance contact's impulse
+resolved) and one half-period later (the same phase of the next, mirrored stance), and
+the fraction of trials in which it fell. ``--quick`` executes one step, the halt, and 3
+pushes; its check asks for 2 of 3, the full run's for the thesis's 96 % of 300.
+
+Unplanned contacts (measured on the full gait, the study's first 24 push directions,
+R = 0.1): with the QP's default, an unplanned contact enters sticking (its normal and
+tangent accelerations held at zero), and a pushed robot whose next swing toe stays on the
+ground after the planned lift-off cannot lift it: the toe drags for the whole swing and
+the cost-to-go grows to 57–72 (pushes +x, +y; 61.3 % of 300 reduced). With
+``unplanned="best"`` the QP also solves the problem with the unplanned contacts released
+(no force, normal acceleration ≥ 0) and applies the cheaper: 18 of 24 reduced (75 %;
+released only: 16 of 24, three trials blew up where a knee limit released let the knee
+leave it), median cost-to-go 3.33 after the push and 1.60 after the step. Every remaining
+failure is a push with a forward component (x ≥ 0.36): the swing foot lands 30–45 ms
+early and behind its foothold, and the time-indexed cost-to-go stays above its value
+after the push (4–6.5 against 1.1–3.6; 5.5's footfall-timing limit). Tried on the same 24:
+``resync_window`` = 60 ms (clock reset at touchdown) 9 of 24, R = 0.05 15 of 24 (walk
++8.1 %), R = 0.01 14 of 24 (+7.5 %; median after the push 0.42, the thesis's scale),
+Q_v = 5 16 of 24 (walk +0.03 %).
+
+The halt: the full (6, 8)-knot halt re-integrates 3.9 off its knots (DirconResult.check,
+47 ms swing intervals), so its nominal is not a solution of the dynamics and the executed
+halt diverged (2.1 m/s). With 12 swing knots (``HALT_KNOTS``, integration error 0.0017)
+it comes to rest: 0.0098 m/s 0.3 s after the planned stop, and 0.0030 m/s with the plan
+held at its rest pose for ``HOLD`` s afterwards (``hold_at_rest``: the cost-to-go at the
+stop is then that of holding the pose, not the terminal weight Q).
 
 Sampling: the simulator steps at 0.2 ms and the controller runs at 5 kHz; at 1 ms / 1 kHz
 the thesis's gains were unstable in sampled feedback on the light foot and ankle links.
@@ -78,6 +103,11 @@ Q_POS, Q_VEL, R_U = 200.0, 1.5, 0.1     # R: module docstring
 R_HALT = 0.01                        # the halt: at R = 1 it does not come to rest
 PUSH = 10.0                          # N·s
 STEPS = 4
+UNPLANNED = "best"                   # QP: unplanned contacts sticking or released (docstring)
+PUSH_GOAL, QUICK_PUSH_GOAL = 0.96, 0.5   # the thesis's 96 %; 3 quick trials cannot show it
+HALT_KNOTS = (12, 8)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
+HOLD = 0.5                           # s of rest appended to the halt's nominal
+REST_SPEED = 0.05                    # m/s: "at rest" 0.3 s after the planned stop
 
 
 def _samples(result):
@@ -130,8 +160,8 @@ def nominal_of(system, result) -> Nominal:
 
 def _execute(system, nominal, r=R_U, **kw):
     lqr = design_lqr(system, nominal, state_weight(system, Q_POS, Q_VEL), r)
-    res = run_closed_loop(system, QPController(system, lqr), nominal, control_rate=RATE,
-                          h=H, **kw)
+    res = run_closed_loop(system, QPController(system, lqr, unplanned=UNPLANNED), nominal,
+                          control_rate=RATE, h=H, **kw)
     return lqr, res
 
 
@@ -142,6 +172,24 @@ def pelvis_impulse(system, q, direction) -> np.ndarray:
     out = np.zeros(system.nv)
     out[:3] = R[0].T @ (PUSH * np.asarray(direction, float))
     return out
+
+
+def hold_at_rest(system, nominal: Nominal, duration: float = HOLD) -> Nominal:
+    """The nominal followed by ``duration`` s at its last state (a rest pose: v = 0 and
+    v̇ = 0 at the halt's last knot, held by its last input in its last mode), so that the
+    LQR's cost-to-go at the planned stop is that of holding the pose, not the terminal
+    weight Q of a horizon that ends there."""
+    if np.abs(nominal.v[-1]).max() > 1e-6:
+        raise ValueError(f"hold_at_rest: the nominal ends moving (|v|∞ = "
+                         f"{np.abs(nominal.v[-1]).max():.2e}), not at rest")
+    t = nominal.t[-1] + np.arange(DT, duration + 1e-9, DT)
+    n = len(t)
+    return Nominal.build(np.r_[nominal.t, t],
+                         np.vstack([nominal.q, np.tile(nominal.q[-1], (n, 1))]),
+                         np.vstack([nominal.v, np.zeros((n, system.nv))]),
+                         np.vstack([nominal.u, np.tile(nominal.u[-1], (n, 1))]),
+                         [tuple(a.names) for a in nominal.active]
+                         + [tuple(nominal.active[-1].names)] * n, system=nominal.system)
 
 
 def _tail(nominal: Nominal, k: int) -> Nominal:
@@ -162,29 +210,38 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
     q0, v0 = executed.sim.q[k_sim], executed.sim.v[k_sim]
     tail = _tail(nominal, k_nom)
     span = min(T, float(nominal.t[-1]) - t_push)
-    after, later, lowest = [], [], []
+    after, later, lowest, forward, solve_times = [], [], [], [], []
     rng = ctx.rng
     for _ in range(trials):
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         impulse = pelvis_impulse(system, q0, direction)
-        res = run_closed_loop(system, QPController(system, lqr), tail, control_rate=RATE,
-                              h=H, duration=span, q0=q0, v0=v0 + np.linalg.solve(
-                                  system.mass_matrix(q0), impulse))
+        res = run_closed_loop(system, QPController(system, lqr, unplanned=UNPLANNED), tail,
+                              control_rate=RATE, h=H, duration=span, q0=q0,
+                              v0=v0 + np.linalg.solve(system.mass_matrix(q0), impulse))
         after.append(lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]))  # contacts resolved
         later.append(lqr.cost_to_go(res.t[-1], res.sim.q[-1], res.sim.v[-1]))
         lowest.append(float(res.sim.q[:, 2].min()))
-    after, later = np.array(after), np.array(later)
+        forward.append(direction[0])
+        solve_times.append(res.qp_solve_times())
+    after, later, forward = np.array(after), np.array(later), np.array(forward)
+    failed = later >= after
+    goal = QUICK_PUSH_GOAL if ctx.quick else PUSH_GOAL
     out = {"push_trials": trials, "push_time_s": t_push, "push_span_s": span,
            "push_median_cost_to_go_after_push": float(np.median(after)),
            "push_median_cost_to_go_after_step": float(np.median(later)),
            "push_fraction_reduced": float(np.mean(later < after)),
-           "push_lowest_pelvis_height_m": float(min(lowest))}
+           "push_lowest_pelvis_height_m": float(min(lowest)),
+           # where the failures are: pushes with a forward component land the swing foot early
+           "push_failed_forward_fraction": float(np.mean(forward[failed] > 0.3))
+           if failed.any() else 0.0,
+           "push_qp_solve_time_median_s": float(np.median(np.concatenate(solve_times))),
+           "push_qp_solve_time_p99_s": float(np.percentile(np.concatenate(solve_times), 99))}
     for k, v in out.items():
         ctx.metric(k, v)
-    ctx.check("push_cost_to_go_reduced", np.mean(later < after) >= 0.5,
+    ctx.check("push_cost_to_go_reduced", np.mean(later < after) >= goal,
               f"cost-to-go fell over one step in {int(np.sum(later < after))} of {trials} "
-              f"pushes (thesis: 96%)")
+              f"pushes (goal {goal:.0%}; thesis: 96%)")
     return out
 
 
@@ -195,7 +252,9 @@ def run(ctx: StudyRun) -> None:
     ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
                           control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
                           midpoint_guards=True,
-                          R_halt=R_HALT,
+                          R_halt=R_HALT, halt_knots=list(halt_study.QUICK_KNOTS
+                                                         if ctx.quick else HALT_KNOTS),
+                          halt_hold_s=HOLD, unplanned_contacts=UNPLANNED,
                           push_N_s=PUSH)
     # the swing corners stay above ground at the collocation points too (docstring)
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
@@ -221,16 +280,19 @@ def run(ctx: StudyRun) -> None:
     # the halt, executed from its own start
     halt, _ = halt_study.solve_halt(system, gait, np.random.default_rng(ctx.seed + 100),
                                     knots=halt_study.QUICK_KNOTS if ctx.quick
-                                    else halt_study.KNOTS, midpoint_guards=True)
+                                    else HALT_KNOTS, midpoint_guards=True)
     ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
-    hnom = nominal_of(system, halt)
-    _, hres = _execute(system, hnom, R_HALT, duration=hnom.t[-1] + 0.3)
-    ctx.metric("halt_final_speed_mps", float(np.linalg.norm(hres.sim.v[-1, :3])))
+    ctx.metric("halt_plan_integration_error", float(halt.check().integration_error))
+    hnom = hold_at_rest(system, nominal_of(system, halt))
+    t_stop = float(halt.t[-1])
+    _, hres = _execute(system, hnom, R_HALT, duration=t_stop + 0.3)
+    speed = float(np.linalg.norm(hres.sim.v[-1, :3]))
+    ctx.metric("halt_final_speed_mps", speed)
     ctx.metric("halt_max_final_velocity", float(np.abs(hres.sim.v[-1]).max()))
-    ctx.check("halt_comes_to_rest", np.linalg.norm(hres.sim.v[-1, :3]) < 0.05
-              and hres.sim.q[:, 2].min() > 0.6,
-              f"pelvis speed {np.linalg.norm(hres.sim.v[-1, :3]):.3f} m/s 0.3 s after "
-              f"the planned stop")
+    ctx.metric("halt_lowest_pelvis_height_m", float(hres.sim.q[:, 2].min()))
+    ctx.check("halt_comes_to_rest", speed <= REST_SPEED and hres.sim.q[:, 2].min() > 0.6,
+              f"pelvis speed {speed:.3f} m/s 0.3 s after the planned stop (rest: ≤ "
+              f"{REST_SPEED} m/s)")
     push_trials(ctx, system, lqr, nominal, res, gait, 3 if ctx.quick else 300)
 
 
