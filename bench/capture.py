@@ -62,7 +62,9 @@ def cases(full: bool) -> dict:
                                     InnerOptions(radius=3.0, max_iters=4)),
             "impacts": Case(impact_capture, (OuterOptions(degree=4, radius=1.5, margin=1e-5),),
                             InnerOptions(radius=3.0, max_iters=4)),
-            "height-inertia": Case(height_inertia_capture, (OuterOptions(degree=4, radius=1.5),),
+            "height-inertia": Case(height_inertia_capture,
+                                   (OuterOptions(degree=4, radius=1.5, kind="sdsos",
+                                                 margin=1e-5),),
                                    InnerOptions(radius=3.0, max_iters=4))}
     d2 = OuterOptions(degree=2, radius=1.5)
     return {
@@ -102,6 +104,8 @@ def degree_label(b: Basin) -> str:
     if b.kind == "outer":
         v = f"V{d.get('V')}" + (f" t{d['V_time']}" if "V_time" in d else "")
         v += f" eps{d['margin']:g}" if d.get("margin") else ""
+        v += f" {d['kind']}" if d.get("kind") else ""
+        v += f" {d['relax']}" if d.get("relax") else ""
     else:
         v = f"V{d.get('V_x')}+t{d.get('V_t', 0)}"
         v += f" (7.7){d['step_condition']}" if "step_condition" in d else ""

@@ -97,3 +97,26 @@ def test_saved_outer_certificate_rechecks_every_multiplier(chain, tmp_path):
     x[con.grams[0].start] -= 1.0                  # Q_00 of σ_0 lowered by 1
     bad = dc_replace(cert, x=x).check()
     assert not bad.valid and any(i.name == sigmas[0] for i in bad.failures())
+
+
+def test_outer_relax_puts_only_the_large_gram_blocks_in_the_sdsos_cone():
+    """OuterOptions(relax=(size, kind)) passes the engine's SosProgram relax: Gram blocks
+    of ≥ size monomials become SDSOS, smaller ones stay PSD, so the (O1) set lies between
+    the SOS one and the all-SDSOS one (still an outer basin), and the degrees record it."""
+    from contactopt.sos.handles import SosKind
+    from contactopt.verify.capture.outer import balancing_outer
+    from contactopt.verify.capture.slices import area, basin_rows
+
+    m, exact = lipm_capture(P), exact_area(P, 0)
+    b = balancing_outer(m, OuterOptions(degree=4, relax=(6, "sdsos")))
+    assert b.verified, b.message
+    assert b.degrees["relax"] == "sdsos>=6"
+    kinds = {(g.size, g.kind) for c in b.certificate.sos_constraints for g in c.grams}
+    assert any(k is SosKind.SDSOS for _, k in kinds) and any(k is SosKind.SOS for _, k in kinds)
+    assert all((k is SosKind.SDSOS) == (n >= 6) for n, k in kinds if n > 1), kinds
+    full = balancing_outer(m, OuterOptions(degree=4, kind="sdsos"))
+    a = area(basin_rows([b], SL), SL)
+    tol = 2 * SL.row_height
+    assert exact - tol <= a <= area(basin_rows([full], SL), SL) + tol
+    with pytest.raises(ModelError, match="relax must be"):
+        OuterOptions(relax=(6, "sos"))

@@ -21,6 +21,15 @@ def test_variable_height_outer_is_certified_and_not_smaller_than_the_lipm_strip(
     assert area(basin_rows([vh_outer0], SL), SL) >= lipm_exact_0 * 0.99
 
 
+def test_W_is_nonnegative_on_the_whole_ball_not_only_on_the_safe_set(vh_outer0):
+    """∫W runs over B_R, so W ≥ 0 must hold on all of B_R (with it only on the safe set
+    X ⊂ B_R, (O1) of the variable-height model at degree 6 was unbounded: Clarabel
+    "DualInfeasible"); W − V − 1 ≥ 0 stays on X (ball and |z − z̄| ≤ z_max)."""
+    claims = {c.name: c for c in vh_outer0.certificate.claims}
+    assert len(claims["W_nonneg"].ineqs) == 1                 # the ball only
+    assert len(claims["W_above_V"].ineqs) == 2                # the ball and the height limit
+
+
 def test_impact_outer_one_step_uses_the_implicit_impulse(vh_outer0):
     model = impact_capture()
     o0 = balancing_outer(model, OuterOptions(degree=2))

@@ -48,15 +48,24 @@ def record_common(ctx, reports, prefix: str = "") -> None:
 
 
 def record_degrees(ctx, ins, outs, target: int, prefix: str = "") -> None:
-    """Record the largest polynomial degrees used (outer: V of (O1)/(O2); inner: V_N's
-    degree in the state plus in t) against issue 9's target (6 for the LIPM-class models,
-    4 for height and inertia), as metrics: a shortfall is reported, not hidden."""
-    outer = max((b.degrees.get("V", 0) for b in outs), default=0)
-    inner = max((b.degrees.get("V_x", 0) + b.degrees.get("V_t", 0) for b in ins), default=0)
-    ctx.metric(f"{prefix}outer_degree_max", outer)
-    ctx.metric(f"{prefix}inner_degree_max", inner)
+    """Record the polynomial degrees used (outer: V of (O1)/(O2); inner: V_N's degree in the
+    state plus in t) against issue 9's target (6 for the LIPM-class models, 4 for height and
+    inertia), as metrics: a shortfall is reported, not hidden. The target is met when
+    *every* outer basin (each N, also one re-solved at a lower degree by the fallbacks) and
+    every inner funnel (N ≥ 1) reaches it. The 0-step inner barrier is quadratic by
+    construction (Algorithm 7.1's V = xᵀQx from LQR; Appendix 7.A's step condition needs a
+    quadratic V_0): it is recorded as ``inner_balancing_degree`` and not counted."""
+    outer = [b.degrees.get("V", 0) for b in outs]
+    inner = [b.degrees.get("V_x", 0) + b.degrees.get("V_t", 0) for b in ins]
+    ctx.metric(f"{prefix}outer_degree_max", max(outer, default=0))
+    ctx.metric(f"{prefix}inner_degree_max", max(inner, default=0))
+    ctx.metric(f"{prefix}outer_degree_min", min(outer, default=0))
+    ctx.metric(f"{prefix}inner_funnel_degree_min", min(inner[1:], default=0))
+    ctx.metric(f"{prefix}inner_balancing_degree", inner[0] if inner else 0)
     ctx.metric(f"{prefix}degree_target", target)
-    ctx.metric(f"{prefix}degree_target_met", bool(outer >= target and inner >= target))
+    ctx.metric(f"{prefix}degree_target_met",
+               bool(outer and min(outer) >= target and len(inner) > 1
+                    and min(inner[1:]) >= target))
 
 
 def plot_slices(ctx, model, ins, outs, sl: Slice, name: str, caption: str, exact=None):
@@ -103,20 +112,30 @@ def rest_slice(states, box, rows: int) -> Slice:
 def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_outer_degree: int,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
                          full_outer_margin: float = 0.0, degree_target: int = 6,
-                         name: str) -> None:
+                         outer_kind: str = "sos", outer_relax: tuple | None = None,
+                         inner_time_degree: int = 2,
+                         inner_linkage_degree: int = 2, name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
     re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
-    the outer programs off by ``full_outer_margin`` from the start."""
+    the outer programs off by ``full_outer_margin`` from the start, uses the Gram cone
+    ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
+    only for their Gram blocks of at least ``size`` monomials), and the inner funnels' degree
+    ``inner_time_degree`` in t with the step condition (7.7) at ``inner_linkage_degree``
+    (--quick: dense SOS, degree 2 in t, (7.7) at 2)."""
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 
     steps = 1
     if ctx.quick and quick_inner_steps is not None:
         inner_steps = quick_inner_steps
-    inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4)
+    inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4,
+                         time_degree=2 if ctx.quick else inner_time_degree,
+                         linkage_degree=2 if ctx.quick else inner_linkage_degree)
     outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5,
-                         margin=0.0 if ctx.quick else full_outer_margin)
+                         margin=0.0 if ctx.quick else full_outer_margin,
+                         kind="sos" if ctx.quick else outer_kind,
+                         relax=None if ctx.quick else outer_relax)
     sl = rest_slice(model.states, slice_box, rows=200 if ctx.quick else 800)
     ctx.parameters.update({"model": model.name, **model.parameters, "inner": repr(inner),
                            "outer": repr(outer)})

@@ -14,9 +14,12 @@ from .contract import Study, StudyRun
 
 
 def run(ctx: StudyRun) -> None:
+    # full: (O1)/(O2) at degree 4 with SDSOS Gram blocks backed off by 1e-5 (dense SOS (O1)
+    # at degree 4 did not finish in 25 min, 5.3 GiB); inner funnel V_1 of degree 2 + 2 in t
     run_centroidal_study(ctx, height_inertia_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
                          outer_degree=4, quick_outer_degree=2, inner_steps=1,
-                         quick_inner_steps=0, degree_target=4,
+                         quick_inner_steps=0, degree_target=4, outer_kind="sdsos",
+                         full_outer_margin=1e-5,
                          name="height_inertia_basins")
 
 

@@ -12,7 +12,7 @@ Henrion and Jones (maximum controlled invariant set; the infinite-horizon member
 family (7.2)–(7.6)):
 
     β V − ∂V/∂x f − 1ᵀp ≥ 0 on X,   p_i ± ∂V/∂x g_i ≥ 0 on X,
-    W ≥ 0 on X,   W − V − 1 ≥ 0 on X,   minimize ∫_{B_R} W.
+    W ≥ 0 on B_R,   W − V − 1 ≥ 0 on X,   minimize ∫_{B_R} W.
 
 A state that can stay in X forever has V(x(t)) ≤ e^{βt} V(x₀) along its trajectory, so
 V(x₀) < 0 would drive the bounded V to −∞: {V ≥ 0} ⊇ the 0-step basin. β defaults to the
@@ -23,7 +23,13 @@ V = r_foot² − (x + ẋ/ω)² feasible, i.e. the exact region representable).
 
     −∂V/∂t − ∂V/∂x f − 1ᵀp ≥ 0,  p_i ± ∂V/∂x g_i ≥ 0,
     V(T, x) ≥ 0 on H = {s ∈ [−1, 1], h(x, s, Λ) = 0, V_{N−1}(0, r(x, s, Λ)) ≥ 0}   (7.8)
-    W ≥ 0, W − V(0, x) − 1 ≥ 0 on X,  minimize ∫_{B_R} W.
+    W ≥ 0 on B_R, W − V(0, x) − 1 ≥ 0 on X,  minimize ∫_{B_R} W.
+
+W ≥ 0 is imposed on all of B_R, not only on X: the objective integrates W over B_R, and
+with unsafe sets (|z − z̄| ≤ z_max, |θ| ≤ θ_max) X is smaller than B_R, so at degree 6
+W could dive below 0 on B_R outside X and the program was unbounded (variable-height (O1):
+Clarabel "DualInfeasible"). W only bounds V from above on X, so this restricts W alone
+and {V ≥ 0} is still an outer basin; without unsafe sets (the LIPM) nothing changes.
 
 The N-step basin is the union of this set with the (N−1)-step basin (states that need no
 step); :mod:`.pipeline` reports unions.
@@ -53,6 +59,8 @@ class OuterOptions(_FromDict):
     time_degree: int | None = None  # degree of V in t for (O2); None: the total degree
     margin: float = 0.0             # ε ≥ 0: every SOS part backed off, p − ε·m(x)ᵀm(x) SOS
     kind: SosKind = SosKind.SOS     # Gram cone of every constraint: SOS, SDSOS or DSOS
+    relax: tuple | None = None      # (size, "sdsos"|"dsos"): only Gram blocks of ≥ size
+                                    # monomials in that cone (the engine's SosProgram relax)
     solve: SolveOptions = SolveOptions(raise_on_failure=False)
     check: CheckOptions = CheckOptions()
 
@@ -61,6 +69,8 @@ class OuterOptions(_FromDict):
             object.__setattr__(self, "kind", _kind(self.kind))
         if not (self.margin >= 0.0 and np.isfinite(self.margin)):
             raise ModelError(f"OuterOptions.margin must be a finite ε ≥ 0, got {self.margin}")
+        if self.relax is not None:          # validated (and normalized) by the engine
+            object.__setattr__(self, "relax", SosProgram("relax", relax=tuple(self.relax)).relax)
 
 
 def _kind(value) -> SosKind:
@@ -106,7 +116,7 @@ def balancing_outer(model: CaptureModel, options: OuterOptions = OuterOptions())
     xs, d = m.states, options.degree
     beta = default_discount(m) if options.discount is None else float(options.discount)
     t0 = time.perf_counter()
-    prog = SosProgram(f"{m.name}.outer0")
+    prog = SosProgram(f"{m.name}.outer0", relax=options.relax)
     add = _adder(prog, options)
     V = prog.new_free_poly(xs, d, name="V")
     W = prog.new_free_poly(xs, d, name="W")
@@ -122,7 +132,7 @@ def balancing_outer(model: CaptureModel, options: OuterOptions = OuterOptions())
     for p in terms:
         decrease = decrease - p
     add(decrease, ineqs=X, name="discounted_decrease")
-    add(W, ineqs=X, name="W_nonneg")
+    add(W, ineqs=X[:1], name="W_nonneg")       # on all of B_R: see the module docstring
     add(W - V - 1.0, ineqs=X, name="W_above_V")
     prog.minimize(W.integrate_ball(options.radius))
     result = prog.solve(options.solve)
@@ -139,7 +149,7 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     xs, d = m.states, options.degree
     tx = xs + (TIME_VAR,)
     t0 = time.perf_counter()
-    prog = SosProgram(f"{m.name}.outer{previous.steps + 1}")
+    prog = SosProgram(f"{m.name}.outer{previous.steps + 1}", relax=options.relax)
     add = _adder(prog, options)
     td = d if options.time_degree is None else options.time_degree
     V = prog.new_free_poly(tx, d, basis=_total_capped(tv_basis(len(xs), d, td), d), name="V")
@@ -168,7 +178,7 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     add(VT, ineqs=ineqs, eqs=eqs, name="step_linkage")
     V0 = V.subs({TIME_VAR: 0.0}).with_vars(xs)
     Xs = _domain(m, xs, options.radius)
-    add(W, ineqs=Xs, name="W_nonneg")
+    add(W, ineqs=Xs[:1], name="W_nonneg")
     add(W - V0 - 1.0, ineqs=Xs, name="W_above_V")
     prog.minimize(W.integrate_ball(options.radius))
     result = prog.solve(options.solve)
@@ -179,6 +189,8 @@ def stepping_outer(model: CaptureModel, previous: Basin,
 def _margin(options: OuterOptions) -> dict:
     """The non-default reductions of the program, recorded with its degrees."""
     out = {"margin": options.margin} if options.margin > 0.0 else {}
+    if options.relax is not None:
+        out["relax"] = f"{options.relax[1].value}>={options.relax[0]}"
     return out | ({"kind": options.kind.value} if options.kind is not SosKind.SOS else {})
 
 
