@@ -163,8 +163,8 @@ GAIT_CHECKS = ("initial gait", "optimized gait", "cost of transport")
 
 @pytest.mark.slow
 def test_runner_quick_gait(quick_run):
-    """Known failure (reported): the optimized periodic gait's clutches switch across the
-    cycle boundary with the spring loaded ((4.26) there, checked by the study)."""
+    """The quick study's two periodic gaits pass every check, (4.26) across the cycle
+    boundary included, and the saved answer passes the independent checks below."""
     out, code, m = quick_run
     gait = {k: v for k, v in m["checks"].items() if k.startswith(GAIT_CHECKS)}
     assert len(gait) >= 10 and all(gait.values()), gait
@@ -177,7 +177,8 @@ def test_runner_quick_gait(quick_run):
 
 @pytest.mark.slow
 def test_runner_quick_variants(quick_run):
-    """Known failure (reported): the step and gap strides do not converge yet."""
+    """Known failure (reported): the step and gap strides stop at the iteration limit
+    (their ε = 0 stage after the terrain change; docs/trajopt.md)."""
     out, code, m = quick_run
     assert all(m[f"{kind}_success"] for kind in ("up", "down", "gap")), m["checks"]
     assert m["success"] and code == 0

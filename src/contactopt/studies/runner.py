@@ -21,7 +21,7 @@ Stages:
    reached by a continuation over the step height and gap width), each
    starting exactly at the optimized gait's first state and ending at its state one
    stride on, moved onto the new ground (Figures 4-8, 4-9), warm started from the
-   optimized gait and its mirror image (:func:`solve_variant`).
+   optimized gait and its mirror image and staying near it (:func:`solve_variant`).
 
 Checks are independent of the solver: residuals recomputed from the model, inputs
 re-simulated by the implicit time-stepping step, clutch conditions, symmetry and speed
@@ -32,6 +32,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..errors import ModelError
 from ..robots.runner import RunnerParams, SolidGround, motor_columns, runner
 from ..trajopt import ContactImplicitProblem, Relaxation
 from ..trajopt.clutch import add_clutch, clutch_residuals, clutch_state
@@ -117,11 +118,11 @@ def add_clutch_cycle(prob, clutches) -> None:
     """(4.26) across the half gait's end: the next half starts with the legs swapped, so
     each leg's clutch goes from its c_N to the other leg's c_1 while its knee is at the
     other knee's q_1. Posed as the clutch module poses (4.26): s_l ≥ |l|, s_c ≥ |Δc|,
-    0 ≤ s_l ⊥ s_c ≥ 0. Opt-in (``gait_problem(clutch_cycle=True)``), measured at the
-    quick setup: the initial gait then solves (1462 iterations, the boundary residual
-    7e-16) but the cost-of-transport stage did not converge (3 × 1500 iterations, two
-    schedules); the linear form c'_1 = c_N left even the initial gait unconverged
-    (12413 iterations)."""
+    0 ≤ s_l ⊥ s_c ≥ 0. Posed in both gait stages (``solve_initial``/``solve_efficient``
+    ``clutch_cycle=True``). Measured at the quick setup: with it the cost-of-transport
+    stage converged only once x_0 was pinned and the speed capped (``gait_problem``);
+    the linear form c'_1 = c_N left even the initial gait unconverged (12413
+    iterations)."""
     p, N = prob.program, prob.N
     for c, other in zip(clutches, clutches[::-1]):
         block = f"{c.block}_cycle"
@@ -186,25 +187,31 @@ def solve_initial(system, n_steps, speed, duration, stance, options, clutch_cycl
     q_nom = kinematic_half_step(system, n_steps, speed * T, stance=stance)
     prob, clutches = gait_problem(system, n_steps, speed, duration, clutch_cycle=clutch_cycle)
     guess_from_poses(system, prob, q_nom, T, stance)
-    Q = ca.DM(q_nom[1:].T)
+    _add_tracking(prob, q_nom, system)
+    return prob.solve(options), clutches, q_nom
+
+
+def _add_tracking(prob, q_ref, system) -> None:
+    """Σ_k ‖W^½ (q_k − q_ref,k)‖² (torso x free, height and pitch weighted 10) plus a small
+    effort term: the objective of the tracking solves."""
+    Q = ca.DM(np.asarray(q_ref)[1:].T)
     p = prob.program
     W = np.r_[0.0, 10.0, 10.0, np.ones(system.nq - 3)]
     p.add_cost("track", lambda view: ca.sumsqr(ca.DM(np.sqrt(W))
                                                * (view.q - Q[:, view.knot - 1])),
-               knots=range(1, n_steps + 1))
+               knots=range(1, prob.N + 1))
     p.add_cost("effort", lambda view: 1e-5 * view.h * ca.sumsqr(view.u),
-               knots=range(1, n_steps + 1))
-    return prob.solve(options), clutches, q_nom
+               knots=range(1, prob.N + 1))
 
 
 # the cost of transport divides by the travel d: without a cap IPOPT lowers it by letting
 # x run away while violating the kinematics (measured: "Diverging_Iterates" at a speed of
-# 1.5e5 m/s after 34 iterations); the cap never binds at the answers
-MAX_SPEED_FACTOR = 1.5
+# 1.5e5 m/s after 34 iterations). The cap binds: (4.22) falls with speed here (quick:
+# 13.5 m/s, every h_k at a bound, at a cap of 1.5 × 9; 9.9 m/s at 1.1 × 9)
+MAX_SPEED_FACTOR = 1.1
 
 
-def solve_efficient(system, n_steps, speed, duration, start, options, clutch_cycle=True,
-                    fix_clutch=False):
+def solve_efficient(system, n_steps, speed, duration, start, options, clutch_cycle=True):
     """Stage 2: minimize the hips' cost of transport (plus contact work) from ``start``
     (stage 1's gait, or a gait on a coarser grid: resampled to ``n_steps``)."""
     prob, clutches = gait_problem(system, n_steps, speed, duration, clutch_cycle=clutch_cycle,
@@ -212,11 +219,7 @@ def solve_efficient(system, n_steps, speed, duration, start, options, clutch_cyc
     prob.set_initial_guess(start)           # resampled in time if start.N ≠ n_steps
     steps = np.minimum((np.arange(n_steps) + 0.5) * start.N / n_steps, start.N - 1)
     for c in clutches:
-        c_start = clutch_state(c, start)[steps.astype(int), None]
-        prob.program.set_guess(c.block, c_start)
-        if fix_clutch:
-            block = prob.program.block(c.block)
-            block.lower[:], block.upper[:] = np.round(c_start), np.round(c_start)
+        prob.program.set_guess(c.block, clutch_state(c, start)[steps.astype(int), None])
     add_cost_of_transport(prob, "torso_x", contact_work=True,
                           actuators=motor_columns(system))
     prob.program.add_cost("regularization", lambda view: 1e-6 * view.h * ca.sumsqr(view.u),
@@ -290,7 +293,8 @@ def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
 CONTINUATION = (0.5, 1.0)
 
 
-def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, start=None):
+def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, start=None,
+                  objective="track"):
     """One full stride (two half gaits, 2N steps) from the optimized gait's first state
     to the same state one stride on, moved onto the new ground (:func:`variant_terrain`
     at ``fraction`` of the change), warm started from ``start`` (an earlier variant) or
@@ -300,7 +304,12 @@ def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, s
     torso's x, which is free (``gap``: at least 0.4 m beyond): measured, a half gait
     alone cannot change height — its stance comes first and a ballistic flight with a
     fixed final velocity drops at most v²/(2g)·… (about 5 cm here) — so the second
-    stance, on the new ground, has to do it."""
+    stance, on the new ground, has to do it.
+
+    ``objective``: ``"track"`` (default) stays near the guess (the two halves, the change
+    ramped in after the first stance) with :func:`_add_tracking`; ``"cost_of_transport"``
+    minimizes (4.22) as stage 2 does. Measured (quick, ``down``): on flat ground (fraction
+    0) tracking solved (1048 iterations), the cost of transport stopped at the limit."""
     terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
     system = runner(terrain=terrain)
     N = 2 * n_steps
@@ -314,25 +323,31 @@ def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, s
     lo, up = q_end.copy(), q_end.copy()
     lo[0], up[0] = (q_end[0] + dx if dx else -np.inf), np.inf
     prob.bound("q", lo, up, knots=N)
+    guess = {name: np.vstack([gait.resampled(n_steps)[name],
+                              second[name][1:] if name in ("q", "v") else second[name]])
+             for name in second}
+    stance = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
+    k_lift = int(stance.max()) + 1 if stance.size else 0
+    ramp = np.clip((np.arange(N + 1) - k_lift) / max(n_steps - k_lift, 1), 0.0, 1.0)
+    guess["q"][:, 0] += dx * ramp
+    guess["q"][:, 1] += dz * ramp
     if start is not None:
         prob.set_initial_guess(start)
         for c in clutches:
             prob.program.set_guess(c.block, start.program.values[c.block])
     else:
-        guess = {name: np.vstack([gait.resampled(n_steps)[name],
-                                  second[name][1:] if name in ("q", "v") else second[name]])
-                 for name in second}
-        stance = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
-        k_lift = int(stance.max()) + 1 if stance.size else 0
-        ramp = np.clip((np.arange(N + 1) - k_lift) / max(n_steps - k_lift, 1), 0.0, 1.0)
-        guess["q"][:, 0] += dx * ramp
-        guess["q"][:, 1] += dz * ramp
         prob.set_initial_guess(**guess)
         for c, other in zip(clutches, clutches[::-1]):
             prob.program.set_guess(c.block, np.r_[clutch_state(c, gait),
                                                   clutch_state(other, gait)][:, None])
-    add_cost_of_transport(prob, "torso_x", contact_work=True,
-                          actuators=motor_columns(system))
+    if objective == "cost_of_transport":
+        add_cost_of_transport(prob, "torso_x", contact_work=True,
+                              actuators=motor_columns(system))
+    elif objective == "track":
+        _add_tracking(prob, guess["q"], system)
+    else:
+        raise ModelError(f"solve_variant: objective must be 'track' or 'cost_of_transport', "
+                         f"got {objective!r}")
     return prob.solve(options), clutches, system
 
 
@@ -394,7 +409,7 @@ def run(ctx: StudyRun) -> None:
     speed, stance = 9.0, 0.45
     n_steps, duration = (10, (0.18, 0.26)) if ctx.quick else (16, (0.16, 0.30))
     ctx.parameters.update(n_steps=n_steps, min_speed_mps=speed, duration_bounds_s=duration,
-                          model="FastRunner-class runner built here (no public model)")
+                          max_speed_mps=MAX_SPEED_FACTOR * speed, model="FastRunner-class runner built here (no public model)")
     system = runner()
     # the cold start relaxes from ε = 1 (clutches free to switch, test_clutch.py); warm
     # starts from a strictly feasible gait need only a short schedule (measured: the full
