@@ -183,3 +183,39 @@ def test_bounds_after_a_fix_keep_the_fixed_values_or_refuse():
         p.set_bounds("x", upper=[0.5, 5])
     p.fix("x", [0.5, 0], -1)     # a new fix replaces the old one
     np.testing.assert_array_equal(b.upper[-1], [0.5, 0])
+
+
+def test_variable_scale_changes_the_solver_variables_not_the_problem():
+    """add_variables(scale=): the solver sees value / scale, the program's units stay. The
+    scaled double integrator (u in units of 1e3, a bound on u given in its own units)
+    has the least-squares answer of the unscaled one; the decision vector holds the scaled
+    bounds and guess; check() recomputes the residuals in the program's units."""
+    N, h = 21, 0.05
+
+    def build(scale):
+        p = TrajectoryProgram(N, name="double integrator")
+        p.add_variables("x", 2)
+        p.add_variables("u", 1, knots=range(1, N), lower=-50.0, upper=50.0, guess=2.0,
+                        scale=scale)
+        x, x1, u1 = p.symbol("x"), p.symbol("x", 1), p.symbol("u", 1)
+        p.add_constraint("dynamics", x1 - x - h * ca.vertcat(x1[1], u1), knots=range(N - 1))
+        p.add_cost("effort", h * ca.sumsqr(p.symbol("u")), knots=range(1, N))
+        p.fix("x", [0, 0], 0)
+        p.fix("x", [1, 0], -1)
+        return p
+
+    plain, scaled = build(None), build(1e3)
+    _, lo, up, x0 = scaled.decision_vector()
+    d = scaled.scales()
+    assert d.max() == 1e3 and np.count_nonzero(d == 1e3) == N - 1
+    np.testing.assert_allclose((lo * d)[d == 1e3], -50.0)
+    np.testing.assert_allclose((x0 * d)[d == 1e3], 2.0)
+    a, b = solve_program(plain), solve_program(scaled)
+    assert b.success and b.objective == pytest.approx(a.objective, rel=1e-8)
+    np.testing.assert_allclose(b.values["u"], a.values["u"], atol=1e-6)
+    passed, residuals = b.check(scaled)
+    assert passed and residuals["dynamics"] < 1e-9
+    bad = dict(b.values, u=b.values["u"] + 0.1)
+    assert dataclasses.replace(b, values=bad).check(scaled)[1]["dynamics"] > 1e-3
+    with pytest.raises(ModelError, match="scale must be finite and > 0"):
+        TrajectoryProgram(3).add_variables("u", 2, scale=[1.0, 0.0])

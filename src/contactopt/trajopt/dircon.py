@@ -40,6 +40,9 @@ from .program import TrajectoryProgram
 from .solve import SolveInterrupted, SolverOptions, solve_program
 
 PROJECTIONS = ("dircon", "acceleration", "all")
+# variable kinds ``DirconProblem(scale=...)`` may scale (TrajectoryProgram.add_variables):
+# inputs, accelerations, knot and collocation forces, impulses
+SCALED = ("u", "vdot", "lambda", "impulse")
 FRICTION = ("cone", "polyhedral", "none")
 
 
@@ -66,11 +69,14 @@ class Mode:
 
 
 class DirconProblem:
-    """Hybrid DIRCON of ``system`` over ``modes``; see the module docstring."""
+    """Hybrid DIRCON of ``system`` over ``modes``; see the module docstring. ``scale``
+    ({kind: scale}, kinds in SCALED) makes the solver's variables of that kind value /
+    scale (e.g. forces in units of body weight); the problem is unchanged."""
 
     def __init__(self, system, modes, *, projection: str = "dircon", friction: str = "cone",
                  guards: bool = True, friction_directions: int = 4,
-                 step_bounds: tuple[float, float] | None = None, name: str | None = None):
+                 step_bounds: tuple[float, float] | None = None, name: str | None = None,
+                 scale: dict | None = None):
         if projection not in PROJECTIONS:
             raise ModelError(f"projection must be one of {PROJECTIONS}, got {projection!r}")
         if friction not in FRICTION:
@@ -93,6 +99,10 @@ class DirconProblem:
         self.n_knots = int(sum(m.knots for m in modes))
         self.program = TrajectoryProgram(self.n_knots, name=name or f"dircon {system.name}")
         self._step_bounds = step_bounds
+        bad = sorted(set(scale or {}) - set(SCALED))
+        if bad:
+            raise ModelError(f"scale: unknown variable kinds {bad}; known: {list(SCALED)}")
+        self.scale = dict(scale or {})
         self._declare()
         self._built = False
         self._cache: dict = {}
@@ -128,11 +138,12 @@ class DirconProblem:
         s, p = self.system, self.program
         p.add_variables("q", s.nq, guess=s.nominal_q)
         p.add_variables("v", s.nv)
-        p.add_variables("u", s.nu)
+        sc = self.scale.get
+        p.add_variables("u", s.nu, scale=sc("u"))
         if s.nu and np.any(np.isfinite(s.effort_limits) & (s.effort_limits > 0)):
             lim = np.where(s.effort_limits > 0, s.effort_limits, np.inf)
             p.set_bounds("u", -lim, lim)
-        p.add_variables("vdot", s.nv)
+        p.add_variables("vdot", s.nv, scale=sc("vdot"))
         for j, (m, a) in enumerate(zip(self.modes, self.sets)):
             lo, hi = m.bounds()
             hlo, hhi = lo / (m.knots - 1), hi / (m.knots - 1)
@@ -144,8 +155,8 @@ class DirconProblem:
             p.add_variables(f"h:{j}", 1, "global", lower=hlo, upper=hhi,
                             guess=0.5 * (hlo + hhi))
             ks = self.knots(j)
-            p.add_variables(f"lambda:{j}", a.size, ks)
-            p.add_variables(f"lambda_c:{j}", a.size, ks[:-1])
+            p.add_variables(f"lambda:{j}", a.size, ks, scale=sc("lambda"))
+            p.add_variables(f"lambda_c:{j}", a.size, ks[:-1], scale=sc("lambda"))
             if self.projection == "dircon":
                 p.add_variables(f"gamma_c:{j}", a.size, ks[:-1])
             p.add_variables(f"offset:{j}", len(self.relative[j]), "global")
@@ -156,7 +167,7 @@ class DirconProblem:
                 p.set_bounds(f"lambda:{j}", low, None)
             if j + 1 < len(self.modes):
                 nxt = self.sets[j + 1]
-                p.add_variables(f"impulse:{j}", nxt.size, "global")
+                p.add_variables(f"impulse:{j}", nxt.size, "global", scale=sc("impulse"))
                 low = np.array([0.0 if r.kind == "normal" else -np.inf for r in nxt.rows])
                 p.set_bounds(f"impulse:{j}", low if nxt.size else None, None)
 

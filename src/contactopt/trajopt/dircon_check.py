@@ -34,6 +34,7 @@ class DirconCheck:
     integrated_drift: float | None   # max |φ| along the integrated trajectory
     final_error: float | None        # open-loop ‖x_integrated − x‖∞ at the last knot
     tol: float
+    worst_interval: tuple | None = None  # (mode name, interval in the mode, one-step error)
 
     @property
     def passed(self) -> bool:
@@ -47,6 +48,8 @@ class DirconCheck:
                 "spline_manifold_violation": self.spline_violation,
                 "integration_error": self.integration_error,
                 "open_loop_integration_error": self.open_loop_error,
+                "integrated_manifold_drift": self.integrated_drift,
+                "worst_interval": list(self.worst_interval) if self.worst_interval else None,
                 "residuals": self.residuals}
 
 
@@ -129,11 +132,11 @@ def check_result(result, system, *, tol: float = 1e-6, integrate: bool = True) -
                if c.name in nxt.active and c.name not in problem.sets[j].active]
         if new:  # touchdown: the contacts the next mode makes are closed at this knot
             put("guard:touchdown", _amax(system.phi(result.q[k])[new]))
-    local = err = idrift = final = None
+    local = err = idrift = final = worst = None
     if integrate:
-        local, err, idrift, final = _integrate(result, system, problem)
+        local, err, idrift, final, worst = _integrate(result, system, problem)
     return DirconCheck(res, res.get("dynamics", 0.0), drift, max(spline, drift), local, err,
-                       idrift, final, tol)
+                       idrift, final, tol, worst)
 
 
 def _interval(result, system, problem, j, piece, i, k, c, put) -> float:
@@ -175,10 +178,11 @@ def _cone_violation(problem, a: ActiveSet, lam) -> float:
     return max(worst, 0.0)
 
 
-def _integrate(result, system, problem) -> tuple[float, float, float, float]:
+def _integrate(result, system, problem) -> tuple[float, float, float, float, tuple]:
     """The max one-step error; each mode re-integrated from its first knot: the max state
-    error at knots, max |φ| along the integrated motion, the error at the final knot."""
-    local, err, drift, final = 0.0, 0.0, 0.0, 0.0
+    error at knots, max |φ| along the integrated motion, the error at the final knot; and
+    where the worst one-step error sits (mode name, interval, error)."""
+    local, err, drift, final, worst = 0.0, 0.0, 0.0, 0.0, None
     nq = system.nq
     for j, piece in enumerate(result.pieces):
         a, rel = problem.sets[j], problem.relative[j]
@@ -201,13 +205,16 @@ def _integrate(result, system, problem) -> tuple[float, float, float, float]:
         for i in range(len(ks) - 1):
             one = solve_ivp(f, (t_k[i], t_k[i + 1]), X[i], method="DOP853", rtol=1e-11,
                             atol=1e-11)
-            local = max(local, _amax(one.y[:, -1] - X[i + 1]) if one.success else np.inf)
+            e = _amax(one.y[:, -1] - X[i + 1]) if one.success else np.inf
+            if worst is None or e > worst[2]:
+                worst = (piece.name, i, e)
+            local = max(local, e)
         sol = solve_ivp(f, (t_k[0], t_k[-1]), X[0], method="DOP853", t_eval=t_k,
                         rtol=1e-11, atol=1e-11)
         if not sol.success or sol.y.shape[1] != len(ks):
-            return local, float("inf"), float("inf"), float("inf")
+            return local, float("inf"), float("inf"), float("inf"), worst
         err = max(err, _amax(sol.y.T - X))
         final = _amax(sol.y[:, -1] - X[-1])
         if a.size:
             drift = max(drift, max(_amax(a.position_num(x[:nq]) - c) for x in sol.y.T))
-    return local, err, drift, final
+    return local, err, drift, final, worst

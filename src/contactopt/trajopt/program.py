@@ -49,10 +49,16 @@ class VariableBlock:
     upper: np.ndarray
     guess: np.ndarray
     fixed: np.ndarray | None = None   # (copies × size) True where fix() pinned the value
+    scale: np.ndarray | None = None   # (size,): the solver sees value / scale (None: 1)
 
     def __post_init__(self):
         if self.fixed is None:
             self.fixed = np.zeros(self.lower.shape, dtype=bool)
+
+    def scales(self) -> np.ndarray:
+        """(copies × size) of the block's variable scales (ones when unscaled)."""
+        return np.ones((self.copies, self.size)) if self.scale is None else \
+            np.tile(self.scale, (self.copies, 1))
 
     @property
     def copies(self) -> int:
@@ -155,8 +161,12 @@ class TrajectoryProgram:
         return tuple(norm)
 
     def add_variables(self, name: str, size: int, knots: KnotSpec | str = None, *,
-                      lower=-np.inf, upper=np.inf, guess=0.0) -> VariableBlock:
-        """A decision vector per knot (``knots="global"`` for a single copy)."""
+                      lower=-np.inf, upper=np.inf, guess=0.0, scale=None) -> VariableBlock:
+        """A decision vector per knot (``knots="global"`` for a single copy). ``scale``
+        (scalar or per entry, > 0): the solver's variable is value / scale, so that
+        variables of very different magnitudes (forces in N, angles in rad) take
+        comparable steps; bounds, guesses, :meth:`var` and results stay in the
+        block's own units."""
         if name in self.blocks:
             raise ModelError(f"variable block {name!r} exists already")
         glob = isinstance(knots, str)
@@ -167,9 +177,16 @@ class TrajectoryProgram:
         syms = [ca.SX.sym(f"{name}_{'g' if ks is None else k}", size)
                 for k in (ks or [None])]
         shape = (copies, size)
+        if scale is not None:
+            scale = np.broadcast_to(np.asarray(scale, float), (int(size),)).copy()
+            if not np.all(np.isfinite(scale) & (scale > 0)):
+                raise ModelError(f"variables {name!r}: scale must be finite and > 0, got "
+                                 f"{scale}")
+            if np.all(scale == 1.0):
+                scale = None
         block = VariableBlock(name, int(size), ks, syms,
                               *(np.broadcast_to(a, shape).astype(float)
-                                for a in (lower, upper, guess)))
+                                for a in (lower, upper, guess)), scale=scale)
         self.blocks[name] = block
         return block
 
@@ -184,14 +201,16 @@ class TrajectoryProgram:
         """The symbols of block ``name`` at ``knot`` (global blocks ignore the knot)."""
         b = self.block(name)
         if b.knots is None:
-            return b.symbols[0]
-        if knot is None:
+            sym = b.symbols[0]
+        elif knot is None:
             raise DimensionError(f"variables {name!r} live on knots: say which knot")
-        k = knot + self.n_knots if knot < 0 else knot
-        if k not in b.knots:
-            raise DimensionError(f"variables {name!r} do not exist at knot {knot}; they live "
-                                 f"on knots {b.knots[0]}…{b.knots[-1]}")
-        return b.symbols[b.knots.index(k)]
+        else:
+            k = knot + self.n_knots if knot < 0 else knot
+            if k not in b.knots:
+                raise DimensionError(f"variables {name!r} do not exist at knot {knot}; they "
+                                     f"live on knots {b.knots[0]}…{b.knots[-1]}")
+            sym = b.symbols[b.knots.index(k)]
+        return sym if b.scale is None else sym * ca.DM(b.scale)
 
     def symbol(self, name: str, offset: int = 0) -> ca.SX:
         """A placeholder for block ``name`` at the current knot (+ ``offset``)."""
@@ -356,19 +375,27 @@ class TrajectoryProgram:
         xs, lo, up, x0 = [], [], [], []
         for b in self.blocks.values():
             xs += b.symbols
-            lo.append(b.lower.ravel())
-            up.append(b.upper.ravel())
-            x0.append(b.guess.ravel())
+            d = b.scales()
+            lo.append((b.lower / d).ravel())
+            up.append((b.upper / d).ravel())
+            x0.append((b.guess / d).ravel())
         cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
         return ca.vertcat(*xs), cat(lo), cat(up), cat(x0)
 
+    def scales(self) -> np.ndarray:
+        """The flat vector of variable scales, in decision-vector order: the solver's
+        x is the values divided by it (:meth:`decision_vector`)."""
+        d = [b.scales().ravel() for b in self.blocks.values()]
+        return np.concatenate(d) if d else np.zeros(0)
+
     def unpack(self, x) -> dict[str, np.ndarray]:
-        """Split a flat decision vector into ``{block: (copies × size)}``."""
+        """Split a flat decision vector (the solver's, scaled) into ``{block: (copies ×
+        size)}`` in the blocks' own units."""
         x = np.asarray(x, float).ravel()
         out, i = {}, 0
         for b in self.blocks.values():
             n = b.copies * b.size
-            out[b.name] = x[i:i + n].reshape(b.copies, b.size)
+            out[b.name] = x[i:i + n].reshape(b.copies, b.size) * b.scales()
             i += n
         return out
 

@@ -434,7 +434,7 @@ def check_program(program: TrajectoryProgram, result: ProgramResult,
         if arr.shape != (b.copies, b.size):
             raise ModelError(f"check: block {b.name!r} has shape {arr.shape}, the program "
                              f"needs {(b.copies, b.size)}")
-        flat.append(arr.ravel())
+        flat.append((arr / b.scales()).ravel())
     xv = np.concatenate(flat) if flat else np.zeros(0)
     res = {}
     for g in program.groups.values():
@@ -446,7 +446,8 @@ def check_program(program: TrajectoryProgram, result: ProgramResult,
             v = ca.Function("e", [x], [g.expr])(xv).full().ravel()
             res[h.name] = float(np.max(np.maximum(np.maximum(g.lower - v, v - g.upper), 0.0),
                                        initial=0.0))
-    res["bounds"] = float(np.max(np.maximum(np.maximum(lbx - xv, xv - ubx), 0.0), initial=0.0))
+    res["bounds"] = float(np.max(np.maximum(np.maximum(lbx - xv, xv - ubx), 0.0)
+                                 * program.scales(), initial=0.0))
     return max(res.values(), default=0.0) <= tol, res
 
 
@@ -459,8 +460,8 @@ def _finish(program, nlp, xk, res, stages, st, iters, total, build, options, str
     xp = xk[:nlp.n_program]
     res = dict(res)
     res["bounds"] = float(np.max(np.maximum(np.maximum(nlp.lbx[:nlp.n_program] - xp,
-                                                       xp - nlp.ubx[:nlp.n_program]), 0.0),
-                                 initial=0.0))
+                                                       xp - nlp.ubx[:nlp.n_program]), 0.0)
+                                 * program.scales(), initial=0.0))
     worst = max(res.values(), default=0.0)
     status = st
     if st in (Status.SOLVED, Status.INACCURATE, Status.FEASIBLE):
