@@ -136,3 +136,52 @@ def test_flat_foot_heel_normal_only_keeps_full_rank(humanoid):
     assert a.inactive_unilateral() == [c.index for c in humanoid.contacts[2:]]
     with pytest.raises(Exception, match="no unilateral constraint 'left_sole'"):
         ActiveSet(humanoid, ("left_sole/normal",))
+
+
+def test_graded_mesh_modes_and_seed_spans():
+    """GRADED_KNOTS: start / end sub-modes hold their contact mode's active set with steps
+    in END_STEP; the five contact modes are counted once each; edge bounds sit once per
+    contact mode; a five-mode climb seeds the graded mesh with the end sub-modes cut at
+    the middle of their duration bounds and the rest of each contact mode in its main mode."""
+    from types import SimpleNamespace
+
+    from contactopt.studies import climb_step as cs
+
+    pairs = cs.phase_modes(cs.GRADED_KNOTS)
+    names = [m.name for _, m in pairs]
+    assert names == ["crouch", "right_swing", "right_up_start", "right_up", "right_up_end",
+                     "left_swing_start", "left_swing", "left_swing_end", "stand_start", "stand"]
+    plain = dict(zip(cs.PHASES, cs.modes(cs.KNOTS)))
+    for c, m in pairs:
+        assert m.active == plain[cs.PHASES[c]].active
+        if m.name not in cs.PHASES:
+            lo, hi = m.bounds()
+            assert (lo, hi) == pytest.approx(((m.knots - 1) * cs.END_STEP[0],
+                                              (m.knots - 1) * cs.END_STEP[1]))
+    fake = SimpleNamespace(pieces=[SimpleNamespace(active=m.active) for _, m in pairs])
+    assert cs.contact_modes(fake) == 5
+    with pytest.raises(Exception, match="one entry per contact mode"):
+        cs.phase_modes((15, 17, 5, 15))
+    system = cs.planning_model()
+    prob = cs.build_climb(system, cs.GRADED_KNOTS)
+    edges = [g for g in prob.program.groups if g.startswith("beyond_edge:")]
+    assert edges == ["beyond_edge:crouch", "beyond_edge:right_swing",
+                     "beyond_edge:right_up_start", "beyond_edge:left_swing_start",
+                     "beyond_edge:stand_start"]
+    # seed spans: a fake five-mode climb with known durations, h read back per mode
+    durations = [0.7, 0.5, 0.3, 0.6, 0.2]
+    calls = {}
+    real = cs.seed_from_result
+    cs.seed_from_result = lambda prob, coarse, spans=None: calls.setdefault("spans", spans)
+    try:
+        coarse = SimpleNamespace(pieces=[SimpleNamespace(h=T / 4, knots=range(5))
+                                         for T in durations])
+        cs.seed_from(prob, coarse)
+    finally:
+        cs.seed_from_result = real
+    spans = calls["spans"]
+    assert [c for c, _, _ in spans] == [0, 1, 2, 2, 2, 3, 3, 3, 4, 4]
+    assert spans[2] == (2, 0.0, pytest.approx(0.03 / 0.3))       # 4 knots: bounds 0.015–0.045
+    assert spans[4] == (2, pytest.approx(0.9), 1.0)
+    assert spans[5] == (3, 0.0, pytest.approx(0.02 / 0.6))       # 3 knots: 0.01–0.03
+    assert spans[9] == (4, pytest.approx(0.1), 1.0)

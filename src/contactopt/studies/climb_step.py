@@ -29,34 +29,56 @@ not isolated from the other changes). The planning model smooths the step's edge
 
 The plan (:func:`plan_climb`) is solved on a coarse schedule (4, 3, 3, 4, 4) from q
 linear between the crouch and a pose on the step, with white-noise inputs; the full run
-refines it onto FINE_KNOTS (steps of ~0.03–0.05 s; see there). Robustness (5.5, full run
-only): five solves of the coarse schedule from the constant crouch and white-noise inputs
-(``seeds_converged``).
+refines it onto the graded GRADED_KNOTS (steps of ~0.03–0.05 s, finer at the mode
+changes): each DIRCON mode has one uniform step, so short start / end sub-modes of
+the same active set (steps in END_STEP) resolve the fast transients after a touchdown
+and around a lift-off, where the one-step integration errors of the uniform meshes sat
+(as biped-walk grades its single support). The five contact modes are then ten DIRCON
+modes (:func:`contact_modes` counts the contact modes). On the graded mesh the solver's
+variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
+IPOPT's inertia-corrected steps (‖d‖∞ ~ 1e-2 at a regularization of 0.03–0.2) moved the
+forces and torques by hundredths of a newton per iteration and the fine mesh crept to
+its iteration limit (measured). Every stage is checkpointed in the run folder
+(``--resume`` reloads it). Robustness (5.5, full run only): five solves of the coarse
+schedule from the constant crouch and white-noise inputs, each given SEED_MAX_ITER
+iterations (``seeds_converged``).
 """
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from ..errors import ModelError
 from ..robots import build_model
 from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, planar_humanoid,
                                stance_pose)
 from ..trajopt.dircon import DirconProblem, Mode
+from ..trajopt.dircon_result import DirconResult
 from ._dircon import check_integration, record_check, record_seed, seed_from_result
 from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)              # MODELS.md's published schedule
 COARSE_KNOTS = (4, 3, 3, 4, 4)
-# the full run's mesh, seeded from the coarse plan: steps ≤ ~0.05 s in every mode (on the
-# published schedule one step from a knot missed the next by up to 6.5, in the swings'
-# 0.13–0.26 s intervals; its 0.03–0.05 s intervals by ≤ 0.08; measured)
-FINE_KNOTS = (15, 17, 5, 15, 7)
+# the full run's mesh, seeded from the coarse plan: steps ≤ ~0.05 s in every mode (on
+# the published schedule one step from a knot missed the next by up to 6.5, in the swings'
+# 0.13–0.26 s intervals; its 0.03–0.05 s intervals by ≤ 0.08), graded at the mode changes,
+# where the one-step errors of the uniform (15, 17, 5, 15, 7) sat: 1.66 and 1.15 in
+# right_up's last and first 0.075 s intervals, 0.22 / 0.088 in the left swing's first /
+# last, 0.026 in the stand's first, the rest ≤ 0.004 (measured)
+GRADED_KNOTS = (15, 17, (4, 6, 4), (3, 15, 3), (3, 7, 0))
+END_STEP = (0.005, 0.015)            # s: the step bounds of a start / end sub-mode
+# the solver's variable scales (DirconProblem(scale=)): torques in 100 N·m, forces in
+# 300 N (the weight is ~1 kN over 3–8 rows), impulses in 30 N·s, accelerations in 10 /s²
+SCALE = {"u": 100.0, "lambda": 300.0, "impulse": 30.0, "vdot": 10.0}
 MAX_DURATION = 2.9
 CLEARANCE = 0.06
 EDGE_MARGIN = 0.05
 SMOOTHING = 0.005
+SEED_MAX_ITER = 800                  # a white-noise seed "converges" within this many iterations
+DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
 
@@ -88,16 +110,43 @@ def sharp_step_gaps(sharp, result) -> tuple[float, float]:
     return active_gap, inactive_gap
 
 
-def modes(knots=KNOTS) -> list[Mode]:
-    """The climb's five modes: crouch, right swing, right foot up, left swing, stand."""
+PHASES = ("crouch", "right_swing", "right_up", "left_swing", "stand")
+
+
+def phase_modes(knots=KNOTS) -> list[tuple[int, Mode]]:
+    """(contact mode, DIRCON mode) pairs of a mesh. ``knots`` has one entry per contact
+    mode (PHASES): an int (one DIRCON mode) or (start, main, end) knot counts, a 0 for no
+    sub-mode — short sub-modes of the same active set, steps in END_STEP, that grade the
+    mesh at the mode changes (each DIRCON mode has one uniform step)."""
+    if len(knots) != len(PHASES):
+        raise ModelError(f"climb-step: knots need one entry per contact mode {PHASES}, got "
+                         f"{knots!r}")
     left, right = foot(LEFT), foot(RIGHT)
     both = left + right
-    spec = [("crouch", both + (HAND,), (0.2, 0.8)),
-            ("right_swing", left + (HAND,), (0.2, 0.8)),
-            ("right_up", both + (HAND,), (0.1, 0.6)),
-            ("left_swing", right + (HAND,), (0.2, 0.8)),
-            ("stand", both, (0.2, 0.8))]
-    return [Mode(name, active, n, dur) for (name, active, dur), n in zip(spec, knots)]
+    spec = [(both + (HAND,), (0.2, 0.8)), (left + (HAND,), (0.2, 0.8)),
+            (both + (HAND,), (0.1, 0.6)), (right + (HAND,), (0.2, 0.8)), (both, (0.2, 0.8))]
+    out = []
+    for c, (name, (active, dur), n) in enumerate(zip(PHASES, spec, knots)):
+        start, main, end = (0, n, 0) if np.isscalar(n) else map(int, n)
+        for label, m in (("start", start), ("", main), ("end", end)):
+            if not m:
+                continue
+            bounds = dur if not label else ((m - 1) * END_STEP[0], (m - 1) * END_STEP[1])
+            out.append((c, Mode(f"{name}_{label}" if label else name, active, m, bounds)))
+    return out
+
+
+def modes(knots=KNOTS) -> list[Mode]:
+    """The climb's DIRCON modes: crouch, right swing, right foot up, left swing, stand —
+    each perhaps graded into start / main / end sub-modes (:func:`phase_modes`)."""
+    return [m for _, m in phase_modes(knots)]
+
+
+def contact_modes(result) -> int:
+    """How many contact modes a result passes through (sub-modes of one active set count
+    once)."""
+    sets = [tuple(p.active) for p in result.pieces]
+    return 1 + sum(a != b for a, b in zip(sets, sets[1:]))
 
 
 def point_function(system, names) -> ca.Function:
@@ -116,7 +165,7 @@ def point_function(system, names) -> ca.Function:
 def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
     """Local knots of a swing mode of ``n`` knots where the foot is lifted and behind the
     edge (early) and clear above the step's top (late). Up to the published schedule's
-    count the rules as written for it; a finer swing (FINE_KNOTS) places them at the same
+    count the rules as written for it; a finer swing (GRADED_KNOTS) places them at the same
     fractions of the mode as the published schedule does, the late ones every knot between."""
     ref = KNOTS[1] if side == "right" else KNOTS[3]
 
@@ -131,20 +180,28 @@ def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
     return early, list(range(min(late), max(late) + 1))
 
 
-def build_climb(system, knots=KNOTS) -> DirconProblem:
-    """The problem of the module docstring (not yet seeded)."""
+def build_climb(system, knots=KNOTS, *, scale=None) -> DirconProblem:
+    """The problem of the module docstring (not yet seeded); ``scale``: the solver's
+    variable scales (SCALE), or None."""
     par = system.parameters
-    prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step")
+    prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step",
+                         scale=scale)
     p = prob.program
     prob.set_total_duration(0.5, MAX_DURATION)
     prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
     prob.bound("v", -10.0, 10.0)
     beyond = par.step_x + EDGE_MARGIN
-    # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent rows)
+    phases = [c for c, _ in phase_modes(knots)]
+    # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent
+    # rows), bounded in each contact mode's first DIRCON mode (later sub-modes of the same
+    # active set carry the same offsets: bounding them again would duplicate active rows)
     for j, mode in enumerate(prob.modes):
+        if j and phases[j - 1] == phases[j]:
+            continue
+        c = phases[j]
         names = [prob.sets[j].rows[i].source for i in prob.relative[j]]
         on_step = [i for i, n in enumerate(names)
-                   if n == HAND or (j >= 2 and n in RIGHT) or (j == 4 and n in LEFT)]
+                   if n == HAND or (c >= 2 and n in RIGHT) or (c == 4 and n in LEFT)]
         if on_step:   # a toe beyond the edge by the foot's length keeps its heel there too
             lower = [beyond if names[i] == HAND else beyond + par.toe + par.heel
                      for i in on_step]
@@ -168,8 +225,9 @@ def build_climb(system, knots=KNOTS) -> DirconProblem:
             p.add_constraint(f"swing_clear:{k}", P[2, :].T, lower=above, upper=np.inf,
                              knots=0)
 
-    swing(1, [2, 3], *swing_knots(prob.modes[1].knots, "right"))
-    swing(3, [0, 1], *swing_knots(prob.modes[3].knots, "left"))
+    for j, cols, side in ((prob.mode_index("right_swing"), [2, 3], "right"),
+                          (prob.mode_index("left_swing"), [0, 1], "left")):
+        swing(j, cols, *swing_knots(prob.modes[j].knots, side))
     # at rest in static balance at the end: v = v̇ = 0 on the base and the arm; the feet's
     # manifold rows then fix the legs (bounding all of v would leave zero-gradient rows)
     last, n = prob.n_knots - 1, system.q_names
@@ -196,7 +254,9 @@ def seed_climb(prob: DirconProblem, rng, noise: float = 1.0, *,
     """Constant crouch (5.5) — or, with ``interpolate``, q linear from the crouch to
     :func:`final_guess` — white-noise inputs, the weight shared by the stance contacts."""
     s = prob.system
-    prob.seed(rng, noise=noise, durations=[0.5, 0.5, 0.3, 0.6, 0.5])
+    prob.seed(rng, noise=noise, durations=[
+        DURATION_GUESS[PHASES.index(m.name)] if m.name in PHASES else np.mean(m.bounds())
+        for m in prob.modes])
     if interpolate:
         prob.program.set_guess("q", np.linspace(s.nominal_q, final_guess(s), prob.n_knots))
     weight = s.parameters.gravity * s.parameters.total_mass
@@ -209,17 +269,36 @@ def seed_climb(prob: DirconProblem, rng, noise: float = 1.0, *,
 
 
 def seed_from(prob: DirconProblem, coarse) -> None:
-    """Mesh refinement: seed every block from a solved coarser climb (same modes) — q, v
-    from its cubic splines per mode at the new knots, u, v̇ and the knot forces from
-    first-order holds, the steps from its mode durations, offsets and impulses as they
-    were (:func:`~contactopt.studies._dircon.seed_from_result`)."""
-    seed_from_result(prob, coarse)
+    """Mesh refinement: seed every block from a solved coarser climb — q, v from its cubic
+    splines per mode at the new knots, u, v̇ and the knot forces from first-order holds,
+    the steps from its mode durations, offsets and impulses as they were
+    (:func:`~contactopt.studies._dircon.seed_from_result`). A climb of one DIRCON mode
+    per contact mode seeds a graded mesh: each start / end sub-mode cut from its contact
+    mode at the middle of its duration bounds, the main mode the rest."""
+    if len(coarse.pieces) == len(prob.modes):
+        seed_from_result(prob, coarse)
+        return
+    if len(coarse.pieces) != len(PHASES):
+        raise ModelError(f"seed_from: a climb of {len(coarse.pieces)} modes cannot seed "
+                         f"one of {len(prob.modes)}")
+    names = [m.name for m in prob.modes]
+    spans = []
+    for c, phase in enumerate(PHASES):
+        piece = coarse.pieces[c]
+        T = piece.h * (len(piece.knots) - 1)
+        start = (np.mean(prob.modes[names.index(f"{phase}_start")].bounds()) / T
+                 if f"{phase}_start" in names else 0.0)
+        end = (np.mean(prob.modes[names.index(f"{phase}_end")].bounds()) / T
+               if f"{phase}_end" in names else 0.0)
+        cuts = [(0.0, start)] * bool(start) + [(start, 1 - end)] + [(1 - end, 1.0)] * bool(end)
+        spans += [(c, a, b) for a, b in cuts]
+    seed_from_result(prob, coarse, spans)
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
-                options=None):
+                options=None, scale=None):
     """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
-    prob = build_climb(system, knots)
+    prob = build_climb(system, knots, scale=scale)
     seed_climb(prob, rng, interpolate=interpolate)
     if coarse is not None:
         seed_from(prob, coarse)
@@ -243,39 +322,59 @@ def climb_summary(system, result) -> dict:
             "final_foot_x": feet_end[:, 0].tolist()}
 
 
-def plan_climb(system, seed: int, *, quick: bool):
+def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool = False):
     """The plan: the coarse schedule COARSE_KNOTS from q seeded linearly from the crouch
     to a pose on the step (white-noise inputs), then (unless ``quick``) refined onto the
-    finer FINE_KNOTS from its last iterate. Returns (result, wall time, coarse result)."""
+    graded GRADED_KNOTS from its last iterate, with the solver's variables scaled (SCALE;
+    the coarse solve unscaled: scaled, it ended locally infeasible, measured).
+    With ``checkpoints`` (a folder) every stage's result is saved there, and with
+    ``resume`` a stage saved by an earlier run is loaded instead of solved. Returns
+    (result, wall time, {stage: result})."""
     rng = np.random.default_rng(seed)
-    coarse, wall = solve_climb(system, rng, knots=COARSE_KNOTS, interpolate=True)
-    if quick:
-        return coarse, wall, coarse
-    # the coarse plan is only the fine mesh's seed: its last iterate seeds it even when
-    # IPOPT stopped at its iteration limit (the fine result is what is checked)
-    fine, wall_fine = solve_climb(system, rng, knots=FINE_KNOTS, coarse=coarse)
-    return fine, wall + wall_fine, coarse
+    stages, wall = {}, 0.0
+    plan = [("coarse", COARSE_KNOTS)] + ([] if quick else [("graded", GRADED_KNOTS)])
+    # each stage only seeds the next: its last iterate does so even when IPOPT stopped at
+    # its iteration limit (the last stage's result is what is checked)
+    previous = None
+    for name, knots in plan:
+        path = None if checkpoints is None else Path(checkpoints) / f"climb_{name}"
+        if resume and path is not None and path.with_suffix(".json").exists():
+            result = DirconResult.load(path, system)
+        else:
+            result, w = solve_climb(system, rng, knots=knots, interpolate=previous is None,
+                                    coarse=previous, scale=None if previous is None else SCALE)
+            wall += w
+            if path is not None:
+                result.save(path)
+        stages[name] = previous = result
+    return previous, wall, stages
 
 
 def run(ctx: StudyRun) -> None:
     system = planning_model(jit=True)
     sharp = build_model("planar-humanoid")
-    knots = COARSE_KNOTS if ctx.quick else FINE_KNOTS
+    knots = COARSE_KNOTS if ctx.quick else GRADED_KNOTS
     n_seeds = 0 if ctx.quick else 5
-    ctx.parameters.update(knots_per_mode=list(knots), coarse_knots=list(COARSE_KNOTS),
+    ctx.parameters.update(knots_per_mode=[m.knots for m in modes(knots)],
+                          coarse_knots=list(COARSE_KNOTS),
                           modes=[m.name for m in modes(knots)], seeds=n_seeds,
+                          seed_max_iter=SEED_MAX_ITER, end_step_s=list(END_STEP),
                           max_duration=MAX_DURATION, cost="∫ 0.01 uᵀu + vᵀv dt",
                           friction="polyhedral μλ_N ± λ_T ≥ 0 (exact in the plane)",
                           step=f"{system.parameters.step_height} m at x = "
                                f"{system.parameters.step_x} m", edge_smoothing_m=SMOOTHING)
-    best, wall, coarse = plan_climb(system, ctx.seed, quick=ctx.quick)
-    ctx.metric("coarse_status", coarse.status.value)
-    ctx.metric("coarse_iterations", coarse.program.iterations)
-    # robustness (5.5): constant crouch, white-noise inputs, on the coarse schedule
+    best, wall, stages = plan_climb(system, ctx.seed, quick=ctx.quick,
+                                    checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
+    for name, r in stages.items():
+        ctx.metric(f"{name}_status", r.status.value)
+        ctx.metric(f"{name}_iterations", r.program.iterations)
+        ctx.metric(f"{name}_solve_time_s", r.program.solve_time_s)
+    # robustness (5.5): constant crouch, white-noise inputs, on the coarse schedule, each
+    # given SEED_MAX_ITER iterations
     converged = 0
     for seed in range(n_seeds):
         r, w = solve_climb(system, np.random.default_rng(ctx.seed + 1 + seed),
-                           knots=COARSE_KNOTS)
+                           knots=COARSE_KNOTS, options={"max_iter": SEED_MAX_ITER})
         converged += int(r.success)
         record_seed(ctx, seed, r)
         ctx.metric(f"seed_{seed}_wall_time_s", w)
@@ -285,7 +384,8 @@ def run(ctx: StudyRun) -> None:
         best.save(ctx.out / "failed_last_iterate")
     chk = best.check()
     summary = climb_summary(system, best)
-    ctx.metric("modes", len(best.pieces))
+    ctx.metric("modes", contact_modes(best))
+    ctx.metric("dircon_modes", len(best.pieces))
     ctx.metric("duration_s", best.duration)
     ctx.metric("cost", best.objective)
     for key, value in summary.items():
@@ -296,7 +396,8 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("sharp_step_active_gap_m", active_gap)
     ctx.metric("sharp_step_min_inactive_gap_m", inactive_gap)
     ctx.check("solved", best.success, f"IPOPT status {best.status.value}")
-    ctx.check("five_modes", len(best.pieces) == 5, f"{len(best.pieces)} modes")
+    ctx.check("five_modes", contact_modes(best) == 5,
+              f"{contact_modes(best)} contact modes ({len(best.pieces)} DIRCON modes)")
     ctx.check("under_3_s", best.duration < 3.0, f"duration {best.duration:.3f} s")
     ctx.check("hand_used", summary["hand_x"] > system.parameters.step_x,
               f"hand on the step's top at x = {summary['hand_x']:.3f} m")

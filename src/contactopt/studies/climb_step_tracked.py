@@ -58,7 +58,10 @@ def executed_summary(system, nominal: Nominal, res) -> dict:
 
 def run(ctx: StudyRun) -> None:
     system = build_model("planar-humanoid", jit=True)
-    climb, wall, _ = plan_climb(planning_model(jit=True), ctx.seed, quick=ctx.quick)
+    # the plan's stages checkpoint in the run folder; ``--resume`` reloads them (a
+    # climb-step run's checkpoints copied there are the same plan)
+    climb, wall, _ = plan_climb(planning_model(jit=True), ctx.seed, quick=ctx.quick,
+                                checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
     climb.save(ctx.out / "climb")
     chk = climb.check(integrate=False)
     planned = climb_summary(system, climb)
