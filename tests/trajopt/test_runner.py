@@ -229,3 +229,48 @@ def test_cost_of_transport_refuses_an_actuator_column_the_model_lacks():
 
     with pytest.raises(ModelError, match=r"actuator columns \[7\]"):
         cost_of_transport(SYSTEM, None, "torso_x", [7])
+
+
+def test_gait_problem_pins_x0_and_caps_the_speed_of_the_cost_of_transport():
+    """x_0 = 0 removes the gait's shift invariance; the cap bounds the travel d that the
+    cost of transport divides by (uncapped, IPOPT diverged to 1.5e5 m/s)."""
+    import casadi as ca
+
+    from contactopt.studies.runner import gait_problem
+
+    prob, _ = gait_problem(SYSTEM, 4, 9.0, (0.1, 0.2), max_speed=9.9)
+    q = prob.program.block("q")
+    assert q.lower[0, 0] == q.upper[0, 0] == 0.0
+    assert q.lower[1, 0] == -np.inf and q.upper[1, 0] == np.inf    # later knots free
+    cap = prob.program.groups["speed_cap"]
+    x = prob.program.decision_vector()[0]
+    f = ca.Function("cap", [x], [cap.expr])
+    # travel 2 m over Σh = 0.2 s: 10 m/s breaks the 9.9 m/s cap, 1.9 m keeps it
+    vals = {n: np.zeros((b.copies, b.size)) for n, b in prob.program.blocks.items()}
+    vals["h"][:] = 0.05
+    for travel, ok in ((2.0, False), (1.9, True)):
+        vals["q"][-1, 0] = travel
+        flat = np.concatenate([vals[n].ravel() for n in prob.program.blocks])
+        assert bool(float(f(flat)) <= cap.upper[0]) is ok
+    assert gait_problem(SYSTEM, 4, 9.0, (0.1, 0.2))[0].program.groups.get("speed_cap") is None
+
+
+def test_rolling_force_guess_moves_the_weight_from_back_to_front_toe():
+    from contactopt.errors import ModelError
+    from contactopt.studies.runner import gait_problem, guess_from_poses, kinematic_half_step
+
+    prob, _ = gait_problem(SYSTEM, 10, 9.0, (0.18, 0.26))
+    q_nom = kinematic_half_step(SYSTEM, 10, 2.0)
+    guesses = {}
+    for forces in ("even", "rolling"):
+        guess_from_poses(SYSTEM, prob, q_nom, 0.22, 0.45, forces)
+        guesses[forces] = prob.program.block("lambda_n").guess.copy()
+    even, roll = guesses["even"], guesses["rolling"]
+    np.testing.assert_allclose(even.sum(axis=1), roll.sum(axis=1))   # same weight
+    stance = np.flatnonzero(roll.sum(axis=1) > 0)
+    assert stance.tolist() == [0, 1, 2, 3]                  # steps 1–4 of 10 (0.45 N)
+    toe = [int(np.flatnonzero(roll[k])[0]) for k in stance]
+    assert toe == [2, 2, 1, 0]        # back, back, middle, front: one toe at a time
+    assert np.all(roll[:, 3:] == 0) and np.all(even[stance, :3] > 0)
+    with pytest.raises(ModelError, match="forces must be one of"):
+        guess_from_poses(SYSTEM, prob, q_nom, 0.22, 0.45, "heel")

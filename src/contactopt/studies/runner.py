@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..robots.runner import RunnerParams, SolidGround, motor_columns, runner
-from ..trajopt import ContactImplicitProblem, Relaxation
+from ..trajopt import ContactImplicitProblem, Relaxation, Status
 from ..trajopt.clutch import add_clutch, clutch_residuals, clutch_state
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
 from ..trajopt.trajectory import worst_check_metrics
@@ -145,16 +145,28 @@ def clutch_cycle_residual(clutches, result) -> float:
     return float(worst)
 
 
-def guess_from_poses(system, prob, q_nom, duration, stance):
+GUESSES = ("rolling", "even")
+
+
+def guess_from_poses(system, prob, q_nom, duration, stance, forces="even"):
     """Initial guess from kinematic poses: finite-difference velocities and the body's weight
-    shared by the stance contacts."""
+    on the left toes over the stance steps: ``"even"`` shares it among the three toes at
+    every stance step; ``"rolling"`` puts it on one toe at a time, back, middle, then
+    front, over thirds of the stance (the foot rolling forward, a different contact
+    sequence for the solver to start from)."""
+    if forces not in GUESSES:
+        raise ModelError(f"guess_from_poses: forces must be one of {GUESSES}, got {forces!r}")
     N = prob.N
     h = duration / N
     v = np.vstack([np.diff(q_nom, axis=0)[:1] / h, np.diff(q_nom, axis=0) / h])
     lam = np.zeros((N, system.n_contacts))
     weight = sum(b.mass for b in system.tree.bodies) * system.tree.gravity
-    on = np.arange(1, N + 1) <= stance * N
-    lam[on, :3] = weight / (3 * stance)       # the left toes carry the stance impulse
+    on = np.flatnonzero(np.arange(1, N + 1) <= stance * N)
+    if forces == "even":
+        lam[on, :3] = weight / (3 * stance)       # the left toes carry the stance impulse
+    else:                                         # toes 0, 1, 2: front, middle, back
+        lam[on, 2 - np.minimum(2, (3 * np.arange(on.size)) // max(on.size, 1))] = \
+            weight / stance
     prob.set_initial_guess(q=q_nom, v=v, lambda_n=lam, h=np.full(N, h))
 
 
@@ -181,12 +193,14 @@ def cycle_modes(modes) -> set:
     return set(modes) | {tuple(np.asarray(m)[MIRROR_ROWS]) for m in modes}
 
 
-def solve_initial(system, n_steps, speed, duration, stance, options, clutch_cycle=True):
-    """Stage 1: track a kinematic running half step to get a dynamically feasible gait."""
+def solve_initial(system, n_steps, speed, duration, stance, options, clutch_cycle=True,
+                  forces="even"):
+    """Stage 1: track a kinematic running half step to get a dynamically feasible gait
+    (``forces``: the force guess of :func:`guess_from_poses`)."""
     T = 0.5 * (duration[0] + duration[1])
     q_nom = kinematic_half_step(system, n_steps, speed * T, stance=stance)
     prob, clutches = gait_problem(system, n_steps, speed, duration, clutch_cycle=clutch_cycle)
-    guess_from_poses(system, prob, q_nom, T, stance)
+    guess_from_poses(system, prob, q_nom, T, stance, forces)
     _add_tracking(prob, q_nom, system)
     return prob.solve(options), clutches, q_nom
 
@@ -417,11 +431,31 @@ def run(ctx: StudyRun) -> None:
     cold = {"raise_on_failure": False, "progress": not ctx.quick,
             "strategy": Relaxation(schedule=(1.0, 0.1, 1e-2, 1e-4, 0.0))}
     warm = {**cold, "strategy": Relaxation(schedule=(1e-3, 0.0)), "max_iter": 1500}
+    polish = {**warm, "strategy": Relaxation(schedule=(1e-6, 0.0))}
     # the variants' 2N-step programs do not converge within these limits (measured:
     # down 4331 iterations / 555 s at 1500 per stage); quick bounds their cost
     variant = {**warm, "max_iter": 300 if ctx.quick else 1500}
-    initial, clutches, _ = solve_initial(system, n_steps, speed, duration, stance, cold)
+    # the rolling-foot force guess first, the even one if its initial gait fails (measured:
+    # quick, rolling 9 modes and cost of transport 0.79 against even 5 and 1.72; at N = 16
+    # the rolling initial gait is infeasible after 2848 iterations, the even one solves)
+    iterations, solve_time = 0, 0.0
+    for forces in GUESSES:
+        initial, clutches, _ = solve_initial(system, n_steps, speed, duration, stance, cold,
+                                             forces=forces)
+        iterations += initial.program.iterations
+        solve_time += initial.program.solve_time_s
+        if initial.success:
+            break
+    ctx.metric("initial_force_guess", forces)
     best, clutches2 = solve_efficient(system, n_steps, speed, duration, initial, warm)
+    if best.status is not Status.SOLVED:
+        # feasible but uncertified (IPOPT's restoration failed at ε = 0): its power slacks
+        # need not be tight, so solve once more from it (measured, quick: Restoration_Failed
+        # with the slack form off the recomputed cost; from it, 588 iterations, solved)
+        iterations += best.program.iterations
+        solve_time += best.program.solve_time_s
+        best, clutches2 = solve_efficient(system, n_steps, speed, duration, best, polish)
+    ctx.metric("optimized_gait_status", best.status.value)
     initial.save(ctx.out / "runner_initial")
     best.save(ctx.out / "runner_min_cot")
     reports = {"initial gait": initial.check(), "optimized gait": best.check()}
@@ -459,8 +493,8 @@ def run(ctx: StudyRun) -> None:
                best.program.costs.get("cost_of_transport:contact_work", 0.0))
     ctx.metric("clutch_engaged_steps", {c.joint: int(np.sum(clutch_state(c, best) > 0.5))
                                         for c in clutches2})
-    iterations = initial.program.iterations + best.program.iterations
-    solve_time = initial.program.solve_time_s + best.program.solve_time_s
+    iterations += best.program.iterations
+    solve_time += best.program.solve_time_s
     for kind in ("up", "down", "gap"):
         res, steps = None, []
         for fraction in CONTINUATION:
