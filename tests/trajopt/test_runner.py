@@ -151,8 +151,9 @@ def _independent_checks(out, m):
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """The quick study, run once: about 10 min under today's load (5 solves of a
-    13-DOF, 22-row program, two of them 20 steps long), hence the tests are slow."""
+    """The quick study, run once: about 11 min under today's load (3 gait solves and
+    6 variant solves of a 13-DOF, 22-row program, the variants 20 steps long), hence
+    the tests are slow."""
     out = tmp_path_factory.mktemp("runner")
     code, m = _run(out)
     return out, code, m
