@@ -4,7 +4,8 @@ Each backend solves
 
     minimize ½ zᵀ H z + fᵀ z   subject to  A z = b,  lb ≤ z ≤ ub
 
-(the last ``n_ineq`` rows of A, if any, as inequalities A z ≥ b) and keeps its workspace between calls, so consecutive control steps warm-start:
+(the last ``n_ineq`` rows of A, if any, as inequalities A z ≥ b) and keeps its
+workspace between calls, so consecutive control steps warm-start:
 
 - ``"daqp"`` (default): DAQP's dense active-set method through ``daqp.Model``; the
   workspace is set up again only when the problem's size changes (a contact is made or

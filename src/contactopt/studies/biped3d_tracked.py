@@ -43,9 +43,11 @@ tangent accelerations held at zero), and a pushed robot whose next swing toe sta
 ground after the planned lift-off cannot lift it: the toe drags for the whole swing and
 the cost-to-go grows to 57–72 (pushes +x, +y; 61.3 % of 300 reduced). With
 ``unplanned="best"`` the QP also solves the problem with the unplanned contacts released
-(no force, normal acceleration ≥ 0) and applies the cheaper: 18 of 24 reduced (75 %;
-released only: 16 of 24, three trials blew up where a knee limit released let the knee
-leave it), median cost-to-go 3.33 after the push and 1.60 after the step. Every remaining
+(no force, normal acceleration ≥ 0) and applies the cheaper: in the full run 81.0 % of
+300 reduced (median 3.13 → 1.04; 86 % of the failures pushed forward); 18 of 24 (75 %),
+median cost-to-go 3.33 after the push and 1.60 after the step (with force and separation
+allowed together, no complementarity: 16 of 24, three blew up where a knee limit pushed
+while the knee left it). Every remaining
 failure is a push with a forward component (x ≥ 0.36): the swing foot lands 30–45 ms
 early and behind its foothold, and the time-indexed cost-to-go stays above its value
 after the push (4–6.5 against 1.1–3.6; 5.5's footfall-timing limit). Tried on the same 24:
@@ -55,10 +57,12 @@ Q_v = 5 16 of 24 (walk +0.03 %).
 
 The halt: the full (6, 8)-knot halt re-integrates 3.9 off its knots (DirconResult.check,
 47 ms swing intervals), so its nominal is not a solution of the dynamics and the executed
-halt diverged (2.1 m/s). With 12 swing knots (``HALT_KNOTS``, integration error 0.0017)
+halt diverged (2.1 m/s). With 12 swing knots (integration error 0.0017, solved alone)
 it comes to rest: 0.0098 m/s 0.3 s after the planned stop, and 0.0030 m/s with the plan
-held at its rest pose for ``HOLD`` s afterwards (``hold_at_rest``: the cost-to-go at the
-stop is then that of holding the pose, not the terminal weight Q).
+held at its rest pose afterwards (``hold_at_rest``: the cost-to-go at the stop is then
+that of holding the pose, not the terminal weight Q). The (12, 8) halt's IPOPT did not
+fit in 6 GB after the gait's solve in the same process, so ``HALT_KNOTS`` = (10, 6):
+integration error 0.0054, 0.0046 m/s at the check, held for ``HOLD`` = 0.5 s.
 
 Sampling: the simulator steps at 0.2 ms and the controller runs at 5 kHz; at 1 ms / 1 kHz
 the thesis's gains were unstable in sampled feedback on the light foot and ankle links.
@@ -88,6 +92,8 @@ Status: measured in docs/control.md ("Quaternion bases").
 """
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 
 from ..control import (Nominal, QPController, cost_of_transport, design_lqr,
@@ -103,9 +109,9 @@ Q_POS, Q_VEL, R_U = 200.0, 1.5, 0.1     # R: module docstring
 R_HALT = 0.01                        # the halt: at R = 1 it does not come to rest
 PUSH = 10.0                          # N·s
 STEPS = 4
-UNPLANNED = "best"                   # QP: unplanned contacts sticking or released (docstring)
+UNPLANNED = "best"                   # QP: unplanned contacts stuck or released (docstring)
 PUSH_GOAL, QUICK_PUSH_GOAL = 0.96, 0.5   # the thesis's 96 %; 3 quick trials cannot show it
-HALT_KNOTS = (12, 8)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
+HALT_KNOTS = (10, 6)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
 HOLD = 0.5                           # s of rest appended to the halt's nominal
 REST_SPEED = 0.05                    # m/s: "at rest" 0.3 s after the planned stop
 
@@ -232,11 +238,12 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
            "push_median_cost_to_go_after_step": float(np.median(later)),
            "push_fraction_reduced": float(np.mean(later < after)),
            "push_lowest_pelvis_height_m": float(min(lowest)),
-           # where the failures are: pushes with a forward component land the swing foot early
+           # where the failures are: a forward push lands the swing foot early
            "push_failed_forward_fraction": float(np.mean(forward[failed] > 0.3))
            if failed.any() else 0.0,
            "push_qp_solve_time_median_s": float(np.median(np.concatenate(solve_times))),
-           "push_qp_solve_time_p99_s": float(np.percentile(np.concatenate(solve_times), 99))}
+           "push_qp_solve_time_p99_s": float(np.percentile(np.concatenate(solve_times),
+                                                           99))}
     for k, v in out.items():
         ctx.metric(k, v)
     ctx.check("push_cost_to_go_reduced", np.mean(later < after) >= goal,
@@ -260,6 +267,14 @@ def run(ctx: StudyRun) -> None:
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
                               guess="stepping", midpoint_guards=True)
     ctx.check("gait_solved", gait.success, f"walking gait: {gait.status.value}")
+    # the halt is planned before any LQR design; a (12, 8)-knot halt's IPOPT did not fit
+    # in a 6 GB address space after the gait's solve (std::bad_alloc, measured; alone: yes)
+    gc.collect()
+    halt, _ = halt_study.solve_halt(system, gait, np.random.default_rng(ctx.seed + 100),
+                                    knots=halt_study.QUICK_KNOTS if ctx.quick
+                                    else HALT_KNOTS, midpoint_guards=True)
+    ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
+    ctx.metric("halt_plan_integration_error", float(halt.check().integration_error))
     nominal = chain(system, gait, steps)
     lqr, res = _execute(system, nominal)
     st = res.qp_solve_times()
@@ -278,11 +293,6 @@ def run(ctx: StudyRun) -> None:
     ctx.check("cost_of_transport_within_4_percent", abs(cot_exe / cot_nom - 1) <= 0.04,
               f"nominal {cot_nom:.4f}, executed {cot_exe:.4f}")
     # the halt, executed from its own start
-    halt, _ = halt_study.solve_halt(system, gait, np.random.default_rng(ctx.seed + 100),
-                                    knots=halt_study.QUICK_KNOTS if ctx.quick
-                                    else HALT_KNOTS, midpoint_guards=True)
-    ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
-    ctx.metric("halt_plan_integration_error", float(halt.check().integration_error))
     hnom = hold_at_rest(system, nominal_of(system, halt))
     t_stop = float(halt.t[-1])
     _, hres = _execute(system, hnom, R_HALT, duration=t_stop + 0.3)
