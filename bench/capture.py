@@ -58,8 +58,12 @@ def cases(full: bool) -> dict:
     if full:
         return {
             "lipm": Case(lipm_capture, (OuterOptions(degree=6),), _LIPM_INNER, 2),
-            "variable-height": Case(variable_height_capture, (OuterOptions(degree=4, radius=1.5),),
-                                    InnerOptions(radius=3.0, max_iters=4)),
+            "variable-height": Case(variable_height_capture,
+                                    (OuterOptions(degree=6, radius=1.5, margin=1e-5,
+                                                  relax=(60, "sdsos")),
+                                     OuterOptions(degree=6, radius=1.5, margin=1e-5,
+                                                  kind="sdsos")),
+                                    InnerOptions(radius=3.0, max_iters=4, time_degree=4)),
             "impacts": Case(impact_capture, (OuterOptions(degree=4, radius=1.5, margin=1e-5),),
                             InnerOptions(radius=3.0, max_iters=4)),
             "height-inertia": Case(height_inertia_capture,

@@ -120,7 +120,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
     the outer programs off by ``full_outer_margin`` from the start, uses the Gram cone
     ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
-    only for their Gram blocks of at least ``size`` monomials), and the inner funnels' degree
+    only for their Gram blocks of at least ``size`` monomials; a tuple of kinds / a list of
+    relaxes gives one per N), and the inner funnels' degree
     ``inner_time_degree`` in t with the step condition (7.7) at ``inner_linkage_degree``
     (--quick: dense SOS, degree 2 in t, (7.7) at 2)."""
     from ..verify.capture.inner import InnerOptions
@@ -132,10 +133,13 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4,
                          time_degree=2 if ctx.quick else inner_time_degree,
                          linkage_degree=2 if ctx.quick else inner_linkage_degree)
-    outer = OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5,
-                         margin=0.0 if ctx.quick else full_outer_margin,
-                         kind="sos" if ctx.quick else outer_kind,
-                         relax=None if ctx.quick else outer_relax)
+    kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)
+    relaxes = outer_relax if isinstance(outer_relax, list) else [outer_relax]
+    outer = [OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5,
+                          margin=0.0 if ctx.quick else full_outer_margin,
+                          kind="sos" if ctx.quick else kinds[min(N, len(kinds) - 1)],
+                          relax=None if ctx.quick else relaxes[min(N, len(relaxes) - 1)])
+             for N in range(steps + 1)]
     sl = rest_slice(model.states, slice_box, rows=200 if ctx.quick else 800)
     ctx.parameters.update({"model": model.name, **model.parameters, "inner": repr(inner),
                            "outer": repr(outer)})
