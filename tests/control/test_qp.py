@@ -64,15 +64,21 @@ def test_cart_pole_qp_is_lqr_and_saturates_at_the_input_limit():
     assert np.allclose(np.abs(ctrl(0.0, large, np.zeros(2))), 5.0)
 
 
-def test_unplanned_contact_enters_the_qp(biped):
-    """The plan has the right foot 3 cm up; on the ground it is an unplanned contact."""
+def _right_foot_up_plan(q):
+    """A constant plan standing on the left foot with the base 3 cm above ``q``, so the
+    right foot, on the ground at ``q``, is an unplanned contact there."""
     from contactopt.control import Nominal
-    system, q, _, _ = biped
     q_plan = q.copy()
     q_plan[1] += 0.03
     t = np.linspace(0.0, 1.0, 11)
-    plan = Nominal.build(t, np.tile(q_plan, (11, 1)), np.zeros((11, 7)), np.zeros((11, 4)),
+    return Nominal.build(t, np.tile(q_plan, (11, 1)), np.zeros((11, 7)), np.zeros((11, 4)),
                          ["left_foot"])
+
+
+def test_unplanned_contact_enters_the_qp(biped):
+    """The plan has the right foot 3 cm up; on the ground it is an unplanned contact."""
+    system, q, _, _ = biped
+    plan = _right_foot_up_plan(q)
     ctrl = QPController(system, design_lqr(system, plan, 1.0, 1.0))
     contacts, unplanned = ctrl.contact_set(0.0, q, system.phi(q))
     assert {c.name for c, _ in contacts} == {"left_foot", "right_foot"} and unplanned == 1
@@ -89,14 +95,9 @@ def test_unplanned_contact_modes_sticking_released_best(biped):
     holds its normal acceleration at zero; "released" gives it no force and only keeps it
     from accelerating into the ground; "best" applies the cheaper of the two QPs, their
     costs recomputed here from the data each one solves."""
-    from contactopt.control import Nominal
     from contactopt.control.qp import _solve
     system, q, _, _ = biped
-    q_plan = q.copy()
-    q_plan[1] += 0.03
-    t = np.linspace(0.0, 1.0, 11)
-    plan = Nominal.build(t, np.tile(q_plan, (11, 1)), np.zeros((11, 7)), np.zeros((11, 4)),
-                         ["left_foot"])
+    plan = _right_foot_up_plan(q)
     lqr = design_lqr(system, plan, state_weight(system, 100.0, 1.0), 0.01)
     right = {c.name: c.index for c in system.contacts}["right_foot"]
     v = np.zeros(system.nv)
