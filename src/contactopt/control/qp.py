@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -120,6 +120,11 @@ class QPStats:
         return {f"qp_{k}": np.asarray(getattr(self, k), float)
                 for k in ("t", "solve_time", "total_time", "iterations", "n_contacts",
                           "unplanned", "failed", "relaxed", "clock")}
+
+
+def _qp_cost(data, z) -> float:
+    """½ zᵀHz + fᵀz of the QP data (H, f, …)."""
+    return float(0.5 * z @ data[0] @ z + data[1] @ z)
 
 
 def _solve(backend, data, n_ineq: int) -> QPSolution:
@@ -282,8 +287,7 @@ class QPController:
         lb = np.concatenate([-self._umax, np.zeros(nb), np.full(n_eq, -np.inf)])
         ub = np.concatenate([self._umax, np.full(nb, np.inf), np.full(n_eq, np.inf)])
         ctx = dict(u0=u0, K=K, xt=xt, n_contacts=len(contacts),
-                   unplanned=unplanned, M=M, m0=m0, nb=nb)
-        ctx["n_ineq"] = n_ineq
+                   unplanned=unplanned, M=M, m0=m0, nb=nb, n_ineq=n_ineq)
         return (Hq, f, A, b, lb, ub), ctx
 
     def __call__(self, t: float, q, v) -> np.ndarray:
@@ -296,22 +300,17 @@ class QPController:
         if self.options.unplanned == "best" and ctx["unplanned"]:
             data2, ctx2 = self.build(t, q, v, release=True)
             sol2 = _solve(self._released_backend, data2, ctx2["n_ineq"])
-            cost = lambda d, z: 0.5 * z @ d[0] @ z + d[1] @ z       # noqa: E731
-            if sol2.success and (not sol.success or cost(data2, sol2.z)
-                                 < cost(data, sol.z)):
-                sol, data, ctx = (QPSolution(sol2.z, True, sol2.status, sol2.iterations,
-                                             sol2.solve_time + sol.solve_time), data2, ctx2)
-            else:
-                sol = QPSolution(sol.z, sol.success, sol.status, sol.iterations,
-                                 sol.solve_time + sol2.solve_time)
+            both = sol.solve_time + sol2.solve_time
+            if sol2.success and (not sol.success
+                                 or _qp_cost(data2, sol2.z) < _qp_cost(data, sol.z)):
+                sol, data, ctx = sol2, data2, ctx2
+            sol = replace(sol, solve_time=both)
         nu, msg, relaxed = s.nu, "", False
         if not sol.success and self.options.slack_weight is not None:
             relaxed = True
             first = sol
-            sol = _solve(self._relaxed_backend, self.relax(*data),
-                         ctx["n_ineq"])
-            sol = QPSolution(sol.z, sol.success, sol.status, sol.iterations,
-                             sol.solve_time + first.solve_time)
+            sol = _solve(self._relaxed_backend, self.relax(*data), ctx["n_ineq"])
+            sol = replace(sol, solve_time=sol.solve_time + first.solve_time)
             msg = f"t = {t_real:.4f} s: exact QP failed ({first.status}); relaxed QP used"
         if sol.success:
             u = sol.z[:nu].copy()

@@ -231,23 +231,23 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
         forward.append(direction[0])
         solve_times.append(res.qp_solve_times())
     after, later, forward = np.array(after), np.array(later), np.array(forward)
-    failed = later >= after
+    reduced = later < after
+    times = np.concatenate(solve_times)
     goal = QUICK_PUSH_GOAL if ctx.quick else PUSH_GOAL
     out = {"push_trials": trials, "push_time_s": t_push, "push_span_s": span,
            "push_median_cost_to_go_after_push": float(np.median(after)),
            "push_median_cost_to_go_after_step": float(np.median(later)),
-           "push_fraction_reduced": float(np.mean(later < after)),
+           "push_fraction_reduced": float(np.mean(reduced)),
            "push_lowest_pelvis_height_m": float(min(lowest)),
            # where the failures are: a forward push lands the swing foot early
-           "push_failed_forward_fraction": float(np.mean(forward[failed] > 0.3))
-           if failed.any() else 0.0,
-           "push_qp_solve_time_median_s": float(np.median(np.concatenate(solve_times))),
-           "push_qp_solve_time_p99_s": float(np.percentile(np.concatenate(solve_times),
-                                                           99))}
+           "push_failed_forward_fraction": float(np.mean(forward[~reduced] > 0.3))
+           if not reduced.all() else 0.0,
+           "push_qp_solve_time_median_s": float(np.median(times)),
+           "push_qp_solve_time_p99_s": float(np.percentile(times, 99))}
     for k, v in out.items():
         ctx.metric(k, v)
-    ctx.check("push_cost_to_go_reduced", np.mean(later < after) >= goal,
-              f"cost-to-go fell over one step in {int(np.sum(later < after))} of {trials} "
+    ctx.check("push_cost_to_go_reduced", np.mean(reduced) >= goal,
+              f"cost-to-go fell over one step in {int(np.sum(reduced))} of {trials} "
               f"pushes (goal {goal:.0%}; thesis: 96%)")
     return out
 

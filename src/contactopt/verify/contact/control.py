@@ -79,8 +79,9 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
         cost = new_cost
         fixed = _fixed_from_state(_multiplier_state(bA, rA))
         t0 = time.perf_counter()
-        bu, ru, cu, _ = _solve(form, Pieces(V=V, G_O=DECISION, G_I=G_I * (1 + options.u_room),
-                                            u=degree_u, fixed=fixed, **common), options,
+        G_I_u = G_I * (1 + options.u_room)      # the u-step's room around step A's G_I
+        bu, ru, cu, _ = _solve(form, Pieces(V=V, G_O=DECISION, G_I=G_I_u, u=degree_u,
+                                            fixed=fixed, **common), options,
                                "ITERATIONA u, G_O")
         record(f"A{it}.controller", ru, cu, t0)
         if _ok(ru, cu):
@@ -88,7 +89,7 @@ def design_controller(form: PolynomialForm, *, u0, degree_V: int, degree_u: int,
             # holds for (V, u, G_O, G_I) and those multipliers serve ITERATIONB as they are
             u = tuple(ru.value(p) for p in bu.u)
             G_O = ru.gram(bu.G_O)
-            best = (ru, cu, V, u, G_O, G_I * (1 + options.u_room), bu.prog)
+            best = (ru, cu, V, u, G_O, G_I_u, bu.prog)
         # ITERATIONB: V, G_O, G_I with u and the multipliers fixed
         t0 = time.perf_counter()
         pB = Pieces(V=degree_V, G_O=DECISION, G_I=DECISION, u=u, fixed=fixed, **common)
