@@ -29,6 +29,10 @@ it pays. (Force and separation together, without complementarity, would let the 
 the contact as a free actuator: a knee limit pushing while the knee leaves it.)
 A failed QP never stops the loop: the
 controller logs it and returns the fallback action (the saturated LQR input by default).
+An optional swing-height term (``QPOptions.swing_weight``, off by default) adds
+w ‖φ̈ − φ̈_des‖² for the swing corners below their nominal height, a PD pull back to the
+nominal gap φ₀(t): the LQR's joint-space weights barely see the gap of a light foot, so
+a pushed robot's swing foot otherwise lands early (5.5).
 """
 from __future__ import annotations
 
@@ -80,6 +84,18 @@ class QPOptions:
         compares a landed foot with a swinging reference (5.5's observation on footfall
         timing). On the five-link walk it lowered tracking errors but raised the
         executed cost of transport (docs/control.md), hence off by default.
+    swing_weight : w of the swing-height term (0, the default, disables): every frictional
+        contact not planned at t whose nominal gap exceeds ``swing_margin`` (touching or
+        not) adds w (φ̈ − φ̈_des)² to the cost with
+        φ̈_des = φ̈₀ + k_p (φ₀ − φ) + k_d (φ̇₀ − φ̇) (φ₀, φ̇₀, φ̈₀ the nominal's gap and its
+        rates). The LQR's position weights hardly see the gap of a light swing foot, which
+        then lands early after a push (5.5's footfall timing); zero on the nominal, so
+        5.3's claim still holds there.
+    swing_gains : (k_p, k_d) of the swing-height term (1/s², 1/s)
+    swing_margin : the nominal gap above which a contact is swinging (m)
+    swing_below : None (default): the term tracks φ₀ both ways; a band b ≥ 0 (m): it
+        applies only to contacts more than b below their nominal height (φ < φ₀ − b),
+        keeping a swing foot from landing early without ever holding it down
     """
 
     solver: str = "daqp"
@@ -92,9 +108,19 @@ class QPOptions:
     fallback: Fallback = Fallback.LQR
     resync_window: float = 0.0
     unplanned: str = "sticking"
+    swing_weight: float = 0.0
+    swing_gains: tuple = (400.0, 40.0)
+    swing_margin: float = 5e-3
+    swing_below: float | None = None
     solver_settings: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        if (not self.swing_weight >= 0 or len(self.swing_gains) != 2
+                or not (self.swing_below is None or self.swing_below >= 0)):
+            raise DimensionError(f"QPOptions.swing_weight must be ≥ 0, swing_gains a "
+                                 f"(k_p, k_d) pair and swing_below None or ≥ 0, got "
+                                 f"{self.swing_weight!r}, {self.swing_gains!r}, "
+                                 f"{self.swing_below!r}")
         if self.unplanned not in ("sticking", "released", "best"):
             raise DimensionError(f"QPOptions.unplanned must be 'sticking', 'released' or "
                                  f"'best', got {self.unplanned!r}")
@@ -154,6 +180,7 @@ class QPController:
         self._accepted: set = set()
         self._holding: dict = {}
         self._impacts = self._impact_schedule()
+        self._swing = self._swing_profile() if self.options.swing_weight > 0 else None
         n = system.nv
         if lqr.S.shape[-1] != 2 * n:
             raise DimensionError(f"the LQR has a state of size {lqr.S.shape[-1]}, model "
@@ -201,6 +228,43 @@ class QPController:
                 tau = hold
             break
         return tau
+
+    # ------------------------------------------------------------------ swing height
+    def _swing_profile(self) -> tuple:
+        """(indices of the frictional contacts, [φ₀, φ̇₀, φ̈₀] per nominal sample)."""
+        s, lqr = self.system, self.lqr
+        nom = lqr.nominal
+        frictional = [c for c in s.contacts if c.tangent_rows]
+        idx = np.array([c.index for c in frictional], int)
+        self._swing_names = [c.name for c in frictional]
+        out = np.zeros((3, nom.n_samples, len(idx)))
+        for k in range(nom.n_samples):
+            q, v = nom.q[k], nom.v[k]
+            Jn = s.J_n(q)[idx]
+            out[0, k] = s.phi(q)[idx]
+            out[1, k] = Jn @ v
+            out[2, k] = Jn @ lqr.vdot[k] + s.Jdot_v(q, v)[0][idx]
+        return idx, out
+
+    def swing_rows(self, t: float, q, v, phi, Jn) -> tuple[np.ndarray, np.ndarray]:
+        """(contact rows, φ̈_des) of the swing-height term at (t, q, v): the frictional
+        contacts not planned at t whose nominal gap exceeds ``swing_margin`` (also when
+        touching: an early touchdown then pays for staying down in the "best" choice)."""
+        idx, prof = self._swing
+        k, w = self.lqr.nominal.locate(t)
+        j = min(k + 1, prof.shape[1] - 1)
+        phi0, dphi0, ddphi0 = (1 - w) * prof[:, k] + w * prof[:, j]
+        planned = self.lqr.nominal.active_at(t).contact_names()
+        o = self.options
+        sel = [i for i in range(len(idx)) if phi0[i] > o.swing_margin
+               and self._swing_names[i] not in planned
+               and not (o.swing_below is not None
+                        and phi[idx[i]] >= phi0[i] - o.swing_below)]
+        rows = idx[sel]
+        kp, kd = o.swing_gains
+        des = (ddphi0[sel] + kp * (phi0[sel] - phi[rows])
+               + kd * (dphi0[sel] - Jn[rows] @ v))
+        return rows, des
 
     # ------------------------------------------------------------------ contact set
     def contact_set(self, t: float, q, phi) -> tuple[list, int]:
@@ -284,10 +348,21 @@ class QPController:
         Sx = (S @ xt)[n:]
         f = 2 * M.T @ Sx
         f[:nu] -= 2 * R @ u0
+        n_swing = 0
+        if self._swing is not None:                 # w ‖J_n v̇ + J̇_n v − φ̈_des‖²
+            srows, des = self.swing_rows(t, q, v, phi, Jn)
+            n_swing = len(srows)
+            if n_swing:
+                jn_all = s.Jdot_v(q, v)[0] if jn_v is None else jn_v
+                a = Jn[srows] @ M
+                r0 = Jn[srows] @ m0 + jn_all[srows] - des
+                Hq += 2 * o.swing_weight * a.T @ a
+                f += 2 * o.swing_weight * a.T @ r0
         lb = np.concatenate([-self._umax, np.zeros(nb), np.full(n_eq, -np.inf)])
         ub = np.concatenate([self._umax, np.full(nb, np.inf), np.full(n_eq, np.inf)])
         ctx = dict(u0=u0, K=K, xt=xt, n_contacts=len(contacts),
-                   unplanned=unplanned, M=M, m0=m0, nb=nb, n_ineq=n_ineq)
+                   unplanned=unplanned, M=M, m0=m0, nb=nb, n_ineq=n_ineq,
+                   n_swing=n_swing)
         return (Hq, f, A, b, lb, ub), ctx
 
     def __call__(self, t: float, q, v) -> np.ndarray:
