@@ -2,8 +2,9 @@
 
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
-The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (minutes
-on a loaded machine), so it is marked slow.
+The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (1343
+IPOPT iterations, ~60 s of IPOPT at load 4–5 plus the build and the check), so it is
+marked slow.
 """
 import json
 
@@ -98,7 +99,8 @@ def test_climb_step_quick(tmp_path):
     code = main(["run", "climb-step", "--quick", "--out", str(out)])
     m = json.loads((out / "metrics.json").read_text())
     assert code == 0 and m["success"], m["checks"]
-    assert m["modes"] == 5 and m["duration_s"] < 3.0 and m["seeds_converged"] >= 1
+    assert m["modes"] == 5 and m["duration_s"] < 3.0
+    assert m["seeds_tried"] == 0                     # the 5.5 seeds run in the full study only
     assert m["feet_on_step"] and m["feet_height_gain"] == pytest.approx(0.3, abs=1e-6)
     assert m["final_height_gain"] > 0.3
     assert m["dynamics_residual"] < 1e-6 and m["max_manifold_violation"] < 1e-6
@@ -168,6 +170,18 @@ def test_graded_mesh_modes_and_seed_spans():
     assert edges == ["beyond_edge:crouch", "beyond_edge:right_swing",
                      "beyond_edge:right_up_start", "beyond_edge:left_swing_start",
                      "beyond_edge:stand_start"]
+    # ELBOW_MAX: the elbow's upper bound at every hand-contact knot but the fixed first,
+    # nowhere in the stand (the hand released); the crouch's elbow stays fixed below it
+    q = prob.program.block("q")
+    elbow = system.q_names.index("elbow")
+    hand = sorted({k for j, m in enumerate(prob.modes) if cs.HAND in m.active
+                   for k in prob.knots(j)})
+    stand = [k for j, m in enumerate(prob.modes) if cs.HAND not in m.active
+             for k in prob.knots(j) if k not in hand]
+    assert len(hand) > 50 and len(stand) > 5
+    assert np.all(q.upper[hand[1:], elbow] == cs.ELBOW_MAX)
+    assert np.all(np.isinf(q.upper[stand, elbow]))
+    assert q.lower[0, elbow] == q.upper[0, elbow] == system.nominal_q[elbow] < cs.ELBOW_MAX
     # seed spans: a fake five-mode climb with known durations, h read back per mode
     durations = [0.7, 0.5, 0.3, 0.6, 0.2]
     calls = {}

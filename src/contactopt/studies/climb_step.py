@@ -14,7 +14,9 @@ It starts at rest in the model's crouch (:func:`~contactopt.robots.humanoid.crou
 Swing clearance (5.4.2 "constraints were used to enforce swing clearance"): early in a
 swing the foot is lifted and still behind the step's edge, late in it the toe and heel are
 6 cm above the step's top; landed feet and the hand sit at least 5 cm beyond the edge.
-Every inactive contact and the knee limits are guards (φ ≥ 0 at knots). Cost: effort,
+Every inactive contact and the knee limits are guards (φ ≥ 0 at knots); while the hand
+holds the step the elbow stays bent, q_elbow ≤ ELBOW_MAX (a straight elbow makes the
+hand–arm–torso chain singular, a fast mode the mesh cannot follow). Cost: effort,
 ∫ 0.01 uᵀu + vᵀv dt (the velocity term regularizes as in the five-link problem); total
 duration at most 2.9 s (the thesis: under 3 s); |u| ≤ 300 N·m, |v| ≤ 10.
 
@@ -78,6 +80,16 @@ CLEARANCE = 0.06
 EDGE_MARGIN = 0.05
 SMOOTHING = 0.005
 SEED_MAX_ITER = 800                  # a white-noise seed "converges" within this many iterations
+# rad: the elbow stays bent (q_elbow ≤ ELBOW_MAX) at every knot where the hand holds the
+# step. With the hand on the step the arm closes a hand–arm–torso chain, singular where the
+# elbow is straight (q_elbow = 0): unbounded, every plan passed the elbow through 0 at the
+# end of right_up and kept it within ±0.13 rad through the left swing, the elbow rate hit
+# |v| ≤ 10 and the graded plan's one-step integration error was 8.78 there; re-solved with
+# this bound the worst was 0.39, and the coarse solve, ITERATION_LIMIT at 3000 iterations
+# unbounded, is SOLVED in 1343 (measured; as KNEE_MIN keeps biped-walk's stance knees off
+# their straight, singular configuration). A knee bound of 0.3 rad on top of it made the
+# coarse solve locally infeasible (measured), so the knees keep the model's limits only
+ELBOW_MAX = -0.3
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
@@ -190,6 +202,11 @@ def build_climb(system, knots=KNOTS, *, scale=None) -> DirconProblem:
     prob.set_total_duration(0.5, MAX_DURATION)
     prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
     prob.bound("v", -10.0, 10.0)
+    # the hand chain kept off its straight-elbow singularity (ELBOW_MAX); knot 0 is fixed
+    hand = [k for j, m in enumerate(prob.modes) if HAND in m.active for k in prob.knots(j)]
+    hi = np.full(system.nq, np.inf)
+    hi[system.q_names.index("elbow")] = ELBOW_MAX
+    prob.bound("q", None, hi, knots=sorted({k for k in hand if k}))
     beyond = par.step_x + EDGE_MARGIN
     phases = [c for c, _ in phase_modes(knots)]
     # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent
