@@ -30,14 +30,19 @@ def test_W_is_nonnegative_on_the_whole_ball_not_only_on_the_safe_set(vh_outer0):
     assert len(claims["W_above_V"].ineqs) == 2                # the ball and the height limit
 
 
-def test_impact_outer_one_step_uses_the_implicit_impulse(vh_outer0):
+def test_impact_outer_one_step_links_through_the_impulse(vh_outer0):
+    """(O2) of the impact model: by default Λ is eliminated (Λ* = −h₀/h₁) and the linkage
+    is over (x, s); with ``eliminate=False`` h(x, s, Λ) = 0 enters as an equality (7.8)."""
     model = impact_capture()
     o0 = balancing_outer(model, OuterOptions(degree=2))
-    o1 = stepping_outer(model, o0, OuterOptions(degree=2))
-    assert o1.verified, o1.message
-    claim = [c for c in o1.certificate.claims if c.name == "step_linkage"][0]
-    assert len(claim.eqs) == 1      # h(x, s, Λ) = 0 enters as an equality (7.8)
-    assert area(basin_rows([o0, o1], SL), SL) >= area(basin_rows([o0], SL), SL)
+    for eliminate, eqs in ((True, 0), (False, 1)):
+        o1 = stepping_outer(model, o0, OuterOptions(degree=2, eliminate=eliminate))
+        assert o1.verified, o1.message
+        claim = [c for c in o1.certificate.claims if c.name == "step_linkage"][0]
+        assert len(claim.eqs) == eqs
+        assert ("lam" in claim.sos.expr.vars) == (not eliminate)
+        assert o1.degrees.get("impulse") == (None if eliminate else "kept")
+        assert area(basin_rows([o0, o1], SL), SL) >= area(basin_rows([o0], SL), SL)
 
 
 def test_alternation_stopped_early_keeps_the_last_feasible_iterate_and_says_so():

@@ -56,13 +56,15 @@ def test_fallback_that_never_verifies_returns_the_last_attempt_unverified(tmp_pa
 
 
 def test_backing_off_can_make_O2_infeasible_hence_unbacked_lower_degrees_first():
-    """Measured on the impact model (7.13)–(7.14) at degree 2: (O2) unbacked is certified,
-    backed off by 1e-5 it is not (infeasible), which is why outer_fallbacks tries every
-    lower degree unbacked before backing it off."""
+    """Measured on the impact model (7.13)–(7.14) at degree 2 with the impulse kept in the
+    linkage (``eliminate=False``): (O2) unbacked is certified, backed off by 1e-5 it is
+    not (infeasible), which is why outer_fallbacks tries every lower degree unbacked
+    before backing it off. (Both certify only a trivial V: test_outer_resolution.)"""
     m = impact_capture()
     o0 = balancing_outer(m, OuterOptions(degree=2, margin=BACKED_OFF_MARGIN))
     assert o0.verified, o0.message
-    plain = stepping_outer(m, o0, OuterOptions(degree=2))
-    backed = stepping_outer(m, o0, OuterOptions(degree=2, margin=BACKED_OFF_MARGIN))
+    plain = stepping_outer(m, o0, OuterOptions(degree=2, eliminate=False))
+    backed = stepping_outer(m, o0, OuterOptions(degree=2, margin=BACKED_OFF_MARGIN,
+                                                eliminate=False))
     assert plain.verified, plain.message
     assert not backed.verified

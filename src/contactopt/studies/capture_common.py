@@ -25,6 +25,7 @@ def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: 
         ctx.metric(f"{prefix}outer_solve_time_s_{N}", rep.outer.solve_time_s)
         ctx.metric(f"{prefix}degrees_{N}", {"inner": rep.inner.degrees,
                                             "outer": rep.outer.degrees})
+        ctx.metric(f"{prefix}outer_resolved_{N}", rep.outer.resolved)
         ctx.check(f"{prefix}inner_certificate_{N}", rep.inner.verified, rep.inner.message)
         ctx.check(f"{prefix}outer_certificate_{N}", rep.outer.verified, rep.outer.message)
         ctx.notes.append(f"{prefix}N={N}: inner {rep.inner.message}; outer {rep.outer.message}")
@@ -52,10 +53,12 @@ def record_degrees(ctx, ins, outs, target: int, prefix: str = "") -> None:
     state plus in t) against issue 9's target (6 for the LIPM-class models, 4 for height and
     inertia), as metrics: a shortfall is reported, not hidden. The target is met when
     *every* outer basin (each N, also one re-solved at a lower degree by the fallbacks) and
-    every inner funnel (N ≥ 1) reaches it. The 0-step inner barrier is quadratic by
-    construction (Algorithm 7.1's V = xᵀQx from LQR; Appendix 7.A's step condition needs a
-    quadratic V_0): it is recorded as ``inner_balancing_degree`` and not counted."""
-    outer = [b.degrees.get("V", 0) for b in outs]
+    every inner funnel (N ≥ 1) reaches it; an outer basin whose V vanishes to within the
+    check's resolution (``Basin.resolved`` false: a trivial certificate) counts as degree
+    0. The 0-step inner barrier is quadratic by construction (Algorithm 7.1's V = xᵀQx
+    from LQR; Appendix 7.A's step condition needs a quadratic V_0): it is recorded as
+    ``inner_balancing_degree`` and not counted."""
+    outer = [b.degrees.get("V", 0) if b.resolved else 0 for b in outs]
     inner = [b.degrees.get("V_x", 0) + b.degrees.get("V_t", 0) for b in ins]
     ctx.metric(f"{prefix}outer_degree_max", max(outer, default=0))
     ctx.metric(f"{prefix}inner_degree_max", max(inner, default=0))
@@ -109,10 +112,11 @@ def rest_slice(states, box, rows: int) -> Slice:
     return Slice(axes, tuple(box[0]), tuple(box[1]), fixed, rows=rows)
 
 
-def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_outer_degree: int,
+def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_degree: int,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
-                         full_outer_margin: float = 0.0, degree_target: int = 6,
+                         full_outer_margin=0.0, degree_target: int = 6,
                          outer_kind: str = "sos", outer_relax: tuple | None = None,
+                         outer_step_discount: float = 0.0, outer_goal_degree: int | None = None,
                          inner_time_degree: int = 2,
                          inner_linkage_degree: int = 2, name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
@@ -121,7 +125,9 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
     the outer programs off by ``full_outer_margin`` from the start, uses the Gram cone
     ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
     only for their Gram blocks of at least ``size`` monomials; a tuple of kinds / a list of
-    relaxes gives one per N), and the inner funnels' degree
+    relaxes / a tuple of degrees or margins gives one per N), the (O2) programs' discount β
+    (``outer_step_discount``) and linkage goal degree (``outer_goal_degree``; both
+    :class:`~..verify.capture.outer.OuterOptions`, also in --quick), and the inner funnels' degree
     ``inner_time_degree`` in t with the step condition (7.7) at ``inner_linkage_degree``
     (--quick: dense SOS, degree 2 in t, (7.7) at 2)."""
     from ..verify.capture.inner import InnerOptions
@@ -135,10 +141,16 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
                          linkage_degree=2 if ctx.quick else inner_linkage_degree)
     kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)
     relaxes = outer_relax if isinstance(outer_relax, list) else [outer_relax]
-    outer = [OuterOptions(degree=quick_outer_degree if ctx.quick else outer_degree, radius=1.5,
-                          margin=0.0 if ctx.quick else full_outer_margin,
+    degrees = outer_degree if isinstance(outer_degree, (tuple, list)) else (outer_degree,)
+    margins = (full_outer_margin if isinstance(full_outer_margin, (tuple, list))
+               else (full_outer_margin,))
+    outer = [OuterOptions(degree=quick_outer_degree if ctx.quick
+                          else degrees[min(N, len(degrees) - 1)], radius=1.5,
+                          margin=0.0 if ctx.quick else margins[min(N, len(margins) - 1)],
                           kind="sos" if ctx.quick else kinds[min(N, len(kinds) - 1)],
-                          relax=None if ctx.quick else relaxes[min(N, len(relaxes) - 1)])
+                          relax=None if ctx.quick else relaxes[min(N, len(relaxes) - 1)],
+                          step_discount=outer_step_discount if N else 0.0,
+                          goal_degree=outer_goal_degree if N else None)
              for N in range(steps + 1)]
     sl = rest_slice(model.states, slice_box, rows=200 if ctx.quick else 800)
     ctx.parameters.update({"model": model.name, **model.parameters, "inner": repr(inner),
@@ -158,6 +170,7 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree: int, quick_oute
             ctx.metric(f"outer_area_{N}", area(basin_rows(outs[:N + 1], sl), sl))
             ctx.metric(f"outer_solve_time_s_{N}", ob.solve_time_s)
             ctx.metric(f"degrees_{N}", {"outer": ob.degrees})
+            ctx.metric(f"outer_resolved_{N}", ob.resolved)
             ctx.check(f"outer_certificate_{N}", ob.verified, ob.message)
     record_common(ctx, reports)
     record_degrees(ctx, ins, outs, degree_target)

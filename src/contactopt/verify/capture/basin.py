@@ -3,8 +3,15 @@ independent re-check (DESIGN.md: results are frozen, savable, checkable).
 
 An inner basin is {x : V_N(0, x / scale) < level} (7.3.1): every state in it is captured
 within N steps by the bang-bang policy of its switching surfaces S. An outer basin is
-{x : V_N(0, x / scale) ≥ 0, ‖x / scale‖ ≤ R} (7.3.2): no state outside it is N-step
-capturable (failed states are those leaving the ball X = B_R). The polynomials are over
+{x : V_N(0, x / scale) ≥ −δ, ‖x / scale‖ ≤ R} (7.3.2): no state outside it is N-step
+capturable (failed states are those leaving the ball X = B_R). δ (:attr:`Basin.tolerance`)
+is the check's resolution: the re-check accepts coefficient residuals of
+``CheckOptions.residual_tol`` relative to 1 + the largest coefficient, so values of V
+below that are not certified, neither their sign. A V that vanishes to within δ
+(:attr:`Basin.resolved` false: (O2) solutions V ≡ 0 up to solver noise, measured at
+1e-9) certifies nothing, and its outer basin is all of X, as the rule gives; read with
+δ = 0 the noise looked like a boundary (capture-impacts at degree 6: states captured
+outside it). The polynomials are over
 the normalized state (and ``t`` for N ≥ 1); ``scale`` maps physical states to it.
 
 A basin is *verified* only when its saved certificate passes
@@ -25,6 +32,7 @@ from ...sos.certificate import CertificateReport, SosResult
 from .model import TIME_VAR
 
 FORMAT = "contactopt.capture.basin/1"
+RESOLUTION = CheckOptions().residual_tol   # the check's relative coefficient tolerance
 
 
 @dataclass(frozen=True)
@@ -60,6 +68,22 @@ class Basin:
         strict = not np.isfinite(self.slack) or self.slack < 0.0
         return self.report is not None and self.report.valid and strict
 
+    @property
+    def tolerance(self) -> float:
+        """δ of an outer basin {V ≥ −δ}: ``RESOLUTION`` (1 + largest |coefficient| of V), the
+        size of a value the certificate check cannot tell from 0 (module docstring); 0 for
+        inner basins (their level is strict: the bisection on it keeps the slack γ < 0)."""
+        if self.kind != "outer":
+            return 0.0
+        return RESOLUTION * (1.0 + float(np.abs(self.value.const).max(initial=0.0)))
+
+    @property
+    def resolved(self) -> bool:
+        """False when V vanishes to within :attr:`tolerance` (every coefficient below it):
+        such an outer certificate is valid but trivial (its basin is all of X)."""
+        return self.kind != "outer" or float(np.abs(self.value.const).max(initial=0.0)) > \
+            self.tolerance
+
     def at_start(self) -> Poly:
         """V_N(0, z) over the states only."""
         return _at_time(self.value, 0.0, self.states)
@@ -81,7 +105,7 @@ class Basin:
         v = self.at_start().evaluate(z)
         if self.kind == "inner":
             return v < self.level
-        return (v >= self.level) & (np.sum(z * z, axis=1) <= self.radius ** 2)
+        return (v >= self.level - self.tolerance) & (np.sum(z * z, axis=1) <= self.radius ** 2)
 
     def recheck(self, options: CheckOptions | None = None) -> CertificateReport:
         """Re-run the certificate's independent check (3.25)–(3.26)."""

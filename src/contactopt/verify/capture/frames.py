@@ -24,7 +24,7 @@ def inertia_frame(outer: Basin, samples: int = 60000, seed: int = 0) -> tuple:
     g = rng.normal(size=(samples, n))
     g /= np.linalg.norm(g, axis=1, keepdims=True)
     z = g * outer.radius * rng.random((samples, 1)) ** (1.0 / n)
-    keep = outer.at_start().evaluate(z) >= outer.level
+    keep = outer.at_start().evaluate(z) >= outer.level - outer.tolerance
     if keep.sum() < 10 * n:
         raise ModelError(f"the outer {outer.steps}-step basin of {outer.model} holds too few "
                          f"samples ({keep.sum()}) to fit a volume-proxy ellipsoid")

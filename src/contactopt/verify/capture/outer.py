@@ -31,13 +31,29 @@ W could dive below 0 on B_R outside X and the program was unbounded (variable-he
 Clarabel "DualInfeasible"). W only bounds V from above on X, so this restricts W alone
 and {V ≥ 0} is still an outer basin; without unsafe sets (the LIPM) nothing changes.
 
+Two departures from the printed (O2), both sound (options of :class:`OuterOptions`):
+
+- ``step_discount`` β ≥ 0: the decrease condition gets + β V, as in (O1). Along any
+  trajectory in X then V̇ ≤ β V, so e^{−βT} V(T, x(T)) ≤ V(0, x₀): a state whose step
+  lands in the goal has V(0, x₀) ≥ 0 as before (β = 0 is the printed form). Measured: at
+  degree 2 the variable-height (O2) certifies only V ≡ 0 with β = 0 and a non-trivial V
+  (largest coefficient 0.66) with β = ω.
+- ``eliminate`` (impact models, default): the impulse Λ of h = 0 is eliminated from the
+  linkage (:func:`step_goal`) as in program (R), instead of entering through h = 0 with a
+  free multiplier. ``goal_degree``: link to an outer (N−1)-step basin of that degree
+  (:func:`.pipeline.run_chain`), as the eliminated goal has 3 × the degree of V_{N−1}
+  (the degree-6 capture-impacts (O1) would give a goal of degree 18).
+
+A V that vanishes to within the check's resolution certifies nothing: its outer basin is
+all of X (:attr:`.basin.Basin.tolerance`, :attr:`.basin.Basin.resolved`).
+
 The N-step basin is the union of this set with the (N−1)-step basin (states that need no
 step); :mod:`.pipeline` reports unions.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -56,6 +72,9 @@ class OuterOptions(_FromDict):
     degree: int = 6                 # total degree of V and W (and p)
     radius: float = 1.5             # R of X = B_R (normalized state)
     discount: float | None = None   # β of (O1); None: largest unstable eigenvalue
+    step_discount: float = 0.0      # β ≥ 0 of (O2) (0: the printed (O2); module docstring)
+    eliminate: bool = True          # (O2) of impact models: Λ eliminated (step_goal)
+    goal_degree: int | None = None  # (O2): link to an outer (N−1)-step chain of this degree
     time_degree: int | None = None  # degree of V in t for (O2); None: the total degree
     margin: float = 0.0             # ε ≥ 0: every SOS part backed off, p − ε·m(x)ᵀm(x) SOS
     kind: SosKind = SosKind.SOS     # Gram cone of every constraint: SOS, SDSOS or DSOS
@@ -67,6 +86,13 @@ class OuterOptions(_FromDict):
     def __post_init__(self):
         if not isinstance(self.kind, SosKind):
             object.__setattr__(self, "kind", _kind(self.kind))
+        if not (self.step_discount >= 0.0 and np.isfinite(self.step_discount)):
+            raise ModelError(f"OuterOptions.step_discount must be a finite β ≥ 0, got "
+                             f"{self.step_discount}")
+        if self.goal_degree is not None and (int(self.goal_degree) != self.goal_degree
+                                             or self.goal_degree < 1):
+            raise ModelError(f"OuterOptions.goal_degree must be a positive integer or None, "
+                             f"got {self.goal_degree!r}")
         if not (self.margin >= 0.0 and np.isfinite(self.margin)):
             raise ModelError(f"OuterOptions.margin must be a finite ε ≥ 0, got {self.margin}")
         if self.relax is not None:          # validated (and normalized) by the engine
@@ -142,7 +168,9 @@ def balancing_outer(model: CaptureModel, options: OuterOptions = OuterOptions())
 
 def stepping_outer(model: CaptureModel, previous: Basin,
                    options: OuterOptions = OuterOptions()) -> Basin:
-    """(O2): the outer approximation of the states that step at T into ``previous``."""
+    """(O2): the outer approximation of the states that step at T into ``previous`` (any
+    verified outer (N−1)-step basin), with the options' discount β and, for impact
+    models, the impulse eliminated (module docstring)."""
     if previous.kind != "outer":
         raise ModelError(f"(O2) chains outer approximations; got a {previous.kind} basin")
     m = model.normalized()
@@ -163,19 +191,19 @@ def stepping_outer(model: CaptureModel, previous: Basin,
         add(p + Vg, ineqs=X, name=f"p{i}_neg")
         terms.append(p)
     decrease = -V.diff(TIME_VAR) - lie(V, m.f, xs)
+    if options.step_discount:
+        decrease = decrease + float(options.step_discount) * V
     for p in terms:
         decrease = decrease - p
     add(decrease, ineqs=X, name="decrease")
     # goal linkage (7.8): V(T, x) ≥ 0 wherever a step lands in the (N−1)-step outer set
-    goal = reset_composition(previous.at_start(), m)
+    goal, eqs = step_goal(m, previous, options.eliminate)
     hv = goal.vars
     VT = V.subs({TIME_VAR: m.period}).with_vars(xs).with_vars(hv)
-    s = [v for v in hv if v == STEP_VAR]
     ineqs = [goal, ball(xs, options.radius, hv)] + safe_set(m, hv)
-    if s:
+    if STEP_VAR in hv:
         ineqs.append(ball((STEP_VAR,), 1.0, hv))
-    eqs = [m.impulse.with_vars(hv)] if m.impulse is not None and IMPULSE_VAR in hv else []
-    add(VT, ineqs=ineqs, eqs=eqs, name="step_linkage")
+    add(VT if eqs else _padded(VT, goal.degree), ineqs=ineqs, eqs=eqs, name="step_linkage")
     V0 = V.subs({TIME_VAR: 0.0}).with_vars(xs)
     Xs = _domain(m, xs, options.radius)
     add(W, ineqs=Xs[:1], name="W_nonneg")
@@ -183,7 +211,58 @@ def stepping_outer(model: CaptureModel, previous: Basin,
     prog.minimize(W.integrate_ball(options.radius))
     result = prog.solve(options.solve)
     return _finish(m, model, previous.steps + 1, result, V, options,
-                   time.perf_counter() - t0, {"V": d, "W": d, "V_time": td, **_margin(options)})
+                   time.perf_counter() - t0, {"V": d, "W": d, "V_time": td, **_margin(options),
+                                              **_linkage(previous, eqs, options)})
+
+
+def step_goal(m: CaptureModel, previous: Basin, eliminate: bool = True) -> tuple:
+    """(g, eqs): the goal of the linkage (7.8), g(·) ≥ 0 wherever the step lands in
+    ``previous`` (V_{N−1}(0, r) ≥ 0), over the states, s (and Λ), with the equalities
+    that hold there. Zero-impact models: g = V_{N−1}(0, r(x, s)), no equality.
+
+    Impact models: with the impulse kept (``eliminate=False``), g = V_{N−1}(0, r(x, s, Λ))
+    (degree 2 deg V_{N−1} in states, s and Λ) with h(x, s, Λ) = 0 as an equality (free
+    multiplier q_h of degree deg V − deg h). ``eliminate`` (default, when h and r are
+    affine in Λ: the massless leg (7.13)–(7.14)): g = D^{2k}(V_{N−1}(0, r(x, s, Λ*))) with
+    Λ* = −h₀/h₁ and D = h₁ (:func:`.linkage._eliminated_target`, as program (R)), over
+    (x, s) only, of degree 3 deg V_{N−1}; D^{2k} ≥ 0, so g ≥ 0 wherever the step (with its
+    impulse) lands in ``previous``: the same implication without Λ and q_h. Both are
+    sound; at degree 2 both certify only V ≡ 0 (:attr:`~.basin.Basin.resolved` false). The
+    degree of g is why :func:`~.pipeline.run_chain` can link (O2) to a lower-degree outer
+    (N−1)-step basin (``OuterOptions.goal_degree``). ``previous`` is read as
+    {V_{N−1} ≥ −δ} (:attr:`~.basin.Basin.tolerance`)."""
+    from .linkage import _eliminated_target       # local: linkage imports basin and terms
+
+    Vp = previous.at_start() - (previous.level - previous.tolerance)   # ≥ 0 on previous
+    if m.impulse is not None and eliminate:
+        g = _eliminated_target(m, Vp, 0.0)
+        if g is not None:
+            return g / float(np.max(np.abs(g.const))), []
+    goal = reset_composition(Vp, m)
+    hv = goal.vars
+    eqs = [m.impulse.with_vars(hv)] if m.impulse is not None and IMPULSE_VAR in hv else []
+    return goal, eqs
+
+
+def _linkage(previous: Basin, eqs: list, options: OuterOptions) -> dict:
+    """What (O2) was linked to, recorded with its degrees: the goal basin's degree, the
+    impulse eliminated or kept (impact models), the discount β of (O2) when not 0."""
+    out = {"goal_V": previous.degrees.get("V")}
+    if eqs:
+        out["impulse"] = "kept"
+    if options.step_discount:
+        out["step_discount"] = float(options.step_discount)
+    return out
+
+
+def _padded(p: Poly, degree: int) -> Poly:
+    """(1 + Σ v²)^k p over p's variables, with k the smallest power that brings p to
+    ``degree`` (positive: the same sign as p), so that the S-procedure multipliers of a
+    goal of higher degree than V(T, ·) get positive degrees (as q_V of Appendix 7.A)."""
+    k = max(0, -(-(degree - p.degree) // 2))
+    if k == 0:
+        return p
+    return (2.0 - ball(p.vars, 1.0)) ** k * p
 
 
 def _margin(options: OuterOptions) -> dict:
@@ -204,5 +283,10 @@ def _finish(m, model, steps, result, V, options, elapsed, degrees) -> Basin:
     msg = f"{result.status.value}; certificate {'valid' if report.valid else 'INVALID'}"
     if not report.valid:
         msg += ": " + report.summary()
-    return Basin("outer", steps, m.name, m.states, model.scale, value, 0.0, options.radius,
-                 result, report, (), degrees, elapsed, msg)
+    basin = Basin("outer", steps, m.name, m.states, model.scale, value, 0.0, options.radius,
+                  result, report, (), degrees, elapsed, msg)
+    if basin.resolved:
+        return basin
+    return replace(basin, message=msg + f"; V vanishes to within the check's resolution "
+                   f"(largest coefficient {np.abs(value.const).max(initial=0.0):.2g} ≤ "
+                   f"{basin.tolerance:.2g}): a trivial certificate, the outer basin is all of X")

@@ -60,10 +60,14 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions,
     if not per_n or not all(isinstance(o, OuterOptions) for o in per_n):
         raise ModelError(f"run_chain: outer must be an OuterOptions or a non-empty sequence "
                          f"of them, got {outer!r}")
-    outs, ins = [], []
+    outs, ins, goals = [], [], {}
     for N in range(steps + 1):
         t0 = time.perf_counter()
-        ob = _outer_basin(model, N, outs, per_n[min(N, len(per_n) - 1)], out, log)
+        opts_n = per_n[min(N, len(per_n) - 1)]
+        previous = outs[-1] if outs else None
+        if N and opts_n.goal_degree is not None:
+            previous = _goal_basin(model, N - 1, opts_n.goal_degree, per_n, goals, out, log)
+        ob = _outer_basin(model, N, outs, opts_n, out, log, previous)
         outs.append(ob)
         log(f"[{model.name}] outer N={N}: {ob.message} ({time.perf_counter() - t0:.1f} s)")
         if N > inner_steps:
@@ -105,17 +109,48 @@ def outer_fallbacks(options: OuterOptions) -> list:
     return tries
 
 
+def _goal_basin(model: CaptureModel, k: int, degree: int, per_n: list, goals: dict,
+                out: Path | None, log) -> Basin:
+    """The outer k-step basin at ``degree`` that an (O2) with ``goal_degree`` links to
+    (``OuterOptions.goal_degree``): solved (and cached in ``goals``) by the same chain of
+    (O1)/(O2) at that degree, saved as ``outer{k}_goal{degree}``. Any verified outer
+    k-step basin contains the k-step viable set, so (O2) linked to it is still an outer
+    approximation (looser than one linked to a tighter basin); the reported (k+1)-step
+    basin is its union with the chain's own basins 0 … k. Raises ModelError when the
+    goal basin does not verify (an (O2) on it would certify nothing)."""
+    if (k, degree) in goals:
+        return goals[(k, degree)]
+    opts = replace(per_n[min(k, len(per_n) - 1)], degree=degree, goal_degree=None,
+                   time_degree=None)
+    prev = None if k == 0 else _goal_basin(model, k - 1, degree, per_n, goals, out, log)
+    t0 = time.perf_counter()
+    ob = _outer_basin(model, k, [] if prev is None else [prev], opts, out, log,
+                      prev, name=f"outer{k}_goal{degree}")
+    log(f"[{model.name}] outer N={k} at degree {degree} (goal of the (O2) linkage): "
+        f"{ob.message} ({time.perf_counter() - t0:.1f} s)")
+    if not ob.verified:
+        raise ModelError(f"{model.name}: the degree-{degree} outer {k}-step basin that (O2) "
+                         f"links to is not verified: {ob.message}")
+    goals[(k, degree)] = ob
+    return ob
+
+
 def _outer_basin(model: CaptureModel, N: int, outs: list, options: OuterOptions,
-                 out: Path | None, log) -> Basin:
+                 out: Path | None, log, previous: Basin | None = None,
+                 name: str | None = None) -> Basin:
     """(O1) or (O2) for N (chained on the last outer basin, verified when the fallbacks
     could verify one), re-solved by :func:`outer_fallbacks` while its re-loaded
     certificate fails. A failed attempt is saved as ``outer{N}_failed{k}`` and logged; the
     returned basin is the first verified one (or the last attempt, unverified, if none
-    is: the callers then report the failure)."""
-    def solve(opts):
-        return balancing_outer(model, opts) if N == 0 else stepping_outer(model, outs[-1], opts)
+    is: the callers then report the failure). ``previous``: the (N−1)-step basin (O2)
+    links to (default the last of ``outs``); ``name``: the file name (default outer{N})."""
+    name = name or f"outer{N}"
+    previous = previous if previous is not None else (outs[-1] if outs else None)
 
-    ob = _persist(solve(options), out, f"outer{N}", options.check)
+    def solve(opts):
+        return balancing_outer(model, opts) if N == 0 else stepping_outer(model, previous, opts)
+
+    ob = _persist(solve(options), out, name, options.check)
     tries = outer_fallbacks(options)
     history, spent = [], ob.solve_time_s
     for k, opts in enumerate(tries):
@@ -126,15 +161,15 @@ def _outer_basin(model: CaptureModel, N: int, outs: list, options: OuterOptions,
         log(f"[{model.name}] outer N={N}: {history[-1]}; re-solving at degree {opts.degree}, "
             f"backed off by {opts.margin:g}")
         if out is not None:
-            ob.save(Path(out) / f"outer{N}_failed{k}")
-        ob = _persist(solve(opts), out, f"outer{N}", opts.check)
+            ob.save(Path(out) / f"{name}_failed{k}")
+        ob = _persist(solve(opts), out, name, opts.check)
         spent += ob.solve_time_s
     if history:
         verdict = "used" if ob.verified else "also failed"
         ob = replace(ob, solve_time_s=spent, message=f"{ob.message} (fallback {verdict} "
                      "after: " + "; ".join(history) + ")")
         if out is not None:
-            ob = _persist(ob, out, f"outer{N}", options.check)
+            ob = _persist(ob, out, name, options.check)
     return ob
 
 

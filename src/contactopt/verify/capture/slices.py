@@ -69,7 +69,7 @@ def _row_coefficients(poly: Poly, basin: Basin, sl: Slice, rows: np.ndarray) -> 
     deg = int(exps[:, i].max()) if const.size else 0
     coeffs = np.zeros((rows.size, deg + 1))
     np.add.at(coeffs.T, deg - exps[:, i], factor.T)
-    coeffs[:, -1] -= basin.level
+    coeffs[:, -1] -= basin.level - basin.tolerance     # outer: V ≥ −δ (Basin.tolerance)
     return coeffs
 
 
