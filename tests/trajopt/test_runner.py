@@ -275,3 +275,48 @@ def test_rolling_force_guess_moves_the_weight_from_back_to_front_toe():
     assert np.all(roll[:, 3:] == 0) and np.all(even[stance, :3] > 0)
     with pytest.raises(ModelError, match="forces must be one of"):
         guess_from_poses(SYSTEM, prob, q_nom, 0.22, 0.45, "heel")
+
+
+def test_pairing_within_segments_leaves_each_segments_last_pair_free():
+    """(4.20) per segment (``pair_segment``): a stride of two 10-step halves gets the
+    half gait's 3 pair rows twice (h_1+h_2 = h_3+h_4, …, h_5+h_6 = h_7+h_8 in each),
+    not the 8 rows of one 20-step horizon that would tie step 9–10 to 11–12."""
+    import casadi as ca
+
+    from contactopt.errors import ModelError
+    from contactopt.trajopt import ContactImplicitProblem
+
+    whole = ContactImplicitProblem(SYSTEM, 20, duration=(0.3, 0.6), time_steps="per_step")
+    halves = ContactImplicitProblem(SYSTEM, 20, duration=(0.3, 0.6), time_steps="per_step",
+                                    pair_segment=10)
+    assert whole.program.groups["time_steps:pairwise"].expr.numel() == 8
+    g = halves.program.groups["time_steps:pairwise"]
+    assert g.expr.numel() == 6
+    # a half gait's steps repeated: every segment row holds, its free last pair differs
+    half = np.r_[[0.02, 0.03] * 4, 0.01, 0.015]
+    h = ca.vertcat(*[halves.program.var("h", k) for k in range(1, 21)])
+    rows = ca.Function("pairs", [h], [g.expr])(np.r_[half, half]).full().ravel()
+    np.testing.assert_allclose(rows, 0.0, atol=1e-15)
+    wrows = ca.Function("pairs", [ca.vertcat(*[whole.program.var("h", k)
+                                                for k in range(1, 21)])],
+                        [whole.program.groups["time_steps:pairwise"].expr])
+    assert np.max(np.abs(wrows(np.r_[half, half]).full())) == pytest.approx(0.025)
+    with pytest.raises(ModelError, match="pair_segment"):
+        ContactImplicitProblem(SYSTEM, 20, time_steps="per_step", pair_segment=0)
+
+
+@pytest.mark.slow
+def test_flat_stride_guess_from_the_gait_is_exactly_feasible(quick_run):
+    """The variants' guess (the gait and its mirror image, clutch slacks set) on flat
+    ground satisfies every group of the stride program: pairing per half and the
+    (4.26) slacks s_l = |l|, s_c = |Δc| (left at 0 they violated s_l ≥ |l| by 1.6)."""
+    from contactopt.studies.runner import build_variant
+    from contactopt.trajopt import Relaxation
+    from contactopt.trajopt.solve import assemble, group_residuals
+
+    out, _, _ = quick_run
+    gait = ContactImplicitResult.load(out / "runner_min_cot", system=SYSTEM)
+    prob, _, _ = build_variant("down", 10, 9.0, (0.18, 0.26), gait, fraction=0.0)
+    nlp = assemble(prob.program, Relaxation())
+    res = group_residuals(nlp, nlp.x0[:nlp.n_program])
+    assert max(res.values()) <= 1e-9, {k: v for k, v in res.items() if v > 1e-9}

@@ -18,16 +18,23 @@ Stages:
    warm started from stage 1;
 3. *variants*: one full stride (two half gaits) onto a 0.2 m step, one down a 0.2 m
    step and one across a gap (solid ground :class:`~contactopt.robots.runner.SolidGround`,
-   reached by a continuation over the step height and gap width), each
-   starting exactly at the optimized gait's first state and ending at its state one
-   stride on, moved onto the new ground (Figures 4-8, 4-9), warm started from the
-   optimized gait and its mirror image and staying near it (:func:`solve_variant`).
+   reached by a continuation over the step height and gap width,
+   :func:`continue_variant`), each starting exactly at the optimized gait's first state
+   and ending at its state one stride on, moved onto the new ground (Figures 4-8, 4-9),
+   warm started from the optimized gait and its mirror image and staying near it
+   (:func:`solve_variant`). On flat ground that guess is an exact solution (each half's
+   own (4.20) pairs, ``pair_segment``; the (4.26) slacks set, :func:`set_clutch_guess`).
+   A variant succeeds when its answer at the full change is strictly feasible
+   (:func:`strictly_feasible`: every group of its program recomputed ≤ 1e-6, whatever
+   IPOPT's status, and re-simulated).
 
 Checks are independent of the solver: residuals recomputed from the model, inputs
 re-simulated by the implicit time-stepping step, clutch conditions, symmetry and speed
 read off the answer, the cost of transport recomputed.
 """
 from __future__ import annotations
+
+import dataclasses
 
 import casadi as ca
 import numpy as np
@@ -37,6 +44,7 @@ from ..robots.runner import RunnerParams, SolidGround, motor_columns, runner
 from ..trajopt import ContactImplicitProblem, Relaxation, Status
 from ..trajopt.clutch import add_clutch, clutch_residuals, clutch_state
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
+from ..trajopt.solve import IPOPT_WARM
 from ..trajopt.trajectory import worst_check_metrics
 from .contract import Study, StudyRun
 from .flamingo_walk import check_cost_of_transport, leg_angles
@@ -79,13 +87,16 @@ def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 
 
 
 def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycle=False,
-                 max_speed=None):
+                 max_speed=None, pair_segment=None, step_range=(0.5, 1.5)):
     """Half-gait program: symmetry (4.23) (if ``periodic``), speed ≥ ``speed``, per-step
     h within [0.5, 1.5] × the mean (as flamingo-walk), the two knee clutches, and with
-    ``clutch_cycle`` their (4.26) across the cycle boundary (:func:`add_clutch_cycle`)."""
+    ``clutch_cycle`` their (4.26) across the cycle boundary (:func:`add_clutch_cycle`).
+    ``pair_segment``: the steps within which (4.20) pairs steps (a stride: each half)."""
     h_mean = 0.5 * (duration[0] + duration[1]) / n_steps
     prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step",
-                                  step_bounds=(0.5 * h_mean, 1.5 * h_mean))
+                                  step_bounds=(step_range[0] * h_mean,
+                                               step_range[1] * h_mean),
+                                  pair_segment=pair_segment)
     p, N = prob.program, n_steps
     if periodic:
         S = symmetry_map(system, SWAP)
@@ -134,6 +145,16 @@ def add_clutch_cycle(prob, clutches) -> None:
                          ca.vertcat(sl - l, sl + l, sc - dc, sc + dc), lower=0.0,
                          upper=np.inf, knots=0)
         p.add_complementarity(f"complementarity:clutch:{c.joint}:cycle", sl, sc, knots=0)
+
+
+def set_clutch_guess(prob, clutch, c, q) -> None:
+    """Guess c_k (k = 1 … N) and the slacks of (4.26) that go with it, s_l = |l(q_{k+1})|
+    and s_c = |c_{k+1} − c_k| (left at 0 they violate s_l ≥ |l| by the spring's
+    deflection: measured 1.6 on the runner's flat stride)."""
+    c = np.asarray(c, float).ravel()
+    prob.program.set_guess(clutch.block, c[:, None])
+    l = np.abs(clutch.deflection(np.asarray(q)[2:]))
+    prob.program.set_guess(f"{clutch.block}_switch", np.c_[l, np.abs(np.diff(c))])
 
 
 def clutch_cycle_residual(clutches, result) -> float:
@@ -302,13 +323,93 @@ def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
             (fraction * GAP_STRETCH, 0.0))
 
 
-# the terrain change is reached in steps, each solve warm started from the last (chosen
-# here: the variants from the flat gait directly did not converge, see the module text)
-CONTINUATION = (0.5, 1.0)
-
-
 def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, start=None,
-                  objective="track"):
+                  objective="track", **build):
+    """Build (:func:`build_variant`, keywords ``build``) and solve one variant stride:
+    (result, clutches, system, problem)."""
+    prob, clutches, system = build_variant(kind, n_steps, speed, duration, gait, fraction,
+                                           start, objective, **build)
+    return prob.solve(options), clutches, system, prob
+
+
+def strictly_feasible(prob, result, clutches, tol: float = 1e-6) -> tuple[bool, dict]:
+    """Whether ``result`` satisfies every constraint of ``prob`` within ``tol``, whatever
+    the solver's status: each group recomputed from the program's own expressions
+    (``ProgramResult.check``, no solver), the model's dynamics and complementarity residuals
+    recomputed with NumPy (``check()``), the re-simulated steps within 1e-4, and the
+    clutch conditions (4.25)–(4.26) and torque recomputed. The slacks of (4.26) are
+    first set to their tight values |l(q_{k+1})|, |c_{k+1} − c_k| (any feasible slacks
+    certify the same (4.26); IPOPT may leave them loose). Returns (ok, the numbers)."""
+    values = dict(result.program.values)
+    for c in clutches:
+        cs = clutch_state(c, result)
+        values[f"{c.block}_switch"] = np.c_[np.abs(c.deflection(result.q[2:])),
+                                            np.abs(np.diff(cs))]
+    ok_prog, res = dataclasses.replace(result.program, values=values).check(prob.program, tol)
+    rep = result.check()
+    clutch = max(max(clutch_residuals(c, result).values()) for c in clutches)
+    resim = rep.resim_max_state_error
+    numbers = {"program_worst": max(res.values()), "program_worst_group": max(res, key=res.get),
+               "dynamics": rep.dynamics_residual, "complementarity": rep.complementarity_residual,
+               "resim": resim, "clutch": clutch, "report": rep}
+    ok = (ok_prog and rep.passed and clutch <= tol and resim is not None and resim < 1e-4)
+    return bool(ok), numbers
+
+
+# the variants track their guess, so the speed cap that keeps (4.22) bounded is not
+# needed; the step range is wider than the gait's (chosen here)
+VARIANT_BUILD = {"max_speed_factor": None, "step_range": (0.3, 2.5)}
+
+# the variants' continuation over the terrain change (chosen here, measured in
+# docs/trajopt.md): first step, smallest step after halvings, most solves
+CONTINUATION = (0.25, 1 / 16, 10)
+
+
+def polish_options(options) -> dict:
+    """The polish of an unconverged stride: warm started (IPOPT's warm-start settings),
+    ε = 1e-8 and then the tightened ε = 0 NLP on the branch that stage identified
+    (measured, quick gap at 1/8: from a stride off by 4e-5 in momentum, 300 + 26
+    iterations to residuals 8e-12)."""
+    options = dict(options)
+    return {**options, "strategy": Relaxation(schedule=(1e-8, 0.0)),
+            "plugin_options": {**options.get("plugin_options", {}), **IPOPT_WARM}}
+
+
+def continue_variant(kind, n_steps, speed, duration, gait, options, *,
+                     continuation=CONTINUATION, **build):
+    """Reach the full terrain change of ``kind`` by continuation: solve at a fraction of
+    it, warm started from the last strictly feasible stride (:func:`strictly_feasible`);
+    after a failure halve the step, after a success keep it. Returns (last strictly
+    feasible result or None, the fraction it reached, the final attempt's (result,
+    clutches, system, problem), a log of (fraction, status, iterations, feasible, solve
+    time in s)). An attempt that is not strictly feasible is polished once
+    (:func:`polish_options`, objective ``"stay"``) before it counts as failed."""
+    first, smallest, most = continuation
+    done, step, good, log, last = 0.0, first, None, [], None
+    while done < 1.0 and len(log) < most:
+        f = min(1.0, done + step)
+        last = solve_variant(kind, n_steps, speed, duration, gait, options, f, good, **build)
+        ok, _ = strictly_feasible(last[3], last[0], last[1])
+        iters, secs = last[0].program.iterations, last[0].program.solve_time_s
+        if not ok:      # polish: stay near the attempt, tighten on its branch
+            last = solve_variant(kind, n_steps, speed, duration, gait, polish_options(options),
+                                 f, last[0], objective="stay", **build)
+            ok, _ = strictly_feasible(last[3], last[0], last[1])
+            iters += last[0].program.iterations
+            secs += last[0].program.solve_time_s
+        log.append((round(f, 4), last[0].status.value, iters, ok, secs))
+        if ok:
+            done, good = f, last[0]
+        else:
+            step *= 0.5
+            if step < smallest:
+                break
+    return good, done, last, log
+
+
+def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None,
+                  objective="track", max_speed_factor=MAX_SPEED_FACTOR,
+                  step_range=(0.5, 1.5)):
     """One full stride (two half gaits, 2N steps) from the optimized gait's first state
     to the same state one stride on, moved onto the new ground (:func:`variant_terrain`
     at ``fraction`` of the change), warm started from ``start`` (an earlier variant) or
@@ -328,7 +429,10 @@ def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, s
     system = runner(terrain=terrain)
     N = 2 * n_steps
     prob, clutches = gait_problem(system, N, speed, (2 * duration[0], 2 * duration[1]),
-                                  periodic=False, max_speed=MAX_SPEED_FACTOR * speed)
+                                  periodic=False, pair_segment=n_steps,
+                                  max_speed=(None if max_speed_factor is None
+                                             else max_speed_factor * speed),
+                                  step_range=step_range)
     second = _mirror(gait.system, gait)
     q_end = second["q"][-1].copy()
     q_end[1] += dz
@@ -348,21 +452,23 @@ def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, s
     if start is not None:
         prob.set_initial_guess(start)
         for c in clutches:
-            prob.program.set_guess(c.block, start.program.values[c.block])
+            set_clutch_guess(prob, c, clutch_state(c, start), start.q)
     else:
         prob.set_initial_guess(**guess)
         for c, other in zip(clutches, clutches[::-1]):
-            prob.program.set_guess(c.block, np.r_[clutch_state(c, gait),
-                                                  clutch_state(other, gait)][:, None])
+            set_clutch_guess(prob, c, np.r_[clutch_state(c, gait), clutch_state(other, gait)],
+                             guess["q"])
     if objective == "cost_of_transport":
         add_cost_of_transport(prob, "torso_x", contact_work=True,
                               actuators=motor_columns(system))
     elif objective == "track":
         _add_tracking(prob, guess["q"], system)
+    elif objective == "stay" and start is not None:
+        _add_tracking(prob, start.q, system)
     else:
-        raise ModelError(f"solve_variant: objective must be 'track' or 'cost_of_transport', "
-                         f"got {objective!r}")
-    return prob.solve(options), clutches, system
+        raise ModelError(f"solve_variant: objective must be 'track', 'stay' (with a start) "
+                         f"or 'cost_of_transport', got {objective!r}")
+    return prob, clutches, system
 
 
 def _modes_figure(system, initial, best):
@@ -432,9 +538,10 @@ def run(ctx: StudyRun) -> None:
             "strategy": Relaxation(schedule=(1.0, 0.1, 1e-2, 1e-4, 0.0))}
     warm = {**cold, "strategy": Relaxation(schedule=(1e-3, 0.0)), "max_iter": 1500}
     polish = {**warm, "strategy": Relaxation(schedule=(1e-6, 0.0))}
-    # the variants' 2N-step programs do not converge within these limits (measured:
-    # down 4331 iterations / 555 s at 1500 per stage); quick bounds their cost
-    variant = {**warm, "max_iter": 300 if ctx.quick else 1500}
+    # the variants: a short relaxation from the strictly feasible warm start, ε = 1e-4
+    # then 0 (measured: 1e-3 drifts further from complementarity, see docs/trajopt.md)
+    variant = {**warm, "strategy": Relaxation(schedule=(1e-4, 0.0)), "max_iter": 300}
+    continuation = CONTINUATION
     # the rolling-foot force guess first, the even one if its initial gait fails (measured:
     # quick, rolling 9 modes and cost of transport 0.79 against even 5 and 1.72; at N = 16
     # the rolling initial gait is infeasible after 2848 iterations, the even one solves)
@@ -496,19 +603,31 @@ def run(ctx: StudyRun) -> None:
     iterations += best.program.iterations
     solve_time += best.program.solve_time_s
     for kind in ("up", "down", "gap"):
-        res, steps = None, []
-        for fraction in CONTINUATION:
-            res, cl, vsys = solve_variant(kind, n_steps, speed, duration, best, variant,
-                                          fraction, res if res is not None and res.success
-                                          else None)
-            steps.append(f"{fraction:g}: {res.status.value}, {res.program.iterations} it")
-            iterations += res.program.iterations
-            solve_time += res.program.solve_time_s
-        ctx.metric(f"{kind}_continuation", steps)
+        good, done, (last, cl, vsys, vprob), log = continue_variant(
+            kind, n_steps, speed, duration, best, variant, continuation=continuation,
+            **VARIANT_BUILD)
+        iterations += sum(entry[2] for entry in log)
+        solve_time += sum(entry[4] for entry in log)
+        ctx.metric(f"{kind}_continuation", [f"{f:g}: {st}, {it} it, "
+                                            f"{'feasible' if ok else 'infeasible'}, {t:.0f} s"
+                                            for f, st, it, ok, t in log])
+        ctx.metric(f"{kind}_fraction_reached", done)
+        res = good if done == 1.0 else last        # the answer, or the failed attempt
         res.save(ctx.out / f"runner_{kind}")
-        rep = res.check()
-        reports[kind] = rep
-        ok = _check_result(ctx, vsys, f"variant {kind}", res, cl, rep)
+        if good is not None and done < 1.0:
+            good.save(ctx.out / f"runner_{kind}_partial")
+        _, (dx, dz) = variant_terrain(kind, system, best, done)
+        ctx.metric(f"{kind}_change_reached_m", abs(dz) if kind != "gap" else done * GAP_WIDTH)
+        feasible, num = strictly_feasible(vprob, res, cl)
+        reports[kind] = num["report"]
+        ctx.metric(f"{kind}_status", res.status.value)
+        full = ctx.check(f"variant {kind}: the full change reached, strictly feasible "
+                         "(every program group, dynamics, complementarity and clutch "
+                         "≤ 1e-6 recomputed; re-simulated < 1e-4)", done == 1.0 and feasible,
+                         f"fraction {done:g}; solver {res.status.value}; worst group "
+                         f"{num['program_worst']:.1e} ({num['program_worst_group']}), dynamics "
+                         f"{num['dynamics']:.1e}, complementarity {num['complementarity']:.1e}, "
+                         f"clutch {num['clutch']:.1e}, re-simulation {num['resim']}")
         _, (dx, dz) = variant_terrain(kind, system, best)
         end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(system.nq - 2)],
                     res.v[-1] - best.v[0], res.q[0] - best.q[0]]
@@ -519,12 +638,12 @@ def run(ctx: StudyRun) -> None:
                          f"max state gap {np.max(np.abs(end)):.1e}, travel {travel:.3f} m")
         fast = ctx.check(f"variant {kind}: speed ≥ {speed} m/s", travel / np.sum(res.h)
                          >= speed - 1e-6, f"{travel / np.sum(res.h):.3f} m/s")
-        ok = ok and ends and fast
-        ctx.metric(f"{kind}_success", bool(ok))
+        ctx.metric(f"{kind}_success", bool(full and ends and fast))
+        ctx.metric(f"{kind}_speed_mps", travel / np.sum(res.h))
         ctx.metric(f"{kind}_cost_of_transport",
                    cost_of_transport(vsys, res, "torso_x", motors))
         ctx.figure(_frames_figure(vsys, res, f"variant {kind}"), f"runner_{kind}_frames",
-                   f"Variant {kind}: the half gait over the changed terrain (Figures 4-8, 4-9).")
+                   f"Variant {kind}: the stride over the changed terrain (Figures 4-8, 4-9).")
     for name, value in worst_check_metrics(reports.values()).items():
         ctx.metric(name, value)
     gait_reports = [reports["initial gait"], reports["optimized gait"]]

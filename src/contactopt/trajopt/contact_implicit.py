@@ -44,16 +44,24 @@ class ContactImplicitProblem:
     duration : total time T (fixed or uniform steps: ``h = T/N``), or (lo, hi) bounds
     time_steps : "fixed", "uniform" (one free h) or "per_step" (h_k with (4.20))
     friction_directions : d of the polyhedral cone (4.18) for 3D contacts
+    pair_segment : with per-step h, pose (4.20) separately within consecutive segments
+        of this many steps (e.g. the two halves of a stride built from a half gait,
+        whose own last pair is free); default ``None``: over the whole horizon
     """
 
     def __init__(self, system: ContactSystem, n_steps: int, *, duration=1.0,
                  time_steps: str = "fixed", friction_directions: int = 4,
-                 step_bounds: tuple[float, float] | None = None):
+                 step_bounds: tuple[float, float] | None = None,
+                 pair_segment: int | None = None):
         if time_steps not in TIME_STEPS:
             raise ModelError(f"time_steps must be one of {TIME_STEPS}, got {time_steps!r}")
         if int(n_steps) < 1:
             raise DimensionError(f"n_steps must be at least 1, got {n_steps}")
         self.system, self.N, self.time_steps = system, int(n_steps), time_steps
+        if pair_segment is not None and not 1 <= int(pair_segment) <= self.N:
+            raise ModelError(f"pair_segment must be between 1 and n_steps = {self.N}, "
+                             f"got {pair_segment}")
+        self.pair_segment = self.N if pair_segment is None else int(pair_segment)
         lo, hi = (duration, duration) if np.isscalar(duration) else map(float, duration)
         if time_steps == "fixed" and lo != hi:
             raise ModelError("fixed time steps need one duration, not bounds; use "
@@ -167,10 +175,14 @@ class ContactImplicitProblem:
         total = ca.sum1(ca.vertcat(*h))
         lo, hi = self.duration_bounds
         p.add_constraint("duration", total, lower=lo, upper=hi, knots=0)
-        # (4.20): h_{2j−1} + h_{2j} = h_{2j+1} + h_{2j+2}, j = 1 … floor((N−3)/2),
-        # with h_k (1-based) the step into knot k, i.e. h[k − 1] here
-        pairs = [h[2 * j - 2] + h[2 * j - 1] - h[2 * j] - h[2 * j + 1]
-                 for j in range(1, (N - 3) // 2 + 1)]
+        # (4.20): h_{2j−1} + h_{2j} = h_{2j+1} + h_{2j+2}, j = 1 … floor((n−3)/2),
+        # with h_k (1-based) the step into knot k, i.e. h[k − 1] here, within each
+        # segment of n = pair_segment steps (the last one possibly shorter)
+        pairs = []
+        for o in range(0, N, self.pair_segment):
+            n = min(self.pair_segment, N - o)
+            pairs += [h[o + 2 * j - 2] + h[o + 2 * j - 1] - h[o + 2 * j] - h[o + 2 * j + 1]
+                      for j in range(1, (n - 3) // 2 + 1)]
         if pairs:
             p.add_constraint("time_steps:pairwise", ca.vertcat(*pairs), knots=0)
 
