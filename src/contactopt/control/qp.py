@@ -30,8 +30,8 @@ the contact as a free actuator: a knee limit pushing while the knee leaves it.)
 A failed QP never stops the loop: the
 controller logs it and returns the fallback action (the saturated LQR input by default).
 An optional swing-height term (``QPOptions.swing_weight``, off by default) adds
-w ‖φ̈ − φ̈_des‖² for the swing corners below their nominal height, a PD pull back to the
-nominal gap φ₀(t): the LQR's joint-space weights barely see the gap of a light foot, so
+w ‖φ̈ − φ̈_des‖² for the swing corners (all, or only those below their nominal height), a
+PD pull to the nominal gap φ₀(t): the LQR's joint-space weights barely see the gap of a light foot, so
 a pushed robot's swing foot otherwise lands early (5.5).
 """
 from __future__ import annotations

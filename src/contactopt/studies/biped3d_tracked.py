@@ -47,13 +47,33 @@ the cost-to-go grows to 57–72 (pushes +x, +y; 61.3 % of 300 reduced). With
 300 reduced (median 3.13 → 1.04; 86 % of the failures pushed forward); 18 of 24 (75 %),
 median cost-to-go 3.33 after the push and 1.60 after the step (with force and separation
 allowed together, no complementarity: 16 of 24, three blew up where a knee limit pushed
-while the knee left it). Every remaining
-failure is a push with a forward component (x ≥ 0.36): the swing foot lands 30–45 ms
-early and behind its foothold, and the time-indexed cost-to-go stays above its value
-after the push (4–6.5 against 1.1–3.6; 5.5's footfall-timing limit). Tried on the same 24:
-``resync_window`` = 60 ms (clock reset at touchdown) 9 of 24, R = 0.05 15 of 24 (walk
-+8.1 %), R = 0.01 14 of 24 (+7.5 %; median after the push 0.42, the thesis's scale),
-Q_v = 5 16 of 24 (walk +0.03 %).
+while the knee left it). Every remaining failure of the 24 was a push with a forward
+component (x ≥ 0.36): the swing foot lands 30–50 ms early and behind its foothold, and
+the time-indexed cost-to-go stays above its value after the push (4–6.5 against
+1.1–3.6; 5.5's footfall-timing limit). Tried on the same 24: ``resync_window`` = 60 ms
+(clock reset at touchdown) 9 of 24 before, 11 of 24 with "best" (and 11 with the
+cost-to-go taken at the controller's reset clock): at a forward push's early touchdown
+the pelvis is only ~1 cm ahead while the reset moves the reference ~5 cm ahead, and in
+seven of the 24 the robot collapsed (pelvis down to 0.75–0.80 m, cost-to-go 280–390); R = 0.05 15 of 24 (walk +8.1 %), R = 0.01 14 of
+24 (+7.5 %; median after the push 0.42, the thesis's scale), Q_v = 5 16 of 24 (walk
++0.03 %).
+
+Swing height (``SWING``): the LQR's uniform position weight hardly sees the gap of the
+light swing foot (1 cm of foot height is ~0.01 rad of joint error, a cost of ~0.02), so
+after a forward push the foot sinks 8 mm below the plan mid-swing and lands early. The
+QP's swing-height term (``QPOptions.swing_weight``) pulls every swing corner that is
+more than ``swing_below`` under its nominal height back along
+φ̈_des = φ̈₀ + k_p (φ₀ − φ) + k_d (φ̇₀ − φ̇) (it is zero on the nominal, so 5.3's
+claim holds there). Measured on the 24 (script, the loop of :func:`push_trials`):
+tracked both ways with the nominal gap > 5 mm, w = 0.3, 1, 10: 18, 20, 20 of 24 (the
+foot still landed ~23 ms early: the last 30 ms of the swing have a nominal gap < 5 mm);
+gap > 0.5 mm: 19 of 24; one-sided (below only) 21 of 24 (walk +3.2 %), one-sided with a
+1 mm band 21 of 24 (walk **+0.61 %**), with a 2 mm band 19 of 24 (walk +1.03 %); one-sided
+with R = 0.05 19 of 24, with (k_p, k_d) = (100, 20) 20 of 24 (walk +6.6 %). The three
+failures left of the 24 are small pushes (cost-to-go 1.1–2.0 after the push) that end the
+step at 1.6–2.8: the pelvis pitch and forward velocity drift in the next stance. The full
+run with the 1 mm band: **88.0 % of 300 reduced** (median 3.13 → 1.08; 72 % of the 36
+failures pushed forward), walk +0.61 %, halt 0.0046 m/s: short of the thesis's 96 %.
 
 The halt: the full (6, 8)-knot halt re-integrates 3.9 off its knots (DirconResult.check,
 47 ms swing intervals), so its nominal is not a solution of the dynamics and the executed
@@ -110,6 +130,10 @@ R_HALT = 0.01                        # the halt: at R = 1 it does not come to re
 PUSH = 10.0                          # N·s
 STEPS = 4
 UNPLANNED = "best"                   # QP: unplanned contacts stuck or released (docstring)
+# QP swing-height term (QPOptions.swing_weight): a swing corner below its nominal height
+# is pulled back up, so a pushed robot's swing foot does not land early (docstring)
+SWING = dict(swing_weight=1.0, swing_gains=(400.0, 40.0), swing_margin=5e-4,
+             swing_below=1e-3)
 PUSH_GOAL, QUICK_PUSH_GOAL = 0.96, 0.5   # the thesis's 96 %; 3 quick trials cannot show it
 HALT_KNOTS = (10, 6)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
 HOLD = 0.5                           # s of rest appended to the halt's nominal
@@ -164,10 +188,16 @@ def nominal_of(system, result) -> Nominal:
     return Nominal.build(t, q, v, u, act, system=system.name)
 
 
+def controller(system, lqr) -> QPController:
+    """The study's QP controller (5.19) on ``lqr``: unplanned contacts ``UNPLANNED``, the
+    swing-height term ``SWING``."""
+    return QPController(system, lqr, unplanned=UNPLANNED, **SWING)
+
+
 def _execute(system, nominal, r=R_U, **kw):
     lqr = design_lqr(system, nominal, state_weight(system, Q_POS, Q_VEL), r)
-    res = run_closed_loop(system, QPController(system, lqr, unplanned=UNPLANNED), nominal,
-                          control_rate=RATE, h=H, **kw)
+    res = run_closed_loop(system, controller(system, lqr), nominal, control_rate=RATE,
+                          h=H, **kw)
     return lqr, res
 
 
@@ -222,8 +252,8 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         impulse = pelvis_impulse(system, q0, direction)
-        res = run_closed_loop(system, QPController(system, lqr, unplanned=UNPLANNED), tail,
-                              control_rate=RATE, h=H, duration=span, q0=q0,
+        res = run_closed_loop(system, controller(system, lqr), tail, control_rate=RATE,
+                              h=H, duration=span, q0=q0,
                               v0=v0 + np.linalg.solve(system.mass_matrix(q0), impulse))
         after.append(lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]))  # contacts resolved
         later.append(lqr.cost_to_go(res.t[-1], res.sim.q[-1], res.sim.v[-1]))
@@ -262,6 +292,8 @@ def run(ctx: StudyRun) -> None:
                           R_halt=R_HALT, halt_knots=list(halt_study.QUICK_KNOTS
                                                          if ctx.quick else HALT_KNOTS),
                           halt_hold_s=HOLD, unplanned_contacts=UNPLANNED,
+                          swing_height={k: list(v) if isinstance(v, tuple) else v
+                                        for k, v in SWING.items()},
                           push_N_s=PUSH)
     # the swing corners stay above ground at the collocation points too (docstring)
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
