@@ -151,9 +151,10 @@ def _independent_checks(out, m):
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """The quick study, run once: about 11 min under today's load (3 gait solves and
-    6 variant solves of a 13-DOF, 22-row program, the variants 20 steps long), hence
-    the tests are slow."""
+    """The quick study, run once: 3 gait solves (about 3 min under today's load) and up
+    to 16 continuation solves per variant, each with a polish, of a 13-DOF, 22-row
+    program 20 steps long (measured in scripts: 885 s for the gap's 9; the whole study
+    not timed since), hence the tests are slow."""
     out = tmp_path_factory.mktemp("runner")
     code, m = _run(out)
     return out, code, m
@@ -178,8 +179,9 @@ def test_runner_quick_gait(quick_run):
 
 @pytest.mark.slow
 def test_runner_quick_variants(quick_run):
-    """Known failure (reported): the step and gap strides stop at the iteration limit
-    (their ε = 0 stage after the terrain change; docs/trajopt.md)."""
+    """Known failure (reported) until all three reach the full change strictly
+    feasible: in scripts the gap's continuation reached ¾ of it and the step down 5 cm
+    (docs/trajopt.md, runner variants)."""
     out, code, m = quick_run
     assert all(m[f"{kind}_success"] for kind in ("up", "down", "gap")), m["checks"]
     assert m["success"] and code == 0

@@ -361,8 +361,9 @@ def strictly_feasible(prob, result, clutches, tol: float = 1e-6) -> tuple[bool, 
 VARIANT_BUILD = {"max_speed_factor": None, "step_range": (0.3, 2.5)}
 
 # the variants' continuation over the terrain change (chosen here, measured in
-# docs/trajopt.md): first step, smallest step after halvings, most solves
-CONTINUATION = (0.25, 1 / 16, 10)
+# docs/trajopt.md): first step, smallest step after halvings, most solves (quick gap:
+# 10 solves reached 0.75 of the change, 885 s)
+CONTINUATION = (0.25, 1 / 16, 16)
 
 
 def polish_options(options) -> dict:
@@ -376,16 +377,18 @@ def polish_options(options) -> dict:
 
 
 def continue_variant(kind, n_steps, speed, duration, gait, options, *,
-                     continuation=CONTINUATION, **build):
+                     continuation=CONTINUATION, resume=None, **build):
     """Reach the full terrain change of ``kind`` by continuation: solve at a fraction of
     it, warm started from the last strictly feasible stride (:func:`strictly_feasible`);
-    after a failure halve the step, after a success keep it. Returns (last strictly
-    feasible result or None, the fraction it reached, the final attempt's (result,
-    clutches, system, problem), a log of (fraction, status, iterations, feasible, solve
-    time in s)). An attempt that is not strictly feasible is polished once
-    (:func:`polish_options`, objective ``"stay"``) before it counts as failed."""
+    after a failure halve the step, after a success double it (at most the first).
+    An attempt that is not strictly feasible is polished once (:func:`polish_options`,
+    objective ``"stay"``) before it counts as failed. ``resume``: (fraction, result) of
+    an earlier continuation to go on from. Returns (last strictly feasible result or
+    None, the fraction it reached, the final attempt's (result, clutches, system,
+    problem), a log of (fraction, status, iterations, feasible, solve time in s))."""
     first, smallest, most = continuation
-    done, step, good, log, last = 0.0, first, None, [], None
+    done, good = resume if resume is not None else (0.0, None)
+    step, log, last = first, [], None
     while done < 1.0 and len(log) < most:
         f = min(1.0, done + step)
         last = solve_variant(kind, n_steps, speed, duration, gait, options, f, good, **build)
@@ -400,6 +403,7 @@ def continue_variant(kind, n_steps, speed, duration, gait, options, *,
         log.append((round(f, 4), last[0].status.value, iters, ok, secs))
         if ok:
             done, good = f, last[0]
+            step = min(first, 2 * step)
         else:
             step *= 0.5
             if step < smallest:
@@ -538,9 +542,11 @@ def run(ctx: StudyRun) -> None:
             "strategy": Relaxation(schedule=(1.0, 0.1, 1e-2, 1e-4, 0.0))}
     warm = {**cold, "strategy": Relaxation(schedule=(1e-3, 0.0)), "max_iter": 1500}
     polish = {**warm, "strategy": Relaxation(schedule=(1e-6, 0.0))}
-    # the variants: a short relaxation from the strictly feasible warm start, ε = 1e-4
-    # then 0 (measured: 1e-3 drifts further from complementarity, see docs/trajopt.md)
-    variant = {**warm, "strategy": Relaxation(schedule=(1e-4, 0.0)), "max_iter": 300}
+    # the variants: from a strictly feasible warm start (IPOPT's warm-start settings, or
+    # its bound push breaks complementarity), ε = 1e-6 then 0 (measured: from 1e-3 or
+    # 1e-4 the relaxed stage drifts to natural residuals 1e-2, see docs/trajopt.md)
+    variant = {**warm, "strategy": Relaxation(schedule=(1e-6, 0.0)), "max_iter": 300,
+               "plugin_options": dict(IPOPT_WARM)}
     continuation = CONTINUATION
     # the rolling-foot force guess first, the even one if its initial gait fails (measured:
     # quick, rolling 9 modes and cost of transport 0.79 against even 5 and 1.72; at N = 16
