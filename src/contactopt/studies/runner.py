@@ -529,6 +529,58 @@ def _check_result(ctx, system, label, result, clutches, report):
         report.resim_max_state_error is not None and report.resim_max_state_error < 1e-4
 
 
+def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuation,
+                 reports) -> tuple[int, float]:
+    """The step up, step down and gap strides of ``run`` from the optimized gait
+    ``best``: continuation, checks, metrics, figures; their CheckReports go into
+    ``reports``. Returns (iterations, solve time in s)."""
+    iterations, solve_time = 0, 0.0
+    motors = motor_columns(system)
+    for kind in ("up", "down", "gap"):
+        good, done, (last, cl, vsys, vprob), log = continue_variant(
+            kind, n_steps, speed, duration, best, variant, continuation=continuation,
+            **VARIANT_BUILD)
+        iterations += sum(entry[2] for entry in log)
+        solve_time += sum(entry[4] for entry in log)
+        ctx.metric(f"{kind}_continuation", [f"{f:g}: {st}, {it} it, "
+                                            f"{'feasible' if ok else 'infeasible'}, {t:.0f} s"
+                                            for f, st, it, ok, t in log])
+        ctx.metric(f"{kind}_fraction_reached", done)
+        res = good if done == 1.0 else last        # the answer, or the failed attempt
+        res.save(ctx.out / f"runner_{kind}")
+        if good is not None and done < 1.0:
+            good.save(ctx.out / f"runner_{kind}_partial")
+        _, (dx, dz) = variant_terrain(kind, system, best, done)
+        ctx.metric(f"{kind}_change_reached_m", abs(dz) if kind != "gap" else done * GAP_WIDTH)
+        feasible, num = strictly_feasible(vprob, res, cl)
+        reports[kind] = num["report"]
+        ctx.metric(f"{kind}_status", res.status.value)
+        full = ctx.check(f"variant {kind}: the full change reached, strictly feasible "
+                         "(every program group, dynamics, complementarity and clutch "
+                         "≤ 1e-6 recomputed; re-simulated < 1e-4)", done == 1.0 and feasible,
+                         f"fraction {done:g}; solver {res.status.value}; worst group "
+                         f"{num['program_worst']:.1e} ({num['program_worst_group']}), dynamics "
+                         f"{num['dynamics']:.1e}, complementarity {num['complementarity']:.1e}, "
+                         f"clutch {num['clutch']:.1e}, re-simulation {num['resim']}")
+        _, (dx, dz) = variant_terrain(kind, system, best)
+        end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(system.nq - 2)],
+                    res.v[-1] - best.v[0], res.q[0] - best.q[0]]
+        travel = res.q[-1, 0] - res.q[0, 0]
+        ends = ctx.check(f"variant {kind}: starts on the gait, ends one stride on at the new "
+                         "ground height", np.max(np.abs(end)) < 1e-6
+                         and travel >= 2 * (best.q[-1, 0] - best.q[0, 0]) + dx - 1e-6,
+                         f"max state gap {np.max(np.abs(end)):.1e}, travel {travel:.3f} m")
+        fast = ctx.check(f"variant {kind}: speed ≥ {speed} m/s", travel / np.sum(res.h)
+                         >= speed - 1e-6, f"{travel / np.sum(res.h):.3f} m/s")
+        ctx.metric(f"{kind}_success", bool(full and ends and fast))
+        ctx.metric(f"{kind}_speed_mps", travel / np.sum(res.h))
+        ctx.metric(f"{kind}_cost_of_transport",
+                   cost_of_transport(vsys, res, "torso_x", motors))
+        ctx.figure(_frames_figure(vsys, res, f"variant {kind}"), f"runner_{kind}_frames",
+                   f"Variant {kind}: the stride over the changed terrain (Figures 4-8, 4-9).")
+    return iterations, solve_time
+
+
 def run(ctx: StudyRun) -> None:
     speed, stance = 9.0, 0.45
     n_steps, duration = (10, (0.18, 0.26)) if ctx.quick else (16, (0.16, 0.30))
@@ -608,48 +660,9 @@ def run(ctx: StudyRun) -> None:
                                         for c in clutches2})
     iterations += best.program.iterations
     solve_time += best.program.solve_time_s
-    for kind in ("up", "down", "gap"):
-        good, done, (last, cl, vsys, vprob), log = continue_variant(
-            kind, n_steps, speed, duration, best, variant, continuation=continuation,
-            **VARIANT_BUILD)
-        iterations += sum(entry[2] for entry in log)
-        solve_time += sum(entry[4] for entry in log)
-        ctx.metric(f"{kind}_continuation", [f"{f:g}: {st}, {it} it, "
-                                            f"{'feasible' if ok else 'infeasible'}, {t:.0f} s"
-                                            for f, st, it, ok, t in log])
-        ctx.metric(f"{kind}_fraction_reached", done)
-        res = good if done == 1.0 else last        # the answer, or the failed attempt
-        res.save(ctx.out / f"runner_{kind}")
-        if good is not None and done < 1.0:
-            good.save(ctx.out / f"runner_{kind}_partial")
-        _, (dx, dz) = variant_terrain(kind, system, best, done)
-        ctx.metric(f"{kind}_change_reached_m", abs(dz) if kind != "gap" else done * GAP_WIDTH)
-        feasible, num = strictly_feasible(vprob, res, cl)
-        reports[kind] = num["report"]
-        ctx.metric(f"{kind}_status", res.status.value)
-        full = ctx.check(f"variant {kind}: the full change reached, strictly feasible "
-                         "(every program group, dynamics, complementarity and clutch "
-                         "≤ 1e-6 recomputed; re-simulated < 1e-4)", done == 1.0 and feasible,
-                         f"fraction {done:g}; solver {res.status.value}; worst group "
-                         f"{num['program_worst']:.1e} ({num['program_worst_group']}), dynamics "
-                         f"{num['dynamics']:.1e}, complementarity {num['complementarity']:.1e}, "
-                         f"clutch {num['clutch']:.1e}, re-simulation {num['resim']}")
-        _, (dx, dz) = variant_terrain(kind, system, best)
-        end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(system.nq - 2)],
-                    res.v[-1] - best.v[0], res.q[0] - best.q[0]]
-        travel = res.q[-1, 0] - res.q[0, 0]
-        ends = ctx.check(f"variant {kind}: starts on the gait, ends one stride on at the new "
-                         "ground height", np.max(np.abs(end)) < 1e-6
-                         and travel >= 2 * (best.q[-1, 0] - best.q[0, 0]) + dx - 1e-6,
-                         f"max state gap {np.max(np.abs(end)):.1e}, travel {travel:.3f} m")
-        fast = ctx.check(f"variant {kind}: speed ≥ {speed} m/s", travel / np.sum(res.h)
-                         >= speed - 1e-6, f"{travel / np.sum(res.h):.3f} m/s")
-        ctx.metric(f"{kind}_success", bool(full and ends and fast))
-        ctx.metric(f"{kind}_speed_mps", travel / np.sum(res.h))
-        ctx.metric(f"{kind}_cost_of_transport",
-                   cost_of_transport(vsys, res, "torso_x", motors))
-        ctx.figure(_frames_figure(vsys, res, f"variant {kind}"), f"runner_{kind}_frames",
-                   f"Variant {kind}: the stride over the changed terrain (Figures 4-8, 4-9).")
+    it, secs = run_variants(ctx, system, best, n_steps, speed, duration, variant,
+                            continuation, reports)
+    iterations, solve_time = iterations + it, solve_time + secs
     for name, value in worst_check_metrics(reports.values()).items():
         ctx.metric(name, value)
     gait_reports = [reports["initial gait"], reports["optimized gait"]]
