@@ -427,7 +427,8 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
 
     ``objective``: ``"track"`` (default) stays near the guess (the two halves, the change
     ramped in after the first stance) with :func:`_add_tracking`; ``"cost_of_transport"``
-    minimizes (4.22) as stage 2 does. Measured (quick, ``down``): on flat ground (fraction
+    minimizes (4.22) as stage 2 does; ``"stay"`` tracks ``start``'s own poses (the polish
+    of :func:`continue_variant`). Measured (quick, ``down``): on flat ground (fraction
     0) tracking solved (1048 iterations), the cost of transport stopped at the limit."""
     terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
     system = runner(terrain=terrain)
