@@ -199,3 +199,27 @@ def test_graded_mesh_modes_and_seed_spans():
     assert spans[4] == (2, pytest.approx(0.9), 1.0)
     assert spans[5] == (3, 0.0, pytest.approx(0.02 / 0.6))       # 3 knots: 0.01–0.03
     assert spans[9] == (4, pytest.approx(0.1), 1.0)
+
+
+def test_refinement_transcription_drops_the_liftoff_impulses():
+    """The refinement stages use TRANSCRIPTION: the two lift-offs (crouch → right swing,
+    right_up → left swing) and every sub-mode boundary carry no impulse (Λ fixed at 0,
+    v⁺ = v⁻), the touchdowns (right_up, and the stand, which also releases the hand) keep
+    theirs; the coarse stage is the plain transcription."""
+    from contactopt.studies import climb_step as cs
+
+    plan = cs.stages(quick=True)
+    assert [s[0] for s in plan] == ["coarse", "refined"] and plan[0][3] == {}
+    assert plan[1][1] == cs.REFINED_KNOTS and plan[1][3] == cs.TRANSCRIPTION
+    assert cs.stages(quick=False)[-1][1:3] == (cs.GRADED_KNOTS, cs.SCALE)
+    system = cs.planning_model()
+    for knots, expected in ((cs.REFINED_KNOTS, [True, False, True, False]),
+                            (cs.GRADED_KNOTS, [True, False, True, True, True, True, True,
+                                               False, True])):
+        prob = cs.build_climb(system, knots, transcription=cs.TRANSCRIPTION)
+        assert [prob.continuous(j) for j in range(len(prob.modes) - 1)] == expected
+        for j, fixed in enumerate(expected):
+            b = prob.program.block(f"impulse:{j}")
+            assert bool(np.all(b.lower == b.upper)) == fixed
+    plain = cs.build_climb(system, cs.REFINED_KNOTS)
+    assert not any(plain.continuous(j) for j in range(len(plain.modes) - 1))

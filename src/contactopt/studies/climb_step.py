@@ -90,6 +90,18 @@ SEED_MAX_ITER = 800                  # a white-noise seed "converges" within thi
 # their straight, singular configuration). A knee bound of 0.3 rad on top of it made the
 # coarse solve locally infeasible (measured), so the knees keep the model's limits only
 ELBOW_MAX = -0.3
+# DirconProblem options of the refinement stages: the rows that are linearly dependent at
+# the coarse solution left out (LICQ). There the active Jacobian had rank 677 of 709 rows;
+# without the lift-offs' impulses 667 of 685, also without the implied λ_N ≥ 0 667 of 682,
+# also without the transition guards 667 of 672 (measured). The five left are the touchdown
+# impulses of the contacts already held (zero, at their cone's apex)
+TRANSCRIPTION = {"liftoff_continuity": True, "implied_normal_bounds": False,
+                 "transition_guards": False}
+# the quick run's refinement of the coarse plan: the right and left swings and right_up,
+# where the coarse plan's one-step errors sat (right swing 9.7 and 38.4 in two 0.4 s
+# intervals, right_up 1.2 and 2.3, the left swing 17.8, 4.7, 1.4; the crouch and the
+# stand ≤ 0.01 at 0.067 s), cut to steps of ~0.1 s
+REFINED_KNOTS = (4, 9, 5, 9, 4)
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
@@ -192,12 +204,13 @@ def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
     return early, list(range(min(late), max(late) + 1))
 
 
-def build_climb(system, knots=KNOTS, *, scale=None) -> DirconProblem:
+def build_climb(system, knots=KNOTS, *, scale=None, transcription=None) -> DirconProblem:
     """The problem of the module docstring (not yet seeded); ``scale``: the solver's
-    variable scales (SCALE), or None."""
+    variable scales (SCALE), or None; ``transcription``: DirconProblem options (e.g.
+    TRANSCRIPTION; None: the plain transcription)."""
     par = system.parameters
     prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step",
-                         scale=scale)
+                         scale=scale, **(transcription or {}))
     p = prob.program
     prob.set_total_duration(0.5, MAX_DURATION)
     prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
@@ -313,9 +326,9 @@ def seed_from(prob: DirconProblem, coarse) -> None:
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
-                options=None, scale=None):
+                options=None, scale=None, transcription=None):
     """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
-    prob = build_climb(system, knots, scale=scale)
+    prob = build_climb(system, knots, scale=scale, transcription=transcription)
     seed_climb(prob, rng, interpolate=interpolate)
     if coarse is not None:
         seed_from(prob, coarse)
@@ -339,50 +352,59 @@ def climb_summary(system, result) -> dict:
             "final_foot_x": feet_end[:, 0].tolist()}
 
 
+def stages(quick: bool) -> list[tuple[str, tuple, dict | None, dict]]:
+    """The plan's stages (name, knots, variable scales, DirconProblem options): the coarse
+    solve in the plain transcription (from the interpolated seed the LICQ options ended in
+    IPOPT's restoration phase, measured), every refinement with TRANSCRIPTION."""
+    plan = [("coarse", COARSE_KNOTS, None, {}), ("refined", REFINED_KNOTS, None, TRANSCRIPTION)]
+    return plan if quick else plan[:1] + [("graded", GRADED_KNOTS, SCALE, TRANSCRIPTION)]
+
+
 def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool = False):
-    """The plan: the coarse schedule COARSE_KNOTS from q seeded linearly from the crouch
-    to a pose on the step (white-noise inputs), then (unless ``quick``) refined onto the
-    graded GRADED_KNOTS from its last iterate, with the solver's variables scaled (SCALE;
-    the coarse solve unscaled: scaled, it ended locally infeasible, measured).
-    With ``checkpoints`` (a folder) every stage's result is saved there, and with
-    ``resume`` a stage saved by an earlier run is loaded instead of solved. Returns
-    (result, wall time, {stage: result})."""
+    """The plan (:func:`stages`): the coarse schedule COARSE_KNOTS from q seeded linearly
+    from the crouch to a pose on the step (white-noise inputs), then refined from its last
+    iterate onto REFINED_KNOTS (``quick``) or the graded GRADED_KNOTS with the solver's
+    variables scaled (SCALE; the coarse solve unscaled: scaled, it ended locally
+    infeasible, measured). With ``checkpoints`` (a folder) every stage's result is saved
+    there, and with ``resume`` a stage saved by an earlier run is loaded instead of
+    solved. Returns (result, wall time, {stage: result})."""
     rng = np.random.default_rng(seed)
-    stages, wall = {}, 0.0
-    plan = [("coarse", COARSE_KNOTS)] + ([] if quick else [("graded", GRADED_KNOTS)])
+    out, wall = {}, 0.0
     # each stage only seeds the next: its last iterate does so even when IPOPT stopped at
     # its iteration limit (the last stage's result is what is checked)
     previous = None
-    for name, knots in plan:
+    for name, knots, scale, transcription in stages(quick):
         path = None if checkpoints is None else Path(checkpoints) / f"climb_{name}"
         if resume and path is not None and path.with_suffix(".json").exists():
             result = DirconResult.load(path, system)
         else:
             result, w = solve_climb(system, rng, knots=knots, interpolate=previous is None,
-                                    coarse=previous, scale=None if previous is None else SCALE)
+                                    coarse=previous, scale=scale,
+                                    transcription=transcription)
             wall += w
             if path is not None:
                 result.save(path)
-        stages[name] = previous = result
-    return previous, wall, stages
+        out[name] = previous = result
+    return previous, wall, out
 
 
 def run(ctx: StudyRun) -> None:
     system = planning_model(jit=True)
     sharp = build_model("planar-humanoid")
-    knots = COARSE_KNOTS if ctx.quick else GRADED_KNOTS
+    knots = stages(ctx.quick)[-1][1]
     n_seeds = 0 if ctx.quick else 5
     ctx.parameters.update(knots_per_mode=[m.knots for m in modes(knots)],
                           coarse_knots=list(COARSE_KNOTS),
+                          transcription=dict(TRANSCRIPTION),
                           modes=[m.name for m in modes(knots)], seeds=n_seeds,
                           seed_max_iter=SEED_MAX_ITER, end_step_s=list(END_STEP),
                           max_duration=MAX_DURATION, cost="∫ 0.01 uᵀu + vᵀv dt",
                           friction="polyhedral μλ_N ± λ_T ≥ 0 (exact in the plane)",
                           step=f"{system.parameters.step_height} m at x = "
                                f"{system.parameters.step_x} m", edge_smoothing_m=SMOOTHING)
-    best, wall, stages = plan_climb(system, ctx.seed, quick=ctx.quick,
+    best, wall, solved = plan_climb(system, ctx.seed, quick=ctx.quick,
                                     checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
-    for name, r in stages.items():
+    for name, r in solved.items():
         ctx.metric(f"{name}_status", r.status.value)
         ctx.metric(f"{name}_iterations", r.program.iterations)
         ctx.metric(f"{name}_solve_time_s", r.program.solve_time_s)

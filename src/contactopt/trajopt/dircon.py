@@ -18,8 +18,21 @@ called so that knots the user fixed are not over-constrained):
 - ``friction`` — μ²λ_N² ≥ ‖λ_T‖² (5.1.1) or the polyhedral cone, λ_N ≥ 0 by bounds, on
   the knot forces and on the impulses;
 - ``guard`` — every inactive unilateral constraint (lifted foot, joint limit) φ ≥ 0;
+  with ``transition_guards=False`` none at a mode's first knot after a mode change
+  (``jump:q`` makes its q the last knot's, where each row is guarded or on the manifold)
+  and, at a mode's last knot, none for the contacts the next mode holds (φ = 0 at its
+  first knot): there a guard repeats a row, degenerate (LICQ fails) when it is active;
 - ``jump:q`` / ``jump:v`` — (5.10)–(5.11) as H(q⁻)(v⁺ − v⁻) = J⁺(q⁻)ᵀ Λ, the next
   mode's manifold rows at its first knot are the post-impact conditions and touchdown.
+  With ``liftoff_continuity=True`` a transition whose next active set is a subset of the
+  last one's (a lift-off, or two sub-modes of one active set) has no impulse: Λ is fixed
+  at 0 (J⁺ v⁻ = 0 already, so (5.11) forces Λ = 0, v⁺ = v⁻), ``jump:v`` is v⁺ = v⁻, and
+  the next mode's velocity rows at its first knot and the impulse's friction rows are left
+  out (implied) — in the default transcription those rows are linearly dependent at every
+  solution (LICQ fails there);
+- ``implied_normal_bounds=False`` drops the bounds λ_N ≥ 0 of contacts whose polyhedral
+  friction rows μλ_N ± λ_T ≥ 0 imply them (the same set; three active rows on two
+  variables at an unloaded contact otherwise).
 
 ``projection`` selects the transcription studied in the dircon-accuracy study:
 "dircon" (the above), "acceleration" (only α = 0, at knots and collocation points: drifts)
@@ -76,7 +89,8 @@ class DirconProblem:
     def __init__(self, system, modes, *, projection: str = "dircon", friction: str = "cone",
                  guards: bool = True, friction_directions: int = 4,
                  step_bounds: tuple[float, float] | None = None, name: str | None = None,
-                 scale: dict | None = None):
+                 scale: dict | None = None, liftoff_continuity: bool = False,
+                 implied_normal_bounds: bool = True, transition_guards: bool = True):
         if projection not in PROJECTIONS:
             raise ModelError(f"projection must be one of {PROJECTIONS}, got {projection!r}")
         if friction not in FRICTION:
@@ -91,6 +105,9 @@ class DirconProblem:
         self.friction, self.guards, self.friction_directions = friction, guards, \
             friction_directions
         self.sets = [ActiveSet(system, m.active, where=f"mode {m.name!r}") for m in modes]
+        self.liftoff_continuity = bool(liftoff_continuity)
+        self.implied_normal_bounds = bool(implied_normal_bounds)
+        self.transition_guards = bool(transition_guards)
         self.relative = [self._relative_rows(m, a) for m, a in zip(modes, self.sets)]
         self.starts = list(np.cumsum([0] + [m.knots for m in modes])[:-1])
         for m in modes:
@@ -160,7 +177,8 @@ class DirconProblem:
             if self.projection == "dircon":
                 p.add_variables(f"gamma_c:{j}", a.size, ks[:-1])
             p.add_variables(f"offset:{j}", len(self.relative[j]), "global")
-            normals = [i for i, r in enumerate(a.rows) if r.kind == "normal"]
+            normals = [i for i, r in enumerate(a.rows) if r.kind == "normal"
+                       and (self.implied_normal_bounds or i not in self._implied_normals(a))]
             if normals:
                 low = np.full(a.size, -np.inf)
                 low[normals] = 0.0
@@ -168,8 +186,27 @@ class DirconProblem:
             if j + 1 < len(self.modes):
                 nxt = self.sets[j + 1]
                 p.add_variables(f"impulse:{j}", nxt.size, "global", scale=sc("impulse"))
-                low = np.array([0.0 if r.kind == "normal" else -np.inf for r in nxt.rows])
-                p.set_bounds(f"impulse:{j}", low if nxt.size else None, None)
+                low = np.array([0.0 if r.kind == "normal" and (
+                    self.implied_normal_bounds or i not in self._implied_normals(nxt))
+                    else -np.inf for i, r in enumerate(nxt.rows)])
+                if self.continuous(j):   # no impulse at a lift-off (module docstring)
+                    p.set_bounds(f"impulse:{j}", np.zeros(nxt.size), np.zeros(nxt.size))
+                else:
+                    p.set_bounds(f"impulse:{j}", low if nxt.size else None, None)
+
+    def continuous(self, j: int) -> bool:
+        """Whether the transition after mode j is impulse-free by construction
+        (``liftoff_continuity`` and the next active set's rows a subset of mode j's)."""
+        return (self.liftoff_continuity and j + 1 < len(self.modes) and
+                {r.name for r in self.sets[j + 1].rows} <= {r.name for r in self.sets[j].rows})
+
+    def _implied_normals(self, a: ActiveSet) -> set[int]:
+        """Normal rows whose λ_N ≥ 0 the polyhedral friction rows imply (they add to
+        2μλ_N ≥ 0 in the plane, to a positive multiple of λ_N in 3D)."""
+        if self.friction != "polyhedral":
+            return set()
+        return {i for _, i, t, mu in a.unilateral_contacts()
+                if t and mu > 0 and (len(t) == 1 or self.friction_directions >= 2)}
 
     # ------------------------------------------------------------------ symbolic terms
     def _dyn_terms(self, q, v, j):
@@ -252,10 +289,23 @@ class DirconProblem:
         inactive = a.inactive_unilateral()
         if self.guards and inactive:
             free = [k for k in ks if not self._fixed("q", k)]
-            if free:
+            ends = {}
+            if not self.transition_guards:     # see the module docstring's ``guard``
+                if j and ks[0] in free:
+                    ends[ks[0]] = []
+                if j + 1 < len(self.modes) and ks[-1] in free:
+                    held = set(self.sets[j + 1].inactive_unilateral())
+                    ends[ks[-1]] = [i for i in inactive if i in held]
+            inner = [k for k in free if k not in ends]
+            if inner:
                 p.add_constraint(f"guard:{tag}",
                                  lambda view: self.system.sym.phi(view.q)[inactive],
-                                 lower=0.0, upper=np.inf, knots=free)
+                                 lower=0.0, upper=np.inf, knots=inner)
+            for k, rows in ends.items():
+                if rows:
+                    p.add_constraint(f"guard:{tag}:{k}",
+                                     lambda view, rows=rows: self.system.sym.phi(view.q)[rows],
+                                     lower=0.0, upper=np.inf, knots=[k])
 
     def _add_manifold(self, j: int, ks) -> None:
         p, a, tag = self.program, self.sets[j], self.modes[j].name
@@ -272,8 +322,11 @@ class DirconProblem:
                 pos.append(val[rows])
             if pos:
                 p.add_constraint(f"manifold:position:{tag}", ca.vertcat(*pos), knots=0)
+            # after an impulse-free transition J v = 0 at the first knot is implied by
+            # v⁺ = v⁻ and the previous mode's rows (a superset)
+            skip = {ks[0]} if j and self.continuous(j - 1) else set()
             vel = [ca.mtimes(a.jacobian(p.var("q", k)), p.var("v", k)) for k in ks
-                   if not (self._fixed("q", k) and self._fixed("v", k))]
+                   if not (self._fixed("q", k) and self._fixed("v", k)) and k not in skip]
             if vel:
                 p.add_constraint(f"manifold:velocity:{tag}", ca.vertcat(*vel), knots=0)
         p.add_constraint(f"manifold:acceleration:{tag}",
@@ -311,6 +364,9 @@ class DirconProblem:
         tag = f"{self.modes[j].name}->{self.modes[j + 1].name}"
         p.add_constraint(f"jump:q:{tag}", p.var("q", k + 1) - q0, knots=0)
         nxt = self.sets[j + 1]
+        if self.continuous(j):   # Λ = 0: v⁺ = v⁻ (module docstring)
+            p.add_constraint(f"jump:v:{tag}", v1 - v0, knots=0)
+            return
         imp = ca.mtimes(nxt.jacobian(q0).T, p.var(f"impulse:{j}")) if nxt.size else 0
         p.add_constraint(f"jump:v:{tag}", ca.mtimes(s.sym.mass_matrix(q0), v1 - v0) - imp,
                          knots=0)
