@@ -117,6 +117,7 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
                          full_outer_margin=0.0, degree_target: int = 6,
                          outer_kind: str = "sos", outer_relax: tuple | None = None,
                          outer_step_discount: float = 0.0, outer_goal_degree: int | None = None,
+                         outer_eliminate: bool = True,
                          inner_time_degree: int = 2,
                          inner_linkage_degree: int = 2, name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
@@ -126,7 +127,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
     only for their Gram blocks of at least ``size`` monomials; a tuple of kinds / a list of
     relaxes / a tuple of degrees or margins gives one per N), the (O2) programs' discount β
-    (``outer_step_discount``) and linkage goal degree (``outer_goal_degree``; both
+    (``outer_step_discount``), linkage goal degree (``outer_goal_degree``) and impulse
+    elimination (``outer_eliminate``; all
     :class:`~..verify.capture.outer.OuterOptions`, also in --quick), and the inner funnels' degree
     ``inner_time_degree`` in t with the step condition (7.7) at ``inner_linkage_degree``
     (--quick: dense SOS, degree 2 in t, (7.7) at 2)."""
@@ -150,7 +152,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
                           kind="sos" if ctx.quick else kinds[min(N, len(kinds) - 1)],
                           relax=None if ctx.quick else relaxes[min(N, len(relaxes) - 1)],
                           step_discount=outer_step_discount if N else 0.0,
-                          goal_degree=outer_goal_degree if N else None)
+                          goal_degree=outer_goal_degree if N else None,
+                          eliminate=outer_eliminate)
              for N in range(steps + 1)]
     sl = rest_slice(model.states, slice_box, rows=200 if ctx.quick else 800)
     ctx.parameters.update({"model": model.name, **model.parameters, "inner": repr(inner),

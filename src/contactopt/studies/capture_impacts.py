@@ -7,15 +7,16 @@ Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |�
 the run folder and re-checked.
 
 Full run: (O1) at degree 6 (Gram blocks of ≥ 60 monomials SDSOS, backed off by 1e-5); (O2)
-at degree 4, dense SOS, not backed off (measured so: solved, certificate valid), with the impulse eliminated from the linkage
-and the discount β = ω, linked to a degree-2 (O1) (``outer0_goal2``: the eliminated goal
-has 3 × the degree of V₀, 18 for the degree-6 one). Degree-2 (O2)s of this model certify
-only V ≡ 0 (with Λ kept or eliminated: ``outer_resolved_1`` false in --quick, whose 1-step
-outer basin is then all of X), and the degree-6 (O2) that finishes here (all SDSOS) is
-nearly trivial (union 11.74 of 12): measured in docs/capture.md. The 1-step inner funnel
-goes through program (R) (Λ eliminated, S-procedure on the goal set), degree 2 in x and 2
-in t: with 4 in t it was never strictly feasible from this (O2)'s frame (γ 0.761; with 2,
-γ −3.56).
+at degree 4, dense SOS, unbacked, linked (``outer_goal_degree=4``) to a degree-4 (O1)
+(``outer0_goal4``) with the impulse kept (h = 0 an equality of the linkage, as printed):
+1-step union 5.549 against 7.333 with Λ eliminated (whose goal has 3 × the degree of V₀,
+so it had to be linked to a degree-2 (O1)) and β = ω. Linked to the degree-6 (O1) itself
+(goal of degree 12), (O2) failed its checks at degrees 4 and 6; degree-2 (O2)s of this
+model certify only V ≡ 0 (``outer_resolved_1`` false in --quick, whose 1-step outer basin
+is then all of X); the degree-6 (O2) that finishes (all SDSOS) is nearly trivial (union
+11.74 of 12): docs/capture.md. The 1-step inner funnel goes through program (R) (Λ
+eliminated, S-procedure on the goal set), degree 2 in x and 2 in t (with 4 in t it was
+never strictly feasible from an (O2) frame: γ 0.761).
 """
 from __future__ import annotations
 
@@ -30,9 +31,7 @@ def run(ctx: StudyRun) -> None:
                          outer_degree=(6, 4), quick_outer_degree=2, inner_steps=1,
                          quick_inner_steps=1, full_outer_margin=(1e-5, 0.0),
                          outer_relax=[(60, "sdsos"), None],
-                         outer_step_discount=model.parameters["gravity"] ** 0.5
-                         / model.parameters["height"] ** 0.5,
-                         outer_goal_degree=2,
+                         outer_goal_degree=4, outer_eliminate=False,
                          name="impacts_basins")
 
 
