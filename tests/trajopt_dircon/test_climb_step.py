@@ -3,8 +3,8 @@
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
 The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (1343
-IPOPT iterations, ~60 s of IPOPT at load 4–5 plus the build and the check), so it is
-marked slow.
+IPOPT iterations) and refines it onto 31 knots (441 iterations): ~180 s of IPOPT at load
+~6 plus the builds and the check, so it is marked slow (and fails: one-step error 1.18).
 """
 import json
 

@@ -29,12 +29,15 @@ toe's and heel's tangent rows of a flat sole coincide (runs with them did not co
 not isolated from the other changes). The planning model smooths the step's edge over
 5 mm (:func:`planning_model`); the plan is re-evaluated on the sharp step.
 
-The plan (:func:`plan_climb`) is solved on a coarse schedule (4, 3, 3, 4, 4) from q
-linear between the crouch and a pose on the step, with white-noise inputs; the full run
-refines it onto the graded GRADED_KNOTS (steps of ~0.03–0.05 s, finer at the mode
-changes): each DIRCON mode has one uniform step, so short start / end sub-modes of
-the same active set (steps in END_STEP) resolve the fast transients after a touchdown
-and around a lift-off, where the one-step integration errors of the uniform meshes sat
+The plan (:func:`plan_climb`, :func:`stages`) is solved on a coarse schedule
+(4, 3, 3, 4, 4) from q linear between the crouch and a pose on the step, with white-noise
+inputs; the quick run refines it onto REFINED_KNOTS, the full run onto the graded
+GRADED_KNOTS (steps of ~0.03–0.05 s, finer at the mode changes), both in TRANSCRIPTION
+(DirconProblem's options that leave out the rows linearly dependent at a solution: the
+lift-offs' impulses, implied λ_N ≥ 0, guards repeated through ``jump:q``): each
+DIRCON mode has one uniform step, so short start / end sub-modes of the same active set
+(steps in END_STEP) resolve the fast transients after a touchdown and around a
+lift-off, where the one-step integration errors of the uniform meshes sat
 (as biped-walk grades its single support). The five contact modes are then ten DIRCON
 modes (:func:`contact_modes` counts the contact modes). On the graded mesh the solver's
 variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
