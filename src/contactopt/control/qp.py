@@ -32,7 +32,10 @@ controller logs it and returns the fallback action (the saturated LQR input by d
 An optional swing-height term (``QPOptions.swing_weight``, off by default) adds
 w ‖φ̈ − φ̈_des‖² for the swing corners (all, or only those below their nominal height), a
 PD pull to the nominal gap φ₀(t): the LQR's joint-space weights barely see the gap of a light foot, so
-a pushed robot's swing foot otherwise lands early (5.5).
+a pushed robot's swing foot otherwise lands early (5.5). An optional swing-placement term
+(``QPOptions.step_weight``, off by default) pulls the same corners' horizontal position to
+the nominal foothold moved by a capture-point offset of the base's velocity error
+(``step_gain``): foot placement for push recovery, zero on the nominal.
 """
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ from enum import Enum
 import numpy as np
 
 from ..errors import DimensionError, check_vector
-from ..model import ContactSystem, friction_basis_2d
+from ..model import ContactSystem, JointType, friction_basis_2d
 from .design import TrackingLQR
 from .linearize import independent_rows
 from .qp_solvers import QPSolution, make_backend
@@ -96,6 +99,14 @@ class QPOptions:
     swing_below : None (default): the term tracks φ₀ both ways; a band b ≥ 0 (m): it
         applies only to contacts more than b below their nominal height (φ < φ₀ − b),
         keeping a swing foot from landing early without ever holding it down
+    step_weight : w_s of the swing-placement term (0, the default, disables): the same
+        swing corners (nominal gap > ``swing_margin``, not planned; regardless of
+        ``swing_below``) add w_s ‖p̈_xy − p̈_des‖² for their horizontal (tangent-row)
+        acceleration, p̈_des = p̈₀ + k_p (p₀ + Δ − p) + k_d (ṗ₀ − ṗ) with ``swing_gains``
+    step_gain : k of the capture-point offset Δ = k (v_b − v_b₀)_xy √(z_b₀ / g) of the
+        swing-placement term (v_b the floating base's world linear velocity, z_b₀ its
+        nominal height): a pushed robot steps along its velocity error (0: the nominal
+        foothold)
     """
 
     solver: str = "daqp"
@@ -112,6 +123,8 @@ class QPOptions:
     swing_gains: tuple = (400.0, 40.0)
     swing_margin: float = 5e-3
     swing_below: float | None = None
+    step_weight: float = 0.0
+    step_gain: float = 0.0
     solver_settings: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -121,6 +134,9 @@ class QPOptions:
                                  f"(k_p, k_d) pair and swing_below None or ≥ 0, got "
                                  f"{self.swing_weight!r}, {self.swing_gains!r}, "
                                  f"{self.swing_below!r}")
+        if not (self.step_weight >= 0 and np.isfinite(self.step_gain)):
+            raise DimensionError(f"QPOptions.step_weight must be ≥ 0 and step_gain finite, "
+                                 f"got {self.step_weight!r}, {self.step_gain!r}")
         if self.unplanned not in ("sticking", "released", "best"):
             raise DimensionError(f"QPOptions.unplanned must be 'sticking', 'released' or "
                                  f"'best', got {self.unplanned!r}")
@@ -181,6 +197,7 @@ class QPController:
         self._holding: dict = {}
         self._impacts = self._impact_schedule()
         self._swing = self._swing_profile() if self.options.swing_weight > 0 else None
+        self._step = self._step_profile() if self.options.step_weight > 0 else None
         n = system.nv
         if lqr.S.shape[-1] != 2 * n:
             raise DimensionError(f"the LQR has a state of size {lqr.S.shape[-1]}, model "
@@ -245,6 +262,69 @@ class QPController:
             out[1, k] = Jn @ v
             out[2, k] = Jn @ lqr.vdot[k] + s.Jdot_v(q, v)[0][idx]
         return idx, out
+
+    def _corner_positions(self, q, names) -> np.ndarray:
+        """World positions (k × 3) of the point contacts ``names`` at q."""
+        p, R = self.system.body_poses(q)
+        body = {b.name: i for i, b in enumerate(self.system.tree.bodies)}
+        cons = {c.name: c.constraint for c in self.system.contacts}
+        return np.array([p[body[cons[n].body]] + R[body[cons[n].body]] @ cons[n].point
+                         for n in names])
+
+    def _step_profile(self) -> tuple:
+        """([p₀, ṗ₀, p̈₀] (3 × samples × corners × 2) of the frictional point contacts'
+        tangent rows along the nominal, [z_b₀, v_b₀ (world, x y)] per sample) for the
+        swing-placement term; a 3D floating base and point contacts are required."""
+        s, lqr = self.system, self.lqr
+        if s.planar or s.tree.bodies[0].joint.kind is not JointType.FREE:
+            raise DimensionError("QPOptions.step_weight needs a 3D floating base (its "
+                                 "velocity sets the capture-point offset)")
+        frictional = [c for c in s.contacts if c.tangent_rows]
+        bad = [c.name for c in frictional if not hasattr(c.constraint, "point")]
+        if bad:
+            raise DimensionError(f"QPOptions.step_weight needs point contacts, not {bad}")
+        names = [c.name for c in frictional]
+        rows = np.array([c.tangent_rows for c in frictional], int)
+        nom = lqr.nominal
+        out = np.zeros((3, nom.n_samples, len(names), 2))
+        base = np.zeros((nom.n_samples, 3))
+        for k in range(nom.n_samples):
+            q, v = nom.q[k], nom.v[k]
+            Jt = s.J_t(q)
+            out[0, k] = self._corner_positions(q, names)[:, :2]
+            out[1, k] = (Jt @ v)[rows]
+            out[2, k] = (Jt @ lqr.vdot[k] + s.Jdot_v(q, v)[1])[rows]
+            p, R = s.body_poses(q)
+            base[k] = [p[0, 2], *(R[0] @ v[:3])[:2]]
+        return names, rows, out, base
+
+    def step_rows(self, t: float, q, v, phi, Jt) -> tuple[np.ndarray, np.ndarray]:
+        """(tangent rows, p̈_des) of the swing-placement term at (t, q, v): the corners
+        with a nominal gap above ``swing_margin`` not planned at t, each pulled to its
+        nominal horizontal position moved by the capture-point offset Δ."""
+        names, rows, prof, base = self._step
+        o = self.options
+        k, w = self.lqr.nominal.locate(t)
+        j = min(k + 1, prof.shape[1] - 1)
+        p0, dp0, ddp0 = (1 - w) * prof[:, k] + w * prof[:, j]
+        z0, vx0, vy0 = (1 - w) * base[k] + w * base[j]
+        phi0 = self.system.phi(self.lqr.nominal.sample(t)[0])
+        planned = self.lqr.nominal.active_at(t).contact_names()
+        index = {c.name: c.index for c in self.system.contacts}
+        sel = [i for i, n in enumerate(names) if phi0[index[n]] > o.swing_margin
+               and n not in planned]
+        if not sel:
+            return np.zeros(0, int), np.zeros(0)
+        _, R = self.system.body_poses(q)
+        vb = (R[0] @ v[:3])[:2]
+        delta = o.step_gain * (vb - [vx0, vy0]) * np.sqrt(max(z0, 0.0)
+                                                         / self.system.tree.gravity)
+        p = self._corner_positions(q, [names[i] for i in sel])[:, :2]
+        r = rows[sel]
+        kp, kd = o.swing_gains
+        des = (ddp0[sel] + kp * (p0[sel] + delta - p)
+               + kd * (dp0[sel] - (Jt @ v)[r]))
+        return r.reshape(-1), des.reshape(-1)
 
     def swing_rows(self, t: float, q, v, phi, Jn) -> tuple[np.ndarray, np.ndarray]:
         """(contact rows, φ̈_des) of the swing-height term at (t, q, v): the frictional
@@ -358,11 +438,21 @@ class QPController:
                 r0 = Jn[srows] @ m0 + jn_all[srows] - des
                 Hq += 2 * o.swing_weight * a.T @ a
                 f += 2 * o.swing_weight * a.T @ r0
+        n_step = 0
+        if self._step is not None:                  # w_s ‖J_t v̇ + J̇_t v − p̈_des‖²
+            trows, des = self.step_rows(t, q, v, phi, Jt)
+            n_step = len(trows) // 2
+            if len(trows):
+                jt_all = s.Jdot_v(q, v)[1] if jt_v is None else jt_v
+                a = Jt[trows] @ M
+                r0 = Jt[trows] @ m0 + jt_all[trows] - des
+                Hq += 2 * o.step_weight * a.T @ a
+                f += 2 * o.step_weight * a.T @ r0
         lb = np.concatenate([-self._umax, np.zeros(nb), np.full(n_eq, -np.inf)])
         ub = np.concatenate([self._umax, np.full(nb, np.inf), np.full(n_eq, np.inf)])
         ctx = dict(u0=u0, K=K, xt=xt, n_contacts=len(contacts),
                    unplanned=unplanned, M=M, m0=m0, nb=nb, n_ineq=n_ineq,
-                   n_swing=n_swing)
+                   n_swing=n_swing, n_step=n_step)
         return (Hq, f, A, b, lb, ub), ctx
 
     def __call__(self, t: float, q, v) -> np.ndarray:
