@@ -227,7 +227,11 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None) -> Dirco
     phases = [c for c, _ in phase_modes(knots)]
     # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent
     # rows), bounded in each contact mode's first DIRCON mode (later sub-modes of the same
-    # active set carry the same offsets: bounding them again would duplicate active rows)
+    # active set carry the same offsets: bounding them again would duplicate active rows).
+    # A held contact's next offset equals its last (q continuous), so the right foot's
+    # bound in left_swing and stand repeats right_up's (two dependent rows at the quick
+    # plan); bounding each contact only where it is made made the coarse solve stop at
+    # 3000 iterations (J 1651; measured), so the repeats stay
     for j, mode in enumerate(prob.modes):
         if j and phases[j - 1] == phases[j]:
             continue
