@@ -75,6 +75,25 @@ step at 1.6–2.8: the pelvis pitch and forward velocity drift in the next stanc
 run with the 1 mm band: **88.0 % of 300 reduced** (median 3.13 → 1.08; 72 % of the 36
 failures pushed forward), walk +0.61 %, halt 0.0046 m/s: short of the thesis's 96 %.
 
+Swing placement (``STEP``): in those three failures the pelvis ran 2–3 cm off in x and
+0.07–0.16 m/s off through the next stance with the swing foot landed on its planned
+foothold (the unpushed loop's cost-to-go stays below 0.005 over the same span, so the
+failures are the pushes'). The QP's swing-placement term (``QPOptions.step_weight``,
+``step_gain``) pulls the swing corners' horizontal position to the nominal foothold moved
+by the capture-point offset Δ = k (v − v₀)_xy √(z₀/g) of the pelvis's velocity error
+(zero on the nominal). Measured (script, the loop of :func:`push_trials`, w = 1; A the
+study's first 24 directions, B the next 24; walk: four steps' executed cost of transport
+against the nominal): without the term A 21, B 23 of 24 (median cost-to-go after the step
+1.82, 1.46; walk +0.61 %); k = 0 (the nominal foothold held) A 8 (walk +23 %); k = 0.5
+A 16 (walk +20 %); k = 1 A 23, B 23 (medians 0.96, 1.03; walk +1.31 %); **k = 1.5 A 23,
+B 23 (medians 0.73, 0.94; walk +0.44 %)**; k = 2 A: 2 failures in the first 23 (one
+blown up to 27). Kept k = 1.5. The full run with it: **91.0 % of 300 reduced** (median
+3.11 → 0.84; none of the 27 failures pushed forward, x > 0.3), walk +0.44 %, halt
+0.0040 m/s: still short of the thesis's 96 %.
+``--quick``'s one step cuts its push trials at the touchdown, before the stance the
+term acts in (with it 1 of 3 reduced, walk −0.17 %, halt 0.0062 m/s): its pushes run
+without it (``push_swing_placement`` 0), the walk and the halt with it.
+
 The halt: the full (6, 8)-knot halt re-integrates 3.9 off its knots (DirconResult.check,
 47 ms swing intervals), so its nominal is not a solution of the dynamics and the executed
 halt diverged (2.1 m/s). With 12 swing knots (integration error 0.0017, solved alone)
@@ -134,6 +153,9 @@ UNPLANNED = "best"                   # QP: unplanned contacts stuck or released 
 # is pulled back up, so a pushed robot's swing foot does not land early (docstring)
 SWING = dict(swing_weight=1.0, swing_gains=(400.0, 40.0), swing_margin=5e-4,
              swing_below=1e-3)
+# QP swing-placement term (QPOptions.step_weight): the swing corners' horizontal target
+# moved by the capture-point offset Δ = k (v − v₀)_xy √(z₀/g), k = 1.5 (docstring)
+STEP = dict(step_weight=1.0, step_gain=1.5)
 PUSH_GOAL, QUICK_PUSH_GOAL = 0.96, 0.5   # the thesis's 96 %; 3 quick trials cannot show it
 HALT_KNOTS = (10, 6)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
 HOLD = 0.5                           # s of rest appended to the halt's nominal
@@ -188,10 +210,11 @@ def nominal_of(system, result) -> Nominal:
     return Nominal.build(t, q, v, u, act, system=system.name)
 
 
-def controller(system, lqr) -> QPController:
+def controller(system, lqr, place: bool = True) -> QPController:
     """The study's QP controller (5.19) on ``lqr``: unplanned contacts ``UNPLANNED``, the
-    swing-height term ``SWING``."""
-    return QPController(system, lqr, unplanned=UNPLANNED, **SWING)
+    swing-height term ``SWING`` and, with ``place``, the swing-placement term ``STEP``."""
+    return QPController(system, lqr, unplanned=UNPLANNED, **SWING,
+                        **(STEP if place else {}))
 
 
 def _execute(system, nominal, r=R_U, **kw):
@@ -247,12 +270,16 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
     tail = _tail(nominal, k_nom)
     span = min(T, float(nominal.t[-1]) - t_push)
     after, later, lowest, forward, solve_times = [], [], [], [], []
+    # foot placement acts in the stance after the touchdown: a trial cut at the touchdown
+    # (--quick's one step) sees only its cost there (measured: 1 of 3 with it, 2 without)
+    place = span >= T
     rng = ctx.rng
     for _ in range(trials):
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         impulse = pelvis_impulse(system, q0, direction)
-        res = run_closed_loop(system, controller(system, lqr), tail, control_rate=RATE,
+        res = run_closed_loop(system, controller(system, lqr, place), tail,
+                              control_rate=RATE,
                               h=H, duration=span, q0=q0,
                               v0=v0 + np.linalg.solve(system.mass_matrix(q0), impulse))
         after.append(lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]))  # contacts resolved
@@ -265,6 +292,7 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
     times = np.concatenate(solve_times)
     goal = QUICK_PUSH_GOAL if ctx.quick else PUSH_GOAL
     out = {"push_trials": trials, "push_time_s": t_push, "push_span_s": span,
+           "push_swing_placement": float(place),
            "push_median_cost_to_go_after_push": float(np.median(after)),
            "push_median_cost_to_go_after_step": float(np.median(later)),
            "push_fraction_reduced": float(np.mean(reduced)),
@@ -294,6 +322,7 @@ def run(ctx: StudyRun) -> None:
                           halt_hold_s=HOLD, unplanned_contacts=UNPLANNED,
                           swing_height={k: list(v) if isinstance(v, tuple) else v
                                         for k, v in SWING.items()},
+                          swing_placement=STEP,
                           push_N_s=PUSH)
     # the swing corners stay above ground at the collocation points too (docstring)
     gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
