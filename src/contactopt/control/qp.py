@@ -247,6 +247,12 @@ class QPController:
         return tau
 
     # ------------------------------------------------------------------ swing height
+    def _blend(self, samples: np.ndarray, t: float, axis: int = 0) -> np.ndarray:
+        """``samples`` (one entry per nominal sample along ``axis``) interpolated at t."""
+        k, w = self.lqr.nominal.locate(t)
+        j = min(k + 1, samples.shape[axis] - 1)
+        return (1 - w) * np.take(samples, k, axis) + w * np.take(samples, j, axis)
+
     def _swing_profile(self) -> tuple:
         """(indices of the frictional contacts, [φ₀, φ̇₀, φ̈₀] per nominal sample)."""
         s, lqr = self.system, self.lqr
@@ -263,9 +269,10 @@ class QPController:
             out[2, k] = Jn @ lqr.vdot[k] + s.Jdot_v(q, v)[0][idx]
         return idx, out
 
-    def _corner_positions(self, q, names) -> np.ndarray:
-        """World positions (k × 3) of the point contacts ``names`` at q."""
-        p, R = self.system.body_poses(q)
+    def _corner_positions(self, poses, names) -> np.ndarray:
+        """World positions (k × 3) of the point contacts ``names`` at the body poses
+        ``poses`` = system.body_poses(q)."""
+        p, R = poses
         body = {b.name: i for i, b in enumerate(self.system.tree.bodies)}
         cons = {c.name: c.constraint for c in self.system.contacts}
         return np.array([p[body[cons[n].body]] + R[body[cons[n].body]] @ cons[n].point
@@ -291,35 +298,33 @@ class QPController:
         for k in range(nom.n_samples):
             q, v = nom.q[k], nom.v[k]
             Jt = s.J_t(q)
-            out[0, k] = self._corner_positions(q, names)[:, :2]
+            poses = s.body_poses(q)
+            out[0, k] = self._corner_positions(poses, names)[:, :2]
             out[1, k] = (Jt @ v)[rows]
             out[2, k] = (Jt @ lqr.vdot[k] + s.Jdot_v(q, v)[1])[rows]
-            p, R = s.body_poses(q)
-            base[k] = [p[0, 2], *(R[0] @ v[:3])[:2]]
-        return names, rows, out, base
+            base[k] = [poses[0][0, 2], *(poses[1][0] @ v[:3])[:2]]
+        index = np.array([c.index for c in frictional], int)
+        return names, rows, out, base, index
 
     def step_rows(self, t: float, q, v, phi, Jt) -> tuple[np.ndarray, np.ndarray]:
         """(tangent rows, p̈_des) of the swing-placement term at (t, q, v): the corners
         with a nominal gap above ``swing_margin`` not planned at t, each pulled to its
         nominal horizontal position moved by the capture-point offset Δ."""
-        names, rows, prof, base = self._step
+        names, rows, prof, base, index = self._step
         o = self.options
-        k, w = self.lqr.nominal.locate(t)
-        j = min(k + 1, prof.shape[1] - 1)
-        p0, dp0, ddp0 = (1 - w) * prof[:, k] + w * prof[:, j]
-        z0, vx0, vy0 = (1 - w) * base[k] + w * base[j]
-        phi0 = self.system.phi(self.lqr.nominal.sample(t)[0])
+        p0, dp0, ddp0 = self._blend(prof, t, axis=1)
+        z0, vx0, vy0 = self._blend(base, t)
+        phi0 = self.system.phi(self.lqr.nominal.sample(t)[0])[index]
         planned = self.lqr.nominal.active_at(t).contact_names()
-        index = {c.name: c.index for c in self.system.contacts}
-        sel = [i for i, n in enumerate(names) if phi0[index[n]] > o.swing_margin
+        sel = [i for i, n in enumerate(names) if phi0[i] > o.swing_margin
                and n not in planned]
         if not sel:
             return np.zeros(0, int), np.zeros(0)
-        _, R = self.system.body_poses(q)
-        vb = (R[0] @ v[:3])[:2]
+        poses = self.system.body_poses(q)
+        vb = (poses[1][0] @ v[:3])[:2]
         delta = o.step_gain * (vb - [vx0, vy0]) * np.sqrt(max(z0, 0.0)
                                                          / self.system.tree.gravity)
-        p = self._corner_positions(q, [names[i] for i in sel])[:, :2]
+        p = self._corner_positions(poses, [names[i] for i in sel])[:, :2]
         r = rows[sel]
         kp, kd = o.swing_gains
         des = (ddp0[sel] + kp * (p0[sel] + delta - p)
@@ -331,9 +336,7 @@ class QPController:
         contacts not planned at t whose nominal gap exceeds ``swing_margin`` (also when
         touching: an early touchdown then pays for staying down in the "best" choice)."""
         idx, prof = self._swing
-        k, w = self.lqr.nominal.locate(t)
-        j = min(k + 1, prof.shape[1] - 1)
-        phi0, dphi0, ddphi0 = (1 - w) * prof[:, k] + w * prof[:, j]
+        phi0, dphi0, ddphi0 = self._blend(prof, t, axis=1)
         planned = self.lqr.nominal.active_at(t).contact_names()
         o = self.options
         sel = [i for i in range(len(idx)) if phi0[i] > o.swing_margin
@@ -428,26 +431,20 @@ class QPController:
         Sx = (S @ xt)[n:]
         f = 2 * M.T @ Sx
         f[:nu] -= 2 * R @ u0
-        n_swing = 0
-        if self._swing is not None:                 # w ‖J_n v̇ + J̇_n v − φ̈_des‖²
-            srows, des = self.swing_rows(t, q, v, phi, Jn)
-            n_swing = len(srows)
-            if n_swing:
-                jn_all = s.Jdot_v(q, v)[0] if jn_v is None else jn_v
-                a = Jn[srows] @ M
-                r0 = Jn[srows] @ m0 + jn_all[srows] - des
-                Hq += 2 * o.swing_weight * a.T @ a
-                f += 2 * o.swing_weight * a.T @ r0
-        n_step = 0
-        if self._step is not None:                  # w_s ‖J_t v̇ + J̇_t v − p̈_des‖²
-            trows, des = self.step_rows(t, q, v, phi, Jt)
-            n_step = len(trows) // 2
-            if len(trows):
-                jt_all = s.Jdot_v(q, v)[1] if jt_v is None else jt_v
-                a = Jt[trows] @ M
-                r0 = Jt[trows] @ m0 + jt_all[trows] - des
-                Hq += 2 * o.step_weight * a.T @ a
-                f += 2 * o.step_weight * a.T @ r0
+        # the swing terms w ‖J v̇ + J̇ v − a_des‖² (J_n rows: height, J_t rows: placement),
+        # with v̇ = M z + m0
+        swing = self.swing_rows(t, q, v, phi, Jn) if self._swing is not None else ((), ())
+        step = self.step_rows(t, q, v, phi, Jt) if self._step is not None else ((), ())
+        n_swing, n_step = len(swing[0]), len(step[0]) // 2
+        for which, J, (rows, des), w in ((0, Jn, swing, o.swing_weight),
+                                         (1, Jt, step, o.step_weight)):
+            if len(rows):
+                if jn_v is None:
+                    jn_v, jt_v = s.Jdot_v(q, v)
+                a = J[rows] @ M
+                r0 = J[rows] @ m0 + (jn_v, jt_v)[which][rows] - des
+                Hq += 2 * w * a.T @ a
+                f += 2 * w * a.T @ r0
         lb = np.concatenate([-self._umax, np.zeros(nb), np.full(n_eq, -np.inf)])
         ub = np.concatenate([self._umax, np.full(nb, np.inf), np.full(n_eq, np.inf)])
         ctx = dict(u0=u0, K=K, xt=xt, n_contacts=len(contacts),

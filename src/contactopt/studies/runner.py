@@ -332,11 +332,15 @@ def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, s
     return prob.solve(options), clutches, system, prob
 
 
+# the largest state error of the re-simulated steps a checked answer may show
+RESIM_TOL = 1e-4
+
+
 def strictly_feasible(prob, result, clutches, tol: float = 1e-6) -> tuple[bool, dict]:
     """Whether ``result`` satisfies every constraint of ``prob`` within ``tol``, whatever
     the solver's status: each group recomputed from the program's own expressions
     (``ProgramResult.check``, no solver), the model's dynamics and complementarity residuals
-    recomputed with NumPy (``check()``), the re-simulated steps within 1e-4, and the
+    recomputed with NumPy (``check()``), the re-simulated steps within ``RESIM_TOL``, and the
     clutch conditions (4.25)–(4.26) and torque recomputed. The slacks of (4.26) are
     first set to their tight values |l(q_{k+1})|, |c_{k+1} − c_k| (any feasible slacks
     certify the same (4.26); IPOPT may leave them loose). Returns (ok, the numbers)."""
@@ -352,7 +356,8 @@ def strictly_feasible(prob, result, clutches, tol: float = 1e-6) -> tuple[bool, 
     numbers = {"program_worst": max(res.values()), "program_worst_group": max(res, key=res.get),
                "dynamics": rep.dynamics_residual, "complementarity": rep.complementarity_residual,
                "resim": resim, "clutch": clutch, "report": rep}
-    ok = (ok_prog and rep.passed and clutch <= tol and resim is not None and resim < 1e-4)
+    ok = (ok_prog and rep.passed and clutch <= tol and resim is not None
+          and resim < RESIM_TOL)
     return bool(ok), numbers
 
 
@@ -516,18 +521,19 @@ def _frames_figure(system, result, title):
 
 
 def _check_result(ctx, system, label, result, clutches, report):
-    ctx.check(f"{label}: solved, residuals ≤ 1e-6 (recomputed)", result.success
-              and report.passed, f"status {result.status.value}; dynamics "
+    solved = result.success and report.passed
+    ctx.check(f"{label}: solved, residuals ≤ 1e-6 (recomputed)", solved,
+              f"status {result.status.value}; dynamics "
               f"{report.dynamics_residual:.1e}, complementarity "
               f"{report.complementarity_residual:.1e}")
-    ctx.check(f"{label}: re-simulated steps reproduce the states",
-              report.resim_max_state_error is not None
-              and report.resim_max_state_error < 1e-4, report.resim_note)
+    resim = report.resim_max_state_error is not None and \
+        report.resim_max_state_error < RESIM_TOL
+    ctx.check(f"{label}: re-simulated steps reproduce the states", resim,
+              report.resim_note)
     worst = max(max(clutch_residuals(c, result).values()) for c in clutches)
     ctx.check(f"{label}: clutch (4.25)-(4.26) and spring torque hold (recomputed)",
               worst <= 1e-6, f"worst {worst:.1e}")
-    return result.success and report.passed and worst <= 1e-6 and \
-        report.resim_max_state_error is not None and report.resim_max_state_error < 1e-4
+    return solved and resim and worst <= 1e-6
 
 
 def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuation,

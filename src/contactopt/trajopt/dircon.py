@@ -177,8 +177,9 @@ class DirconProblem:
             if self.projection == "dircon":
                 p.add_variables(f"gamma_c:{j}", a.size, ks[:-1])
             p.add_variables(f"offset:{j}", len(self.relative[j]), "global")
+            implied = set() if self.implied_normal_bounds else self._implied_normals(a)
             normals = [i for i, r in enumerate(a.rows) if r.kind == "normal"
-                       and (self.implied_normal_bounds or i not in self._implied_normals(a))]
+                       and i not in implied]
             if normals:
                 low = np.full(a.size, -np.inf)
                 low[normals] = 0.0
@@ -186,9 +187,9 @@ class DirconProblem:
             if j + 1 < len(self.modes):
                 nxt = self.sets[j + 1]
                 p.add_variables(f"impulse:{j}", nxt.size, "global", scale=sc("impulse"))
-                low = np.array([0.0 if r.kind == "normal" and (
-                    self.implied_normal_bounds or i not in self._implied_normals(nxt))
-                    else -np.inf for i, r in enumerate(nxt.rows)])
+                implied = set() if self.implied_normal_bounds else self._implied_normals(nxt)
+                low = np.array([0.0 if r.kind == "normal" and i not in implied
+                                else -np.inf for i, r in enumerate(nxt.rows)])
                 if self.continuous(j):   # no impulse at a lift-off (module docstring)
                     p.set_bounds(f"impulse:{j}", np.zeros(nxt.size), np.zeros(nxt.size))
                 else:

@@ -67,7 +67,7 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions,
         previous = outs[-1] if outs else None
         if N and opts_n.goal_degree is not None:
             previous = _goal_basin(model, N - 1, opts_n.goal_degree, per_n, goals, out, log)
-        ob = _outer_basin(model, N, outs, opts_n, out, log, previous)
+        ob = _outer_basin(model, N, previous, opts_n, out, log)
         outs.append(ob)
         log(f"[{model.name}] outer N={N}: {ob.message} ({time.perf_counter() - t0:.1f} s)")
         if N > inner_steps:
@@ -124,8 +124,7 @@ def _goal_basin(model: CaptureModel, k: int, degree: int, per_n: list, goals: di
                    time_degree=None)
     prev = None if k == 0 else _goal_basin(model, k - 1, degree, per_n, goals, out, log)
     t0 = time.perf_counter()
-    ob = _outer_basin(model, k, [] if prev is None else [prev], opts, out, log,
-                      prev, name=f"outer{k}_goal{degree}")
+    ob = _outer_basin(model, k, prev, opts, out, log, name=f"outer{k}_goal{degree}")
     log(f"[{model.name}] outer N={k} at degree {degree} (goal of the (O2) linkage): "
         f"{ob.message} ({time.perf_counter() - t0:.1f} s)")
     if not ob.verified:
@@ -135,17 +134,16 @@ def _goal_basin(model: CaptureModel, k: int, degree: int, per_n: list, goals: di
     return ob
 
 
-def _outer_basin(model: CaptureModel, N: int, outs: list, options: OuterOptions,
-                 out: Path | None, log, previous: Basin | None = None,
+def _outer_basin(model: CaptureModel, N: int, previous: Basin | None,
+                 options: OuterOptions, out: Path | None, log,
                  name: str | None = None) -> Basin:
     """(O1) or (O2) for N (chained on the last outer basin, verified when the fallbacks
     could verify one), re-solved by :func:`outer_fallbacks` while its re-loaded
     certificate fails. A failed attempt is saved as ``outer{N}_failed{k}`` and logged; the
     returned basin is the first verified one (or the last attempt, unverified, if none
     is: the callers then report the failure). ``previous``: the (N−1)-step basin (O2)
-    links to (default the last of ``outs``); ``name``: the file name (default outer{N})."""
+    links to (None for N = 0); ``name``: the file name (default outer{N})."""
     name = name or f"outer{N}"
-    previous = previous if previous is not None else (outs[-1] if outs else None)
 
     def solve(opts):
         return balancing_outer(model, opts) if N == 0 else stepping_outer(model, previous, opts)
