@@ -170,8 +170,9 @@ def test_graded_mesh_modes_and_seed_spans():
     assert edges == ["beyond_edge:crouch", "beyond_edge:right_swing",
                      "beyond_edge:right_up_start", "beyond_edge:left_swing_start",
                      "beyond_edge:stand_start"]
-    # ELBOW_MAX: the elbow's upper bound at every hand-contact knot but the fixed first,
-    # nowhere in the stand (the hand released); the crouch's elbow stays fixed below it
+    # ELBOW_MIN ≤ q_elbow ≤ ELBOW_MAX at every hand-contact knot but the fixed first (off
+    # both singular configurations of the hand chain, straight 0 and folded −π), nowhere
+    # in the stand (the hand released); the crouch's elbow stays fixed inside the range
     q = prob.program.block("q")
     elbow = system.q_names.index("elbow")
     hand = sorted({k for j, m in enumerate(prob.modes) if cs.HAND in m.active
@@ -180,8 +181,11 @@ def test_graded_mesh_modes_and_seed_spans():
              for k in prob.knots(j) if k not in hand]
     assert len(hand) > 50 and len(stand) > 5
     assert np.all(q.upper[hand[1:], elbow] == cs.ELBOW_MAX)
-    assert np.all(np.isinf(q.upper[stand, elbow]))
-    assert q.lower[0, elbow] == q.upper[0, elbow] == system.nominal_q[elbow] < cs.ELBOW_MAX
+    assert np.all(q.lower[hand[1:], elbow] == cs.ELBOW_MIN)
+    assert -np.pi < cs.ELBOW_MIN < cs.ELBOW_MAX < 0
+    assert np.all(np.isinf(q.upper[stand, elbow])) and np.all(np.isinf(q.lower[stand, elbow]))
+    assert q.lower[0, elbow] == q.upper[0, elbow] == system.nominal_q[elbow]
+    assert cs.ELBOW_MIN < system.nominal_q[elbow] < cs.ELBOW_MAX
     # seed spans: a fake five-mode climb with known durations, h read back per mode
     durations = [0.7, 0.5, 0.3, 0.6, 0.2]
     calls = {}
@@ -223,3 +227,27 @@ def test_refinement_transcription_drops_the_liftoff_impulses():
             assert bool(np.all(b.lower == b.upper)) == fixed
     plain = cs.build_climb(system, cs.REFINED_KNOTS)
     assert not any(plain.continuous(j) for j in range(len(plain.modes) - 1))
+
+
+def test_hand_chain_singular_straight_and_folded(humanoid):
+    """Why ELBOW_MIN and ELBOW_MAX: the hand's planar position as a function of (shoulder,
+    elbow) has the Jacobian determinant l_u l_f sin(q_elbow) (two-link arm), zero at the
+    straight (0) and folded (−π) elbow, where a held hand's chain has a fast mode."""
+    from contactopt.studies import climb_step as cs
+
+    p = humanoid.parameters
+    n = list(humanoid.q_names)
+    cols = [n.index("shoulder"), n.index("elbow")]
+    rng = np.random.default_rng(5)
+    for el in (-0.2, cs.ELBOW_MAX, -1.5, cs.ELBOW_MIN, -3.0):
+        q = humanoid.nominal_q + rng.uniform(-0.3, 0.3, humanoid.nq)
+        q[cols[1]] = el
+        J = np.empty((2, 2))
+        for i, c in enumerate(cols):
+            dq = np.zeros(humanoid.nq)
+            dq[c] = 1e-6
+            d = contact_points(humanoid, q + dq)["hand"] - contact_points(humanoid, q - dq)["hand"]
+            J[:, i] = d[[0, 2]] / 2e-6
+        assert abs(np.linalg.det(J)) == pytest.approx(
+            p.upper_arm_length * p.forearm_length * abs(np.sin(el)), rel=1e-6)
+

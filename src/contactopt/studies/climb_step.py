@@ -15,8 +15,9 @@ Swing clearance (5.4.2 "constraints were used to enforce swing clearance"): earl
 swing the foot is lifted and still behind the step's edge, late in it the toe and heel are
 6 cm above the step's top; landed feet and the hand sit at least 5 cm beyond the edge.
 Every inactive contact and the knee limits are guards (φ ≥ 0 at knots); while the hand
-holds the step the elbow stays bent, q_elbow ≤ ELBOW_MAX (a straight elbow makes the
-hand–arm–torso chain singular, a fast mode the mesh cannot follow). Cost: effort,
+holds the step the elbow stays bent but not folded, ELBOW_MIN ≤ q_elbow ≤ ELBOW_MAX (a
+straight or a folded elbow makes the hand–arm–torso chain singular, a fast mode the mesh
+cannot follow). Cost: effort,
 ∫ 0.01 uᵀu + vᵀv dt (the velocity term regularizes as in the five-link problem); total
 duration at most 2.9 s (the thesis: under 3 s); |u| ≤ 300 N·m, |v| ≤ 10.
 
@@ -93,6 +94,13 @@ SEED_MAX_ITER = 800                  # a white-noise seed "converges" within thi
 # their straight, singular configuration). A knee bound of 0.3 rad on top of it made the
 # coarse solve locally infeasible (measured), so the knees keep the model's limits only
 ELBOW_MAX = -0.3
+# rad: nor folded (q_elbow ≥ ELBOW_MIN, ~150°, a human elbow's flexion) at those knots: at
+# q_elbow = −π the forearm lies back along the upper arm, the chain's other singular
+# configuration. Bounded above only, the quick plan's elbow crossed −π twice in the left
+# swing (−3.086, −3.221, −3.084 at its knots 1–3, |sin q_elbow| ≤ 0.08), and exactly
+# those intervals missed their next knot by 0.39, 0.25, 1.18, 0.50 (shoulder and elbow
+# rates), the rest of the swing (|sin| ≥ 0.45) by ≤ 0.08 (measured)
+ELBOW_MIN = -2.6
 # DirconProblem options of the refinement stages: the rows that are linearly dependent at
 # the coarse solution left out (LICQ). There the active Jacobian had rank 677 of 709 rows;
 # without the lift-offs' impulses 667 of 685, also without the implied λ_N ≥ 0 667 of 682,
@@ -218,11 +226,11 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None) -> Dirco
     prob.set_total_duration(0.5, MAX_DURATION)
     prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
     prob.bound("v", -10.0, 10.0)
-    # the hand chain kept off its straight-elbow singularity (ELBOW_MAX); knot 0 is fixed
+    # the hand chain kept off its straight and folded singularities; knot 0 is fixed
     hand = [k for j, m in enumerate(prob.modes) if HAND in m.active for k in prob.knots(j)]
-    hi = np.full(system.nq, np.inf)
-    hi[system.q_names.index("elbow")] = ELBOW_MAX
-    prob.bound("q", None, hi, knots=sorted({k for k in hand if k}))
+    lo, hi = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
+    lo[system.q_names.index("elbow")], hi[system.q_names.index("elbow")] = ELBOW_MIN, ELBOW_MAX
+    prob.bound("q", lo, hi, knots=sorted({k for k in hand if k}))
     beyond = par.step_x + EDGE_MARGIN
     phases = [c for c, _ in phase_modes(knots)]
     # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent
