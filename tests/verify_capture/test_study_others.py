@@ -30,3 +30,6 @@ def test_quick_capture_study_passes_its_checks(study, tmp_path):
         assert metrics["checks"]["inner_certificate_1"]
         assert (tmp_path / "inner1.cert.json").exists()
         assert metrics["degrees_1"]["inner"]["goal_R"] >= 4
+        # homogeneous in x, the funnel is a nonempty set (free constant terms: empty)
+        assert metrics["degrees_1"]["inner"]["homogeneous"]
+        assert metrics["inner_funnel_area_1"] > 0

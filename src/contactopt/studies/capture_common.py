@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..verify.capture.pipeline import run_chain, validate
-from ..verify.capture.slices import Slice
+from ..verify.capture.slices import Slice, area, basin_rows
 
 
 def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: str = "",
@@ -19,6 +19,10 @@ def run_model(ctx, model, steps, inner, outer, sl: Slice, samples: int, prefix: 
     for rep in reports:
         N = rep.steps
         ctx.metric(f"{prefix}inner_area_{N}", rep.inner_area)
+        if N and rep.inner.verified:
+            # the N-step set {V_N(0, ·) < 1} alone (the union above also holds basin N − 1):
+            # 0 when the funnel adds nothing on the slice, or is empty
+            ctx.metric(f"{prefix}inner_funnel_area_{N}", area(basin_rows([rep.inner], sl), sl))
         ctx.metric(f"{prefix}outer_area_{N}", rep.outer_area)
         ctx.metric(f"{prefix}solve_time_s_{N}", rep.inner.solve_time_s + rep.outer.solve_time_s)
         ctx.metric(f"{prefix}inner_solve_time_s_{N}", rep.inner.solve_time_s)
@@ -119,7 +123,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
                          outer_step_discount: float = 0.0, outer_goal_degree: int | None = None,
                          outer_eliminate: bool = True,
                          inner_time_degree: int = 2,
-                         inner_linkage_degree: int = 2, name: str) -> None:
+                         inner_linkage_degree: int = 2, inner_homogeneous: bool = False,
+                         name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
     re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
@@ -131,7 +136,9 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     elimination (``outer_eliminate``; all
     :class:`~..verify.capture.outer.OuterOptions`, also in --quick), and the inner funnels' degree
     ``inner_time_degree`` in t with the step condition (7.7) at ``inner_linkage_degree``
-    (--quick: dense SOS, degree 2 in t, (7.7) at 2)."""
+    (--quick: dense SOS, degree 2 in t, (7.7) at 2), homogeneous in x when
+    ``inner_homogeneous`` (:attr:`~..verify.capture.inner.InnerOptions.homogeneous`, also in
+    --quick)."""
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 
@@ -140,7 +147,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
         inner_steps = quick_inner_steps
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4,
                          time_degree=2 if ctx.quick else inner_time_degree,
-                         linkage_degree=2 if ctx.quick else inner_linkage_degree)
+                         linkage_degree=2 if ctx.quick else inner_linkage_degree,
+                         homogeneous=inner_homogeneous)
     kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)
     relaxes = outer_relax if isinstance(outer_relax, list) else [outer_relax]
     degrees = outer_degree if isinstance(outer_degree, (tuple, list)) else (outer_degree,)
@@ -168,8 +176,6 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
                   f"the inner {N}-step basin could not be built (see the notes)")
     for N, ob in enumerate(outs):
         if N >= len(ins):
-            from ..verify.capture.slices import area, basin_rows
-
             ctx.metric(f"outer_area_{N}", area(basin_rows(outs[:N + 1], sl), sl))
             ctx.metric(f"outer_solve_time_s_{N}", ob.solve_time_s)
             ctx.metric(f"degrees_{N}", {"outer": ob.degrees})

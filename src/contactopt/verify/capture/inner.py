@@ -69,6 +69,7 @@ class InnerOptions(_FromDict):
     psd_margin: float = 1e-4         # V − ε xᵀx SOS for balancing
     nonnegative_start: bool = True   # V_N(0, x) ≥ 0 (SOS): ∫V then measures {V < 1}
     init_shrink: float = 0.05        # N ≥ 1 starts from (1 + δ)·V_0 held over [0, T]
+    homogeneous: bool = False        # N ≥ 1: V_N(t, x) without terms of degree < 2 in x
     lqr_q: tuple | None = None
     lqr_r: tuple | None = None
     frame: tuple | None = None       # rows of M: E = {M ζ : ‖ζ‖ ≤ 1}
@@ -375,6 +376,7 @@ def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0:
     degrees = {"V_x": st.options.x_degree, "V_t": st.options.time_degree if st.timed else 0,
                "S": st.options.switching_degree, "multipliers": st.options.multiplier_degree,
                **({"step_condition": max(st.options.linkage_degree, 2)} if st.timed else {}),
+               **({"homogeneous": True} if st.timed and st.options.homogeneous else {}),
                **({"goal_R": st.options.goal_degree}
                   if st.timed and st.linkage.goal is not None else {}),
                "sos_max": max(c.expr.degree for c in res.sos_constraints),
@@ -455,7 +457,14 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
                    options: InnerOptions = InnerOptions()) -> Basin:
     """The N-step inner approximation (7.3.1.3) from the (N−1)-step ``previous``,
     initialized with the balancing barrier (scaled by 1 + δ, so that (7.7) holds strictly)
-    held constant over [0, T]."""
+    held constant over [0, T].
+
+    ``options.homogeneous``: V_N(t, x) = xᵀP(t)x (no terms of degree 0 or 1 in x), so
+    {V_N(t, ·) < 1} contains the origin at every t and ∫_E V_N(0, ·) = tr(P(0)Σ_E)
+    measures its size. With the constant and linear terms free, step (B) can lower ∫V by
+    flattening the quadratic part while raising V(t, 0) above 1: the extended models'
+    1-step funnels of the fifth and sixth sessions ended with min V_1 = 1.46, 1.25, 1.007
+    (variable height, impacts, height + inertia): certified but empty sets."""
     if previous.kind != "inner" or balancing.kind != "inner":
         raise ModelError("stepping_inner chains inner approximations")
     t0 = time.perf_counter()
@@ -465,7 +474,8 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     linkage = StepLinkage.build(m, previous, options.linkage_degree, options.linkage_products,
                                 GoalOptions(degree=options.goal_degree,
                                             solve=options.solve))
-    st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree),
+    x_min = 2 if options.homogeneous else 0
+    st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree, x_min),
                 tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
     state = _initial_funnel(st, [previous, balancing] if previous.steps > 0 else [balancing])
     state, reason, history, fixed = _alternation(st, state)

@@ -1,0 +1,63 @@
+"""The 1-step inner funnel of an extended model (7.3.1.3): with the terms of degree < 2 in
+x free, step (B) lowers ∫V by raising V(t, 0) above 1 and the certified funnel is the
+empty set; homogeneous in x (``InnerOptions(homogeneous=True)``) it contains the origin
+and grows past the 0-step basin on the slice (slow: two alternations on 2 shared cores)."""
+import numpy as np
+import pytest
+
+from contactopt.robots.capture_models import variable_height_capture
+from contactopt.verify.capture.frames import inertia_frame
+from contactopt.verify.capture.inner import InnerOptions, balancing_inner, stepping_inner
+from contactopt.verify.capture.outer import OuterOptions, balancing_outer, stepping_outer
+from contactopt.verify.capture.policy import BangBangPolicy, simulate
+from contactopt.verify.capture.slices import Slice, area, basin_rows
+
+SL = Slice((0, 2), (-1.0, -3.0), (1.0, 3.0), {1: 0.0, 3: 0.0}, rows=200)
+
+
+def _funnel_minimum(basin) -> float:
+    """min over x of V_1(0, x) for V quadratic in x (exact: the stationary point)."""
+    V = basin.value.subs({"t": 0.0}).with_vars(basin.states)
+    n = len(basin.states)
+    e = np.eye(n)
+    val = lambda z: float(V.subs(dict(zip(basin.states, z))).scalar_value())
+    c = val(np.zeros(n))
+    b = np.array([(val(e[i]) - val(-e[i])) / 2 for i in range(n)])
+    # q(e_i + e_j) − q(e_i) − q(e_j) + q(0) = H_ij for q = c + bᵀz + zᵀHz/2 (also i = j)
+    H = np.array([[val(e[i] + e[j]) - val(e[i]) - val(e[j]) + c for j in range(n)]
+                  for i in range(n)])
+    return c - 0.5 * b @ np.linalg.solve(H, b)
+
+
+@pytest.mark.slow
+def test_homogeneous_funnel_is_nonempty_and_adds_slice_area():
+    model = variable_height_capture()
+    o0 = balancing_outer(model, OuterOptions(degree=2, radius=1.5))
+    o1 = stepping_outer(model, o0, OuterOptions(degree=2, radius=1.5,
+                                                step_discount=float(np.sqrt(9.81))))
+    i0 = balancing_inner(model, InnerOptions(radius=3.0, max_iters=1, frame=inertia_frame(o0)))
+    assert i0.verified, i0.message
+    base = area(basin_rows([i0], SL), SL)
+    funnels = {}
+    for hom in (False, True):
+        opts = InnerOptions(radius=3.0, max_iters=1, frame=inertia_frame(o1), homogeneous=hom)
+        funnels[hom] = stepping_inner(model, i0, i0, opts)
+        assert funnels[hom].verified, funnels[hom].message
+    # the free form: certified, but {V_1(0, ·) < 1} is empty (measured 1.2-1.5)
+    assert _funnel_minimum(funnels[False]) > 1.0
+    assert area(basin_rows([i0, funnels[False]], SL), SL) == pytest.approx(base, abs=1e-9)
+    f = funnels[True]
+    assert _funnel_minimum(f) == pytest.approx(0.0, abs=1e-9)
+    assert f.degrees["homogeneous"]
+    union = area(basin_rows([i0, f], SL), SL)
+    assert union > 1.1 * base
+    # states of the funnel outside the 0-step basin are captured with one step
+    rng = np.random.default_rng(0)
+    a, v = rng.uniform(-1, 1, 4000), rng.uniform(-3, 3, 4000)
+    x = SL.points(a, v, model.n)
+    x = x[f.contains(x) & ~i0.contains(x)][:40]
+    assert x.shape[0] >= 10
+    z = x / np.asarray(model.scale)[None, :]
+    pol = BangBangPolicy(model, [i0, f])
+    ok = simulate(model, z, pol.as_sim(), pol.first_phase(z), f.radius, 2.0, 2e-3)
+    assert ok.all()
