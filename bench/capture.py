@@ -35,6 +35,7 @@ from contactopt.verify.capture.outer import OuterOptions
 from contactopt.verify.capture.pipeline import run_chain, union_area
 
 BOX = ((-1.0, -3.0), (1.0, 3.0))
+_OMEGA = (9.81 / 1.0) ** 0.5     # ω of Table 7.1: the (O2) discount of capture-impacts
 
 
 @dataclass(frozen=True)
@@ -64,8 +65,12 @@ def cases(full: bool) -> dict:
                                      OuterOptions(degree=6, radius=1.5, margin=1e-5,
                                                   kind="sdsos")),
                                     InnerOptions(radius=3.0, max_iters=4, time_degree=4)),
-            "impacts": Case(impact_capture, (OuterOptions(degree=4, radius=1.5, margin=1e-5),),
-                            InnerOptions(radius=3.0, max_iters=4)),
+            "impacts": Case(impact_capture,
+                            (OuterOptions(degree=6, radius=1.5, margin=1e-5,
+                                          relax=(60, "sdsos")),
+                             OuterOptions(degree=6, radius=1.5, margin=1e-5, kind="sdsos",
+                                          step_discount=_OMEGA, goal_degree=2)),
+                            InnerOptions(radius=3.0, max_iters=4, homogeneous=True)),
             "height-inertia": Case(height_inertia_capture,
                                    (OuterOptions(degree=4, radius=1.5, kind="sdsos",
                                                  margin=1e-5),),
@@ -79,9 +84,10 @@ def cases(full: bool) -> dict:
             InnerOptions(radius=3.0, max_iters=2),
             quick="(O2) degree 2 (degree 4: 679 s), 2 inner iterations (full: 4)"),
         "impacts": Case(
-            impact_capture, (OuterOptions(degree=4, radius=1.5, margin=1e-5), d2),
-            InnerOptions(radius=3.0, max_iters=2),
-            quick="(O2) degree 2 unbacked (degree 4: 310 s and a solver error backed off), "
+            impact_capture, (OuterOptions(degree=4, radius=1.5, margin=1e-5),
+                             OuterOptions(degree=2, radius=1.5, step_discount=_OMEGA)),
+            InnerOptions(radius=3.0, max_iters=2, homogeneous=True),
+            quick="(O2) degree 2 unbacked, β = ω (full: degree 6 SDSOS, 405 s), "
                   "2 inner iterations (full: 4)"),
         "height-inertia": Case(
             height_inertia_capture, (d2,), InnerOptions(radius=3.0, max_iters=2),
@@ -113,6 +119,7 @@ def degree_label(b: Basin) -> str:
     else:
         v = f"V{d.get('V_x')}+t{d.get('V_t', 0)}"
         v += f" (7.7){d['step_condition']}" if "step_condition" in d else ""
+        v += " hom" if d.get("homogeneous") else ""
     return v + (f" sos{d['sos_max']}" if "sos_max" in d else "")
 
 

@@ -6,19 +6,20 @@ Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |�
 ``policy_capture_rate_inside_inner``, ``captured_outside_outer``. Certificates are saved in
 the run folder and re-checked.
 
-Full run: (O1) at degree 6 (Gram blocks of ≥ 60 monomials SDSOS, backed off by 1e-5); (O2)
-at degree 4, dense SOS, unbacked, linked (``outer_goal_degree=4``) to a degree-4 (O1)
-(``outer0_goal4``) with the impulse kept (h = 0 an equality of the linkage, as printed):
-1-step union 5.549 against 7.333 with Λ eliminated (whose goal has 3 × the degree of V₀,
-so it had to be linked to a degree-2 (O1)) and β = ω. Linked to the degree-6 (O1) itself
-(goal of degree 12), (O2) failed its checks at degrees 4 and 6; degree-2 (O2)s of this
-model certify only V ≡ 0 (``outer_resolved_1`` false in --quick, whose 1-step outer basin
-is then all of X); the degree-6 (O2) that finishes (all SDSOS) is nearly trivial (union
-11.74 of 12): docs/capture.md. The 1-step inner funnel goes through program (R) (Λ
-eliminated, S-procedure on the goal set), degree 2 in x and 2 in t (with 4 in t it was
-never strictly feasible from an (O2) frame: γ 0.761).
+Full run (seventh session): (O1) at degree 6 (Gram blocks of ≥ 60 monomials SDSOS),
+(O2) at degree 6 all SDSOS, both backed off by 1e-5; (O2) with the impulse eliminated
+(Λ* = −h₀/h₁), discounted by β = ω and linked (``outer_goal_degree=2``) to a degree-2 (O1)
+(``outer0_goal2``; the eliminated goal has 3 × the degree of V₀). The degree-4 dense (O2)
+of the sixth session (Λ kept, linked to a degree-4 (O1)) was tighter (union 5.549) but
+below the degree target; the degree-6 one is nearly trivial (docs/capture.md). The 1-step
+inner funnel goes through program (R) (Λ eliminated, S-procedure on the goal set), degree
+2 in x, homogeneous (``inner_homogeneous``: with free constant terms the funnel ended an
+empty set), 2 in t (with 4 in t the κ-shrunk start is not strictly feasible for step (A):
+γ 1.53, then solver failures).
 """
 from __future__ import annotations
+
+import math
 
 from ..robots.capture_models import impact_capture
 from .capture_common import run_centroidal_study
@@ -27,12 +28,14 @@ from .contract import Study, StudyRun
 
 def run(ctx: StudyRun) -> None:
     model = impact_capture()
+    omega = math.sqrt(model.parameters["gravity"] / model.parameters["height"])
     run_centroidal_study(ctx, model, slice_box=((-1.0, -3.0), (1.0, 3.0)),
-                         outer_degree=(6, 4), quick_outer_degree=2, inner_steps=1,
-                         quick_inner_steps=1, full_outer_margin=(1e-5, 0.0),
-                         outer_relax=[(60, "sdsos"), None],
-                         outer_goal_degree=4, outer_eliminate=False,
-                         name="impacts_basins")
+                         outer_degree=6, quick_outer_degree=2, inner_steps=1,
+                         quick_inner_steps=1, full_outer_margin=1e-5,
+                         outer_kind=("sos", "sdsos"), outer_relax=[(60, "sdsos"), None],
+                         outer_goal_degree=2, outer_eliminate=True,
+                         outer_step_discount=omega, inner_time_degree=2,
+                         inner_homogeneous=True, name="impacts_basins")
 
 
 STUDY = Study(
