@@ -214,3 +214,29 @@ def test_warm_start_across_time_step_layouts():
     res = free.solve()
     assert res.success and 0.5 - 1e-9 <= np.sum(res.h) <= 2.0 + 1e-9
     assert res.check().passed
+
+
+def test_tightened_solve_on_the_guess_branch_keeps_the_guess_modes():
+    """``Relaxation(schedule=(0,), tighten_guess=True)``: one stage, the tightened NLP on
+    the initial guess's branch. From the pushed block's optimum (slide, then stick) it
+    lands on the exact optimum again; from the rotor's cold guess (limit open, λ = 0)
+    the branch forbids the stop's force, so driving the hinge onto the stop with u ≥ τ is
+    infeasible there: failure, no plain ε = 0 fallback that could switch the mode."""
+    keep = {"strategy": Relaxation(schedule=(0.0,), tighten_guess=True)}
+    system, prob = pushed_block()
+    first = prob.solve()
+    _, again = pushed_block()
+    again.set_initial_guess(first)
+    res = again.solve(keep)
+    J, _ = pushed_block_optimum(1.0, 0.5, 9.81, 1.0, 1.0, 40)
+    assert res.success and len(res.program.stages) == 1
+    assert res.objective == pytest.approx(J, rel=1e-6)
+    assert res.modes() == first.modes() and res.check().passed
+    N, h, tau, upper = 20, 0.05, 1.0, 0.5
+    rot = ContactImplicitProblem(rotor(upper=upper, inertia=0.1), N, duration=N * h)
+    rot.set_initial_state([0.0], [0.0])
+    rot.program.fix("q", [upper], -1)
+    rot.bound("u", lower=[tau])
+    rot.add_running_cost("effort", ca.sumsqr(rot.symbol("u")))
+    stuck = rot.solve({**keep, "raise_on_failure": False})
+    assert not stuck.success and len(stuck.program.stages) == 1

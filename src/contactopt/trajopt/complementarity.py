@@ -73,11 +73,17 @@ class Relaxation(_Strategy):
     the feasibility tolerance (the test the final result passes anyway). Off by default;
     on the flamingo's nominal gait the tightened NLP is degenerate (redundant flat-foot
     rows), stops acceptable after 20 iterations, and the plain fallback took 412 more to
-    reach the same point."""
+    reach the same point.
+
+    ``tighten_guess``: a schedule that starts at ε = 0 solves, as its first stage, the
+    tightened NLP on the initial guess's branch (of each pair the smaller of α_i, β_i at
+    the guess fixed at 0), with no plain fallback: the mode sequence of a warm start
+    kept while a continuation moves the task (the runner's terrain variants)."""
 
     schedule: tuple = (1e-2, 1e-4, 1e-6, 0.0)
     tighten_first: bool = True
     accept_acceptable: bool = False
+    tighten_guess: bool = False
     name = "relaxation"
 
     def reformulate(self, name, G, H, G0, H0, p):

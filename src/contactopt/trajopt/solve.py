@@ -330,7 +330,9 @@ def solve_program(program: TrajectoryProgram, options=None, *, metadata=None) ->
         before, lam_before = xk, lam
         tighten = bool(value == 0.0 and i and nlp.pairs
                        and strategy.name != "fischer-burmeister")
-        if tighten and getattr(strategy, "tighten_first", False):
+        if not i and value == 0.0 and nlp.pairs and getattr(strategy, "tighten_guess", False):
+            xk, lam, st, report = _polish(warm, nlp, xk, lam)   # the guess's branch
+        elif tighten and getattr(strategy, "tighten_first", False):
             tried = _polish(warm, nlp, before, lam_before)
             if _accepted(tried[2], tried[3], options, nlp, tried[0],
                          getattr(strategy, "accept_acceptable", False)):
