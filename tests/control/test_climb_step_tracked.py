@@ -1,6 +1,8 @@
 """climb-step-tracked --quick: the climb planned by hybrid DIRCON, executed by the
 constrained/jump LQR + QP controller in the time stepper. Slow: the plan alone is an IPOPT
-solve of several minutes here; the tracking adds a 2.6 s simulation at 2 kHz."""
+solve of several minutes here; the tracking adds a 3.4 s simulation at 2 kHz. It fails
+while the plan misses its own knots (climb-step's integration_error): tracked to 0.011
+until the right touchdown, then the foot lands 1.2 cm high and the robot falls."""
 import json
 
 import pytest

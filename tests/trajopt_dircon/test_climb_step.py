@@ -2,9 +2,10 @@
 
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
-The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (1343
-IPOPT iterations) and refines it onto 31 knots (441 iterations): ~180 s of IPOPT at load
-~6 plus the builds and the check, so it is marked slow (and fails: one-step error 1.18).
+The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (2082
+IPOPT iterations) and refines it onto 31 knots (76 iterations): ~235 s of IPOPT at load
+~5 plus the builds and the check (283 s), so it is marked slow (and fails: one-step error
+1.12, leg transients at the left touchdown; docs/dircon.md).
 """
 import json
 
