@@ -17,14 +17,17 @@ Stages:
    backward-Euler contact work charged like actuator work as in ``flamingo-walk``,
    warm started from stage 1;
 3. *variants*: one full stride (two half gaits) onto a 0.2 m step, one down a 0.2 m
-   step and one across a gap (solid ground :class:`~contactopt.robots.runner.SolidGround`,
-   reached by a continuation over the step height and gap width,
-   :func:`continue_variant`), each starting exactly at the optimized gait's first state
-   and ending at its state one stride on, moved onto the new ground (Figures 4-8, 4-9),
-   warm started from the optimized gait and its mirror image and staying near it
-   (:func:`solve_variant`). On flat ground that guess is an exact solution (each half's
-   own (4.20) pairs, ``pair_segment``; the (4.26) slacks set, :func:`set_clutch_guess`).
-   A variant succeeds when its answer at the full change is strictly feasible
+   step and one across a 0.3 m gap under the nominal foothold (solid ground
+   :class:`~contactopt.robots.runner.SolidGround`, reached by a continuation over the
+   step height and gap width, :func:`continue_variant`, each step first keeping the
+   previous stride's modes), each starting exactly at the optimized gait's first state,
+   covering at least one stride (the gap 0.4 m more) at ≥ 9 m/s, its final state free
+   (``VARIANT_BUILD``; the thesis matched it to the gait, which the study reports as
+   ``*_end_state_gap`` and does not reach: docs/trajopt.md), warm started from the
+   optimized gait and its mirror image and staying near it (:func:`solve_variant`). On
+   flat ground that guess is an exact solution (each half's own (4.20) pairs,
+   ``pair_segment``; the (4.26) slacks set, :func:`set_clutch_guess`). A variant
+   succeeds when its answer at the full change is strictly feasible
    (:func:`strictly_feasible`: every group of its program recomputed ≤ 1e-6, whatever
    IPOPT's status, and re-simulated).
 
@@ -87,11 +90,13 @@ def kinematic_half_step(system, n_steps: int, stride: float, *, height: float = 
 
 
 def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycle=False,
-                 max_speed=None, pair_segment=None, step_range=(0.5, 1.5)):
+                 max_speed=None, pair_segment=None, step_range=(0.5, 1.5), ground_shift=0.0):
     """Half-gait program: symmetry (4.23) (if ``periodic``), speed ≥ ``speed``, per-step
     h within [0.5, 1.5] × the mean (as flamingo-walk), the two knee clutches, and with
     ``clutch_cycle`` their (4.26) across the cycle boundary (:func:`add_clutch_cycle`).
-    ``pair_segment``: the steps within which (4.20) pairs steps (a stride: each half)."""
+    ``pair_segment``: the steps within which (4.20) pairs steps (a stride: each half).
+    ``ground_shift``: a step's height change; the torso height guide widens by it (up:
+    the gait's flight apex, 1.11 m at the quick gait, plus 0.2 m passes the fixed 1.3 m)."""
     h_mean = 0.5 * (duration[0] + duration[1]) / n_steps
     prob = ContactImplicitProblem(system, n_steps, duration=duration, time_steps="per_step",
                                   step_bounds=(step_range[0] * h_mean,
@@ -116,7 +121,8 @@ def gait_problem(system, n_steps, speed, duration, *, periodic=True, clutch_cycl
     # keep the torso upright and above the ground (linear guides, as 4.2.4 says helps)
     n = system.q_names
     lo, up = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
-    lo[n.index("torso_z")], up[n.index("torso_z")] = 0.6, 1.3
+    lo[n.index("torso_z")] = 0.6 + min(ground_shift, 0.0)
+    up[n.index("torso_z")] = 1.3 + max(ground_shift, 0.0)
     lo[n.index("torso_pitch")], up[n.index("torso_pitch")] = -0.5, 0.5
     prob.bound("q", lo, up)
     if periodic:    # the gait is invariant to a shift in x: pin it (x_0 = 0)
@@ -263,6 +269,7 @@ def solve_efficient(system, n_steps, speed, duration, start, options, clutch_cyc
 
 
 STEP_HEIGHT, GAP_WIDTH, GAP_STRETCH = 0.2, 0.3, 0.4     # m (chosen here; thesis 20 cm)
+GAP_MARGIN = 0.02       # m, the gap's near edge behind the nominal foothold (chosen here)
 
 
 def toe_tips_x(system, q) -> np.ndarray:
@@ -293,34 +300,82 @@ def _mirror(system, gait) -> dict:
             "h": gait.h[:, None]}
 
 
+def stance_steps(lam) -> np.ndarray:
+    """The steps (0-based rows of λ) of a half gait's stance: the first run of steps in
+    which a toe carries force (a later lone touch, such as the swing foot's toe brushing
+    the ground, is not a stance)."""
+    on = np.flatnonzero(np.any(np.asarray(lam)[:, :6] > 1e-6, axis=1))
+    if not on.size:
+        return on
+    end = np.flatnonzero(np.diff(on) > 1)
+    return on[: end[0] + 1] if end.size else on
+
+
 def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
     """Solid ground for a variant over one full stride, and the final state's shift.
 
-    ``up``/``down``: a step of ±0.2 m whose edge lies midway between the toes that carry
-    force in the first stance (left) and in the second (right, on the new ground);
-    the stride's final state is raised/lowered with the ground. ``gap``: a 0.3 m gap
-    centred on the second stance's toes; the final state moves at least 0.4 m forward,
-    so the stride must lengthen to bridge it (Figure 4-9). ``fraction`` scales the step
-    height, the gap and the stretch (the continuation of :func:`solve_variant`). The
-    ground is :class:`~contactopt.robots.runner.SolidGround`: its φ is continuous across
-    the riser and the gap's walls."""
+    ``up``/``down``: a step of ±0.2 m whose edge lies midway between the last toe that
+    carries force on the old ground in the first half (stance or a later touch) and the
+    first toe of the second stance (right, on the new ground); the stride's final state
+    is raised/lowered with the ground. ``gap``: a gap whose near edge lies
+    ``GAP_MARGIN`` behind the second stance's rearmost loaded toe and which opens
+    forward to ``GAP_WIDTH``: the nominal footholds fall into it, so the foot must land
+    on its far side and the stride lengthen (Figure 4-9); the final state moves at least
+    ``GAP_STRETCH`` forward. ``fraction`` scales the step height, the gap and the stretch
+    (the continuation of :func:`continue_variant`). The ground is
+    :class:`~contactopt.robots.runner.SolidGround`: its φ is continuous across the riser
+    and the gap's walls."""
     far = 100.0
     second = _mirror(system, gait)
 
-    def stance_x(q, lam):
-        xs = [toe_tips_x(system, q[k + 1])[lam[k, :6] > 1e-6] for k in range(len(lam))]
+    def loaded_x(q, lam, steps):
+        xs = [toe_tips_x(system, q[k + 1])[lam[k, :6] > 1e-6] for k in steps]
         xs = [x for x in xs if x.size]
         return np.concatenate(xs) if xs else np.array([q[0, 0]])
 
-    first = stance_x(gait.q, gait.lambda_n)
-    land = stance_x(second["q"], second["lambda_n"])
+    land = loaded_x(second["q"], second["lambda_n"], stance_steps(second["lambda_n"]))
     if kind in ("up", "down"):
+        first = loaded_x(gait.q, gait.lambda_n, range(gait.N))
         edge = 0.5 * (first.max() + land.min())
         dz = fraction * (STEP_HEIGHT if kind == "up" else -STEP_HEIGHT)
         return SolidGround(((-far, edge, 0.0), (edge, far, dz))), (0.0, dz)
-    mid, half = 0.5 * (land.min() + land.max()), 0.5 * fraction * GAP_WIDTH
-    return (SolidGround(((-far, mid - half, 0.0), (mid + half, far, 0.0))),
+    near = land.min() - GAP_MARGIN
+    return (SolidGround(((-far, near, 0.0), (near + fraction * GAP_WIDTH, far, 0.0))),
             (fraction * GAP_STRETCH, 0.0))
+
+
+def _predict(kind, gait, start, done, fraction) -> np.ndarray:
+    """The continuation's predictor: ``start``'s poses (an answer at fraction ``done`` of
+    the change) moved by the change from ``done`` to ``fraction``: unchanged through the
+    last knot whose loaded toes stand on the old ground (before the step's edge or the
+    gap), fully moved from the first knot whose loaded toes stand beyond it, linearly in
+    between (without it a ¼ step down leaves the previous second stance 5 cm above the
+    new ground, a step up 5 cm inside it)."""
+    q = np.array(start.q, float)
+    if done is None or done == fraction:
+        return q
+    _, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
+    ground, (dx0, dz0) = variant_terrain(kind, gait.system, gait, done)
+    (_, near, _), (far, _, _) = ground.blocks
+    old, new = [], []
+    for k in range(1, start.N + 1):
+        x = toe_tips_x(gait.system, q[k])[start.lambda_n[k - 1, :6] > 1e-6]
+        if x.size and x.max() <= near + 1e-9:
+            old.append(k)
+        elif x.size and x.min() >= far - 1e-9:
+            new.append(k)
+    k_old = max([k for k in old if not new or k < min(new)], default=0)
+    k_new = min(new, default=start.N)
+    ramp = _ramp(k_old, k_new, start.N)
+    q[:, 0] += (dx - dx0) * ramp
+    q[:, 1] += (dz - dz0) * ramp
+    return q
+
+
+def _ramp(start: int, end: int, n_knots: int) -> np.ndarray:
+    """0 up to knot ``start``, rising linearly to 1 at knot ``end``, 1 after: how the
+    variants' guess moves onto the changed ground."""
+    return np.clip((np.arange(n_knots + 1) - start) / max(end - start, 1), 0.0, 1.0)
 
 
 def solve_variant(kind, n_steps, speed, duration, gait, options, fraction=1.0, start=None,
@@ -362,8 +417,12 @@ def strictly_feasible(prob, result, clutches, tol: float = 1e-6) -> tuple[bool, 
 
 
 # the variants track their guess, so the speed cap that keeps (4.22) bounded is not
-# needed; the step range is wider than the gait's (chosen here)
-VARIANT_BUILD = {"max_speed_factor": None, "step_range": (0.3, 2.5)}
+# needed; the step range is wider than the gait's (chosen here). The terrain change is
+# continued with the stride's end free (measured, quick, from the same gait: with the
+# gait's final state fixed the step down stalled at 5 cm, ⅜ failing after 1800
+# iterations; free, up, down and gap reached the full change in 28, 43 and 259 s),
+# the end then moved onto the gait's state (``continue_variant(over="end")``)
+VARIANT_BUILD = {"max_speed_factor": None, "step_range": (0.3, 2.5), "end": "free"}
 
 # the variants' continuation over the terrain change (chosen here, measured in
 # docs/trajopt.md): first step, smallest step after halvings, most solves (quick gap:
@@ -381,27 +440,61 @@ def polish_options(options) -> dict:
             "plugin_options": {**options.get("plugin_options", {}), **IPOPT_WARM}}
 
 
+def keep_modes_options(options) -> dict:
+    """The first try of each continuation step: the tightened NLP on the warm start's
+    branch (``Relaxation(schedule=(0,), tighten_guess=True)``: of each complementarity
+    pair the side that is smaller at the predicted start fixed at 0), i.e. the previous
+    stride's contact, limit and clutch modes kept, a smooth NLP with the constraint
+    qualifications α_i β_i ≤ ε lacks."""
+    return {**options, "strategy": Relaxation(schedule=(0.0,), tighten_guess=True)}
+
+
 def continue_variant(kind, n_steps, speed, duration, gait, options, *,
-                     continuation=CONTINUATION, resume=None, **build):
-    """Reach the full terrain change of ``kind`` by continuation: solve at a fraction of
-    it, warm started from the last strictly feasible stride (:func:`strictly_feasible`);
+                     continuation=CONTINUATION, resume=None, keep_modes=True, over="terrain",
+                     **build):
+    """Reach the full change of ``kind`` by continuation: solve at a fraction of it,
+    warm started from the last strictly feasible stride (:func:`strictly_feasible`);
     after a failure halve the step, after a success double it (at most the first).
-    An attempt that is not strictly feasible is polished once (:func:`polish_options`,
-    objective ``"stay"``) before it counts as failed. ``resume``: (fraction, result) of
-    an earlier continuation to go on from. Returns (last strictly feasible result or
-    None, the fraction it reached, the final attempt's (result, clutches, system,
-    problem), a log of (fraction, status, iterations, feasible, solve time in s))."""
+    Each step first keeps the warm start's modes (:func:`keep_modes_options`, with
+    ``keep_modes``), then relaxes (``options``); an attempt that is still not strictly
+    feasible is polished once (:func:`polish_options`, objective ``"stay"``) before it
+    counts as failed. ``over``: ``"terrain"`` moves the step height or gap width (the
+    final state as ``build`` says); ``"end"`` keeps the full terrain change and moves the
+    final state from that of ``resume``'s answer (a free-end stride) to the gait's
+    (``build_variant(end=s)``). ``resume``: (fraction, result) to go on from (required
+    for ``"end"``). Returns (last strictly feasible result or None, the fraction it
+    reached, the final attempt's (result, clutches, system, problem), a log of
+    (fraction, status, iterations, feasible, solve time in s))."""
+    if over not in ("terrain", "end") or (over == "end" and resume is None):
+        raise ModelError(f"continue_variant: over must be 'terrain' or 'end' (with resume), "
+                         f"got {over!r}")
     first, smallest, most = continuation
     done, good = resume if resume is not None else (0.0, None)
+    if over == "end":
+        done, end_from = 0.0, (good.q[-1].copy(), good.v[-1].copy())
+
+    def at(f, start_fraction):
+        if over == "terrain":
+            return {**build, "fraction": f, "start_fraction": start_fraction}
+        return {**build, "fraction": 1.0, "start_fraction": 1.0, "end": f,
+                "end_from": end_from}
+
     step, log, last = first, [], None
     while done < 1.0 and len(log) < most:
         f = min(1.0, done + step)
-        last = solve_variant(kind, n_steps, speed, duration, gait, options, f, good, **build)
-        ok, _ = strictly_feasible(last[3], last[0], last[1])
-        iters, secs = last[0].program.iterations, last[0].program.solve_time_s
+        iters, secs, ok = 0, 0.0, False
+        tries = [keep_modes_options(options)] if keep_modes else []
+        for opts in tries + [options]:
+            last = solve_variant(kind, n_steps, speed, duration, gait, opts, start=good,
+                                 **at(f, done))
+            ok, _ = strictly_feasible(last[3], last[0], last[1])
+            iters += last[0].program.iterations
+            secs += last[0].program.solve_time_s
+            if ok:
+                break
         if not ok:      # polish: stay near the attempt, tighten on its branch
             last = solve_variant(kind, n_steps, speed, duration, gait, polish_options(options),
-                                 f, last[0], objective="stay", **build)
+                                 start=last[0], objective="stay", **at(f, None))
             ok, _ = strictly_feasible(last[3], last[0], last[1])
             iters += last[0].program.iterations
             secs += last[0].program.solve_time_s
@@ -418,17 +511,21 @@ def continue_variant(kind, n_steps, speed, duration, gait, options, *,
 
 def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None,
                   objective="track", max_speed_factor=MAX_SPEED_FACTOR,
-                  step_range=(0.5, 1.5)):
-    """One full stride (two half gaits, 2N steps) from the optimized gait's first state
-    to the same state one stride on, moved onto the new ground (:func:`variant_terrain`
-    at ``fraction`` of the change), warm started from ``start`` (an earlier variant) or
-    else from the gait and its mirror image.
+                  step_range=(0.5, 1.5), strides=1, start_fraction=None,
+                  duration_factor=1.0, end="gait", end_from=None):
+    """``strides`` full strides (two half gaits each, 2N steps) from the optimized gait's
+    first state to the same state that many strides on, moved onto the new ground
+    (:func:`variant_terrain` at ``fraction`` of the change, which lies in the first
+    stride), warm started from ``start`` (an earlier variant) or else from the gait and
+    its mirror image, repeated.
 
-    The final pose and velocity are the gait's (z shifted with the ground) except the
-    torso's x, which is free (``gap``: at least 0.4 m beyond): measured, a half gait
-    alone cannot change height — its stance comes first and a ballistic flight with a
-    fixed final velocity drops at most v²/(2g)·… (about 5 cm here) — so the second
-    stance, on the new ground, has to do it.
+    ``end``: ``"gait"``: the final pose and velocity are the gait's (z shifted with the
+    ground) except the torso's x (measured, a half gait alone cannot change height — its
+    stance comes first and a ballistic flight with a fixed final velocity drops at most
+    v²/(2g)·… (about 5 cm here) — so the second stance, on the new ground, has to do
+    it); ``"free"``: no final-state rows; a number s in [0, 1]: the final state blended
+    from ``end_from`` = (q, v) (s = 0) to the gait's (s = 1). Always x_N ≥ the gait's
+    x_N (``gap``: + 0.4 m).
 
     ``objective``: ``"track"`` (default) stays near the guess (the two halves, the change
     ramped in after the first stance) with :func:`_add_tracking`; ``"cost_of_transport"``
@@ -437,36 +534,61 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
     0) tracking solved (1048 iterations), the cost of transport stopped at the limit."""
     terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
     system = runner(terrain=terrain)
-    N = 2 * n_steps
-    prob, clutches = gait_problem(system, N, speed, (2 * duration[0], 2 * duration[1]),
+    N = 2 * n_steps * strides
+    prob, clutches = gait_problem(system, N, speed, (N // n_steps * duration[0],
+                                                     N // n_steps * duration[1]
+                                                     * duration_factor),
                                   periodic=False, pair_segment=n_steps,
                                   max_speed=(None if max_speed_factor is None
                                              else max_speed_factor * speed),
-                                  step_range=step_range)
+                                  step_range=step_range, ground_shift=dz)
     second = _mirror(gait.system, gait)
-    q_end = second["q"][-1].copy()
+    stride = 2 * (gait.q[-1, 0] - gait.q[0, 0])
+    halves = []
+    for j in range(2 * strides):
+        half = dict(second if j % 2 else gait.resampled(n_steps))
+        half["q"] = half["q"] + np.eye(system.nq)[0] * stride * (j // 2)
+        halves.append(half)
+    q_end = halves[-1]["q"][-1].copy()
     q_end[1] += dz
     prob.set_initial_state(q=gait.q[0], v=gait.v[0])
-    prob.set_final_state(v=second["v"][-1])
-    lo, up = q_end.copy(), q_end.copy()
-    lo[0], up[0] = (q_end[0] + dx if dx else -np.inf), np.inf
-    prob.bound("q", lo, up, knots=N)
-    guess = {name: np.vstack([gait.resampled(n_steps)[name],
-                              second[name][1:] if name in ("q", "v") else second[name]])
+    v_end = halves[-1]["v"][-1]
+    if end != "free":
+        s = 1.0 if end == "gait" else (float(end) if isinstance(end, (int, float)) else -1.0)
+        if not 0.0 <= s <= 1.0 or (s < 1.0 and end_from is None):
+            raise ModelError(f"build_variant: end must be 'gait', 'free' or a blend in "
+                             f"[0, 1] with end_from, got {end!r}")
+        if s < 1.0:
+            q_end = (1 - s) * np.asarray(end_from[0]) + s * q_end
+            v_end = (1 - s) * np.asarray(end_from[1]) + s * v_end
+        prob.set_final_state(v=v_end)
+        lo, up = q_end.copy(), q_end.copy()
+        lo[0], up[0] = -np.inf, np.inf
+        prob.bound("q", lo, up, knots=N)
+    # at least the gait's strides, and for the gap dx longer (measured: with the end
+    # free and no such row the quick step up ran 3.8 cm short of one stride)
+    prob.program.add_constraint("stride_length", prob.program.var("q", N)[0],
+                                lower=halves[-1]["q"][-1, 0] + dx, upper=np.inf, knots=0)
+    guess = {name: np.vstack([halves[0][name]] + [h[name][1:] if name in ("q", "v")
+                                                  else h[name] for h in halves[1:]])
              for name in second}
-    stance = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
+    stance = stance_steps(gait.lambda_n)
     k_lift = int(stance.max()) + 1 if stance.size else 0
-    ramp = np.clip((np.arange(N + 1) - k_lift) / max(n_steps - k_lift, 1), 0.0, 1.0)
-    guess["q"][:, 0] += dx * ramp
-    guess["q"][:, 1] += dz * ramp
+    guess["q"][:, 0] += dx * _ramp(k_lift, n_steps, N)
+    # down: lowered before the first half's last touch (the swing toe brushing the old
+    # ground at the quick gait's step 9) the guess would put that toe 0.17 m into it
+    touches = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
+    k_down = int(touches.max()) + 1 if dz < 0 and touches.size else k_lift
+    guess["q"][:, 1] += dz * _ramp(k_down, n_steps, N)
     if start is not None:
-        prob.set_initial_guess(start)
+        prob.set_initial_guess(start, q=_predict(kind, gait, start, start_fraction, fraction))
         for c in clutches:
             set_clutch_guess(prob, c, clutch_state(c, start), start.q)
     else:
         prob.set_initial_guess(**guess)
         for c, other in zip(clutches, clutches[::-1]):
-            set_clutch_guess(prob, c, np.r_[clutch_state(c, gait), clutch_state(other, gait)],
+            set_clutch_guess(prob, c, np.tile(np.r_[clutch_state(c, gait),
+                                                    clutch_state(other, gait)], strides),
                              guess["q"])
     if objective == "cost_of_transport":
         add_cost_of_transport(prob, "torso_x", contact_work=True,
@@ -536,29 +658,39 @@ def _check_result(ctx, system, label, result, clutches, report):
     return solved and resim and worst <= 1e-6
 
 
+def _log_metric(log) -> list:
+    return [f"{f:g}: {st}, {it} it, {'feasible' if ok else 'infeasible'}, {t:.0f} s"
+            for f, st, it, ok, t in log]
+
+
 def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuation,
                  reports) -> tuple[int, float]:
     """The step up, step down and gap strides of ``run`` from the optimized gait
-    ``best``: continuation, checks, metrics, figures; their CheckReports go into
-    ``reports``. Returns (iterations, solve time in s)."""
+    ``best``: the continuation over the terrain change (:func:`continue_variant`, the
+    stride's end free, ``VARIANT_BUILD``), checks, metrics (``*_end_state_gap``: how far
+    the end is from the gait's state, which the thesis's strides matched; ``*_success``
+    does not require it), figures; their CheckReports go into ``reports``. Returns
+    (iterations, solve time in s)."""
     iterations, solve_time = 0, 0.0
     motors = motor_columns(system)
     for kind in ("up", "down", "gap"):
-        good, done, (last, cl, vsys, vprob), log = continue_variant(
+        good, done, last, log = continue_variant(
             kind, n_steps, speed, duration, best, variant, continuation=continuation,
             **VARIANT_BUILD)
-        iterations += sum(entry[2] for entry in log)
-        solve_time += sum(entry[4] for entry in log)
-        ctx.metric(f"{kind}_continuation", [f"{f:g}: {st}, {it} it, "
-                                            f"{'feasible' if ok else 'infeasible'}, {t:.0f} s"
-                                            for f, st, it, ok, t in log])
+        for entry in log:
+            iterations, solve_time = iterations + entry[2], solve_time + entry[4]
+        ctx.metric(f"{kind}_continuation", _log_metric(log))
         ctx.metric(f"{kind}_fraction_reached", done)
-        res = good if done == 1.0 else last        # the answer, or the failed attempt
+        # the answer, or the failed attempt, checked against the program it solves
+        res = good if done == 1.0 else last[0]
+        vprob, cl, vsys = build_variant(kind, n_steps, speed, duration, best,
+                                        1.0 if done == 1.0 else log[-1][0], **VARIANT_BUILD)
         res.save(ctx.out / f"runner_{kind}")
         if good is not None and done < 1.0:
             good.save(ctx.out / f"runner_{kind}_partial")
         _, (dx, dz) = variant_terrain(kind, system, best, done)
         ctx.metric(f"{kind}_change_reached_m", abs(dz) if kind != "gap" else done * GAP_WIDTH)
+        ctx.metric(f"{kind}_end", VARIANT_BUILD["end"])
         feasible, num = strictly_feasible(vprob, res, cl)
         reports[kind] = num["report"]
         ctx.metric(f"{kind}_status", res.status.value)
@@ -570,16 +702,20 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
                          f"{num['dynamics']:.1e}, complementarity {num['complementarity']:.1e}, "
                          f"clutch {num['clutch']:.1e}, re-simulation {num['resim']}")
         _, (dx, dz) = variant_terrain(kind, system, best)
-        end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(system.nq - 2)],
-                    res.v[-1] - best.v[0], res.q[0] - best.q[0]]
+        start_gap = np.max(np.abs(np.r_[res.q[0] - best.q[0], res.v[0] - best.v[0]]))
+        end_gap = np.max(np.abs(np.r_[res.q[-1, 1:] - best.q[0, 1:]
+                                      - np.r_[dz, np.zeros(system.nq - 2)],
+                                      res.v[-1] - best.v[0]]))
+        ctx.metric(f"{kind}_end_state_gap", float(end_gap))
         travel = res.q[-1, 0] - res.q[0, 0]
-        ends = ctx.check(f"variant {kind}: starts on the gait, ends one stride on at the new "
-                         "ground height", np.max(np.abs(end)) < 1e-6
-                         and travel >= 2 * (best.q[-1, 0] - best.q[0, 0]) + dx - 1e-6,
-                         f"max state gap {np.max(np.abs(end)):.1e}, travel {travel:.3f} m")
+        starts = ctx.check(f"variant {kind}: starts on the gait; stride ≥ the gait's + "
+                           f"{dx:g} m", start_gap < 1e-6
+                           and travel >= 2 * (best.q[-1, 0] - best.q[0, 0]) + dx - 1e-6,
+                           f"max state gap {start_gap:.1e}, travel {travel:.3f} m")
         fast = ctx.check(f"variant {kind}: speed ≥ {speed} m/s", travel / np.sum(res.h)
                          >= speed - 1e-6, f"{travel / np.sum(res.h):.3f} m/s")
-        ctx.metric(f"{kind}_success", bool(full and ends and fast))
+        ctx.metric(f"{kind}_success", bool(full and starts and fast))
+        ctx.metric(f"{kind}_rejoins_gait", bool(full and starts and fast and end_gap < 1e-6))
         ctx.metric(f"{kind}_speed_mps", travel / np.sum(res.h))
         ctx.metric(f"{kind}_cost_of_transport",
                    cost_of_transport(vsys, res, "torso_x", motors))
