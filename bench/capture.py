@@ -85,7 +85,8 @@ def cases(full: bool) -> dict:
             quick="(O2) degree 2 (degree 4: 679 s), 2 inner iterations (full: 4)"),
         "impacts": Case(
             impact_capture, (OuterOptions(degree=4, radius=1.5, margin=1e-5),
-                             OuterOptions(degree=2, radius=1.5, step_discount=_OMEGA)),
+                             OuterOptions(degree=2, radius=1.5, step_discount=_OMEGA,
+                                          goal_degree=2)),
             InnerOptions(radius=3.0, max_iters=2, homogeneous=True),
             quick="(O2) degree 2 unbacked, β = ω (full: degree 6 SDSOS, 405 s), "
                   "2 inner iterations (full: 4)"),
