@@ -420,8 +420,9 @@ def strictly_feasible(prob, result, clutches, tol: float = 1e-6) -> tuple[bool, 
 # needed; the step range is wider than the gait's (chosen here). The terrain change is
 # continued with the stride's end free (measured, quick, from the same gait: with the
 # gait's final state fixed the step down stalled at 5 cm, ⅜ failing after 1800
-# iterations; free, up, down and gap reached the full change in 28, 43 and 259 s),
-# the end then moved onto the gait's state (``continue_variant(over="end")``)
+# iterations; free, all three reach it in 4 solves of ≤ 54 iterations each, the quick
+# study's variants ≤ 4 s per solve). Moving the end from there onto the gait's state
+# (``continue_variant(over="end")``) failed down to 1/16 of the way (docs/trajopt.md)
 VARIANT_BUILD = {"max_speed_factor": None, "step_range": (0.3, 2.5), "end": "free"}
 
 # the variants' continuation over the terrain change (chosen here, measured in
