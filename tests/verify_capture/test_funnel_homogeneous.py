@@ -5,6 +5,10 @@ and grows past the 0-step basin on the slice (slow: two alternations on 2 shared
 import numpy as np
 import pytest
 
+from contactopt.errors import ModelError
+from contactopt.sos import Poly
+from contactopt.verify.capture.basin import Basin
+
 from contactopt.robots.capture_models import variable_height_capture
 from contactopt.verify.capture.frames import inertia_frame
 from contactopt.verify.capture.inner import InnerOptions, balancing_inner, stepping_inner
@@ -16,18 +20,25 @@ from contactopt.verify.capture.slices import Slice, area, basin_rows
 SL = Slice((0, 2), (-1.0, -3.0), (1.0, 3.0), {1: 0.0, 3: 0.0}, rows=200)
 
 
-def _funnel_minimum(basin) -> float:
-    """min over x of V_1(0, x) for V quadratic in x (exact: the stationary point)."""
-    V = basin.value.subs({"t": 0.0}).with_vars(basin.states)
-    n = len(basin.states)
-    e = np.eye(n)
-    val = lambda z: float(V.subs(dict(zip(basin.states, z))).scalar_value())
-    c = val(np.zeros(n))
-    b = np.array([(val(e[i]) - val(-e[i])) / 2 for i in range(n)])
-    # q(e_i + e_j) − q(e_i) − q(e_j) + q(0) = H_ij for q = c + bᵀz + zᵀHz/2 (also i = j)
-    H = np.array([[val(e[i] + e[j]) - val(e[i]) - val(e[j]) + c for j in range(n)]
-                  for i in range(n)])
-    return c - 0.5 * b @ np.linalg.solve(H, b)
+def _basin(exps, const, states=("x", "xd")) -> Basin:
+    V = Poly(tuple(states) + ("t",), np.asarray(exps, dtype=np.int64), np.asarray(const, float))
+    return Basin("inner", 1, "test", tuple(states), (1.0,) * len(states), V, 1.0, 3.0,
+                 None, None)
+
+
+def test_start_minimum_is_the_exact_minimum_of_the_quadratic_funnel_at_t0():
+    # 1.5 + x² + xd² + 7 t: min 1.5 at t = 0 (empty set at level 1)
+    assert _basin([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 1]],
+                  [1.5, 1.0, 1.0, 7.0]).start_minimum() == pytest.approx(1.5)
+    # (x − 1)² + 2 xd² + x xd: the stationary point of c + bᵀz + zᵀHz/2, H = [[2, 1], [1, 4]]
+    H, b, c = np.array([[2.0, 1.0], [1.0, 4.0]]), np.array([-2.0, 0.0]), 1.0
+    expected = c - 0.5 * b @ np.linalg.solve(H, b)
+    got = _basin([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 2, 0], [1, 1, 0]],
+                 [1.0, -2.0, 1.0, 2.0, 1.0]).start_minimum()
+    assert got == pytest.approx(expected) and got < 1.0
+    assert _basin([[2, 0, 0], [0, 2, 0]], [1.0, -1.0]).start_minimum() == -np.inf
+    with pytest.raises(ModelError, match="degree 4"):
+        _basin([[4, 0, 0]], [1.0]).start_minimum()
 
 
 @pytest.mark.slow
@@ -47,13 +58,13 @@ def test_homogeneous_funnel_is_nonempty_and_adds_slice_area():
     # the free form: certified, adds nothing here, and step (B) raised V_1(t, 0) from 0 (the start) toward 1,
     # shrinking the set (measured after 1 iteration: min V_1(0, ·) = 0.86; after 4 in the
     # full runs 1.25-1.46, i.e. empty)
-    free_min = _funnel_minimum(funnels[False])
+    free_min = funnels[False].start_minimum()
     free_union = area(basin_rows([i0, funnels[False]], SL), SL)
     f = funnels[True]
     union = area(basin_rows([i0, f], SL), SL)
     numbers = f"free min {free_min:.3g}, unions {base:.4g} / {free_union:.4g} / {union:.4g}"
     assert free_min > 0.5, numbers
-    assert _funnel_minimum(f) == pytest.approx(0.0, abs=1e-9)
+    assert f.start_minimum() == pytest.approx(0.0, abs=1e-9)
     assert f.degrees["homogeneous"]
     assert union > 1.02 * max(base, free_union), numbers    # measured 0.0890 vs 0.0858
     # states of the funnel outside the 0-step basin are captured with one step

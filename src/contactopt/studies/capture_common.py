@@ -61,9 +61,15 @@ def record_degrees(ctx, ins, outs, target: int, prefix: str = "") -> None:
     check's resolution (``Basin.resolved`` false: a trivial certificate) counts as degree
     0. The 0-step inner barrier is quadratic by construction (Algorithm 7.1's V = xᵀQx
     from LQR; Appendix 7.A's step condition needs a quadratic V_0): it is recorded as
-    ``inner_balancing_degree`` and not counted."""
+    ``inner_balancing_degree`` and not counted. A funnel that is the empty set
+    (``Basin.start_minimum() >= 1``: V_N(0, ·) ≥ 1 everywhere) counts as degree 0, like a
+    trivial outer certificate; ``inner_start_minimum`` records min V_N(0, ·) per N."""
     outer = [b.degrees.get("V", 0) if b.resolved else 0 for b in outs]
-    inner = [b.degrees.get("V_x", 0) + b.degrees.get("V_t", 0) for b in ins]
+    start_min = [b.start_minimum() if b.degrees.get("V_x", 2) <= 2 else math.nan
+                 for b in ins]
+    inner = [0 if N and m >= b.level else b.degrees.get("V_x", 0) + b.degrees.get("V_t", 0)
+             for N, (b, m) in enumerate(zip(ins, start_min))]
+    ctx.metric(f"{prefix}inner_start_minimum", start_min)
     ctx.metric(f"{prefix}outer_degree_max", max(outer, default=0))
     ctx.metric(f"{prefix}inner_degree_max", max(inner, default=0))
     ctx.metric(f"{prefix}outer_degree_min", min(outer, default=0))

@@ -84,6 +84,36 @@ class Basin:
         return self.kind != "outer" or float(np.abs(self.value.const).max(initial=0.0)) > \
             self.tolerance
 
+    def start_minimum(self) -> float:
+        """min over z of V_N(0, z) for a V of degree ≤ 2 in the states (exact: the
+        stationary point of the quadratic; −inf when it is unbounded below). An inner
+        basin with ``start_minimum() >= level`` is the empty set: a certificate of nothing
+        (the free-constant 1-step funnels of the extended models, docs/capture.md).
+        Raises ModelError for a V of higher degree in the states."""
+        V = self.at_start()
+        n = len(self.states)
+        e = np.asarray(V.exps, dtype=int)
+        if e.size and e.sum(axis=1).max() > 2:
+            raise ModelError(f"start_minimum: V of the {self.kind} {self.steps}-step basin "
+                             f"of {self.model} has degree {int(e.sum(axis=1).max())} > 2")
+        c, b, H = 0.0, np.zeros(n), np.zeros((n, n))
+        for ex, a in zip(e, np.asarray(V.const, dtype=float)):
+            idx = [i for i in range(n) for _ in range(ex[i])]
+            if not idx:
+                c += a
+            elif len(idx) == 1:
+                b[idx[0]] += a
+            else:                               # a z_i z_j: H_ij + H_ji = 2a (i ≠ j)
+                H[idx[0], idx[1]] += a
+                H[idx[1], idx[0]] += a
+        w, Q = np.linalg.eigh(H)                # V = c + bᵀz + zᵀ(H/2)z
+        bq = Q.T @ b
+        if np.any((w <= 1e-12 * max(1.0, np.abs(w).max())) & (np.abs(bq) > 1e-12)) \
+                or np.any(w < -1e-12 * max(1.0, np.abs(w).max())):
+            return -np.inf
+        keep = w > 1e-12 * max(1.0, np.abs(w).max())
+        return float(c - 0.5 * np.sum(bq[keep] ** 2 / w[keep]))
+
     def at_start(self) -> Poly:
         """V_N(0, z) over the states only."""
         return _at_time(self.value, 0.0, self.states)
