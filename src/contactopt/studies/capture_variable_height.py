@@ -15,12 +15,14 @@ from .contract import Study, StudyRun
 def run(ctx: StudyRun) -> None:
     # full: outer degree 6 backed off by 1e-5, (O1) with its 70 × 70 blocks SDSOS (247 s),
     # (O2) all SDSOS (its 5 × 126 + 16 × 56 blocks dense did not finish in 28 min, 4.8 GB);
-    # the inner funnel V_1 of degree 2 in x + 4 in t. --quick: outer degree 4 SOS, N = 0
+    # the inner funnel V_1 homogeneous of degree 2 in x + 2 in t (seventh session: the free
+    # 2 + 4 funnel was certified but empty, min V_1 = 1.46; the homogeneous 2 + 4 one did not
+    # finish in 20 min). --quick: outer degree 4 SOS, N = 0
     run_centroidal_study(ctx, variable_height_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
                          outer_degree=6, quick_outer_degree=4, inner_steps=1,
                          quick_inner_steps=0, full_outer_margin=1e-5,
                          outer_kind=("sos", "sdsos"), outer_relax=[(60, "sdsos"), None],
-                         inner_time_degree=4,
+                         inner_time_degree=2, inner_homogeneous=True,
                          name="variable_height_basins")
 
 
