@@ -64,7 +64,7 @@ def cases(full: bool) -> dict:
                                                   relax=(60, "sdsos")),
                                      OuterOptions(degree=6, radius=1.5, margin=1e-5,
                                                   kind="sdsos")),
-                                    InnerOptions(radius=3.0, max_iters=4, time_degree=4)),
+                                    InnerOptions(radius=3.0, max_iters=4, homogeneous=True)),
             "impacts": Case(impact_capture,
                             (OuterOptions(degree=6, radius=1.5, margin=1e-5,
                                           relax=(60, "sdsos")),
