@@ -35,7 +35,10 @@ PD pull to the nominal gap φ₀(t): the LQR's joint-space weights barely see th
 a pushed robot's swing foot otherwise lands early (5.5). An optional swing-placement term
 (``QPOptions.step_weight``, off by default) pulls the same corners' horizontal position to
 the nominal foothold moved by a capture-point offset of the base's velocity error
-(``step_gain``): foot placement for push recovery, zero on the nominal.
+(``step_gain``): foot placement for push recovery, zero on the nominal. Its offset may
+take a different gain backward along the walking direction (``step_gain_back``) and
+across it (``step_gain_lateral``), be clipped (``step_clip``) and be ramped in before
+each planned touchdown (``step_ramp``), so a leg that lands later is not pulled early.
 """
 from __future__ import annotations
 
@@ -107,6 +110,17 @@ class QPOptions:
         swing-placement term (v_b the floating base's world linear velocity, z_b₀ its
         nominal height): a pushed robot steps along its velocity error (0: the nominal
         foothold)
+    step_gain_back : None (default: ``step_gain`` in every direction) or the gain of the
+        velocity error's component along the nominal walking direction u = v_b₀/|v_b₀|
+        when it is negative (a backward push): Δ = √(z_b₀/g) (k_b e_u u + k (e − e_u u)),
+        e = (v_b − v_b₀)_xy, e_u = e·u < 0
+    step_gain_lateral : None (default: ``step_gain``) or the gain of the velocity
+        error's component across the nominal walking direction, e − e_u u
+    step_clip : None (default) or the largest |Δ| (m); a longer offset is scaled to it
+    step_ramp : τ (s; 0, the default, disables): Δ is scaled by
+        clip(1 − (t_td − t)/τ, 0, 1), t_td the corner's next planned touchdown (the next
+        nominal sample where it is in the active set; none: the full Δ), so a swing leg
+        that lands after the span of interest is not pulled off its nominal early
     """
 
     solver: str = "daqp"
@@ -125,6 +139,10 @@ class QPOptions:
     swing_below: float | None = None
     step_weight: float = 0.0
     step_gain: float = 0.0
+    step_gain_back: float | None = None
+    step_gain_lateral: float | None = None
+    step_clip: float | None = None
+    step_ramp: float = 0.0
     solver_settings: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -137,6 +155,15 @@ class QPOptions:
         if not (self.step_weight >= 0 and np.isfinite(self.step_gain)):
             raise DimensionError(f"QPOptions.step_weight must be ≥ 0 and step_gain finite, "
                                  f"got {self.step_weight!r}, {self.step_gain!r}")
+        if not (all(k is None or np.isfinite(k)
+                    for k in (self.step_gain_back, self.step_gain_lateral))
+                and (self.step_clip is None or self.step_clip > 0)
+                and self.step_ramp >= 0):
+            raise DimensionError(f"QPOptions.step_gain_back and step_gain_lateral must be "
+                                 f"None or finite, step_clip None or > 0 and step_ramp "
+                                 f"≥ 0, got {self.step_gain_back!r}, "
+                                 f"{self.step_gain_lateral!r}, {self.step_clip!r}, "
+                                 f"{self.step_ramp!r}")
         if self.unplanned not in ("sticking", "released", "best"):
             raise DimensionError(f"QPOptions.unplanned must be 'sticking', 'released' or "
                                  f"'best', got {self.unplanned!r}")
@@ -304,7 +331,37 @@ class QPController:
             out[2, k] = (Jt @ lqr.vdot[k] + s.Jdot_v(q, v)[1])[rows]
             base[k] = [poses[0][0, 2], *(poses[1][0] @ v[:3])[:2]]
         index = np.array([c.index for c in frictional], int)
+        # each corner's next planned touchdown from every sample on (inf: none)
+        touchdown = np.full((nom.n_samples, len(names)), np.inf)
+        nxt = np.full(len(names), np.inf)
+        for k in range(nom.n_samples - 1, -1, -1):
+            planned = nom.active[k].contact_names()
+            nxt = np.where([n in planned for n in names], nom.t[k], nxt)
+            touchdown[k] = nxt
+        self._touchdown = touchdown
         return names, rows, out, base, index
+
+    def capture_offset(self, e, vb0, z0: float) -> np.ndarray:
+        """The swing-placement term's offset Δ for the base's horizontal velocity error
+        ``e`` (world x, y), nominal velocity ``vb0`` and nominal height ``z0``: k e √(z0/g),
+        with ``step_gain_back`` on a backward component along the walking direction,
+        ``step_gain_lateral`` on the component across it, and ``step_clip`` on |Δ|."""
+        o = self.options
+        e = np.asarray(e, float)
+        gain = o.step_gain * e
+        speed = float(np.linalg.norm(vb0))
+        if speed > 0 and (o.step_gain_back is not None or o.step_gain_lateral is not None):
+            u = np.asarray(vb0, float) / speed
+            along = float(e @ u)
+            if o.step_gain_back is not None and along < 0:
+                gain = gain + (o.step_gain_back - o.step_gain) * along * u
+            if o.step_gain_lateral is not None:
+                gain = gain + (o.step_gain_lateral - o.step_gain) * (e - along * u)
+        delta = gain * np.sqrt(max(z0, 0.0) / self.system.tree.gravity)
+        size = float(np.linalg.norm(delta))
+        if o.step_clip is not None and size > o.step_clip:
+            delta *= o.step_clip / size
+        return delta
 
     def step_rows(self, t: float, q, v, phi, Jt) -> tuple[np.ndarray, np.ndarray]:
         """(tangent rows, p̈_des) of the swing-placement term at (t, q, v): the corners
@@ -322,11 +379,16 @@ class QPController:
             return np.zeros(0, int), np.zeros(0)
         poses = self.system.body_poses(q)
         vb = (poses[1][0] @ v[:3])[:2]
-        delta = o.step_gain * (vb - [vx0, vy0]) * np.sqrt(max(z0, 0.0)
-                                                         / self.system.tree.gravity)
+        delta = self.capture_offset(vb - [vx0, vy0], np.array([vx0, vy0]), z0)
         p = self._corner_positions(poses, [names[i] for i in sel])[:, :2]
         r = rows[sel]
         kp, kd = o.swing_gains
+        delta = np.tile(delta, (len(sel), 1))
+        if o.step_ramp > 0:
+            t_td = self._touchdown[self.lqr.nominal.locate(t)[0] + 1, sel]
+            ramp = np.where(np.isfinite(t_td),
+                            np.clip(1 - (t_td - t) / o.step_ramp, 0.0, 1.0), 1.0)
+            delta *= ramp[:, None]
         des = (ddp0[sel] + kp * (p0[sel] + delta - p)
                + kd * (dp0[sel] - (Jt @ v)[r]))
         return r.reshape(-1), des.reshape(-1)
