@@ -109,14 +109,15 @@ def test_impact_map_tangent_derivative(biped, dyn):
 
 @pytest.mark.slow
 def test_biped3d_tracked_quick(run_study):
-    """--quick (one step, the halt, 3 pushes; 4–7 minutes under load), gait and halt
-    with swing guards at the collocation points, unplanned contacts "best" and the
-    one-sided swing-height term in the QP (the walk and the halt also with the
-    swing-placement term): the step is executed within 4 % of the nominal cost of
-    transport (R = 0.1; measured −0.17 %), the halt plan re-integrates within 0.1 of its
-    knots (0.019) and, held at its rest pose afterwards, comes to rest (R = 0.01;
-    0.0062 m/s), the cost-to-go falls over the step after a push in 2 of 3 (it was 0 of
-    3 with guards at knots only and R = 1)."""
+    """--quick (two steps, the halt, 3 pushes; 4–7 minutes under load), gait and halt
+    with swing guards at the collocation points, unplanned contacts "best", the
+    one-sided swing-height term and the swing-placement term in the QP (the push trials
+    span the next stance, as in the full run): the steps are executed within 4 % of the
+    nominal cost of transport (R = 0.1; measured +0.41 %), the halt plan re-integrates
+    within 0.1 of its knots (0.019) and, held at its rest pose afterwards, comes to rest
+    (R = 0.01; 0.0063 m/s), the cost-to-go falls over the step after a push in at least
+    2 of 3 (measured 3 of 3, median 4.16 → 0.65; it was 0 of 3 with guards at knots
+    only and R = 1)."""
     code, metrics, _ = run_study("biped3d-tracked")
     assert code == 0 and metrics["success"], metrics["checks"]
     ratio = metrics["executed_cost_of_transport"] / metrics["nominal_cost_of_transport"]
@@ -125,6 +126,7 @@ def test_biped3d_tracked_quick(run_study):
     assert metrics["halt_final_speed_mps"] < 0.05
     assert metrics["halt_plan_integration_error"] < 0.1
     assert metrics["push_fraction_reduced"] >= 0.5
+    assert metrics["push_span_s"] > 0.3      # one whole step (0.340 s), not cut at its end
     assert metrics["push_lowest_pelvis_height_m"] > 0.6
 
 

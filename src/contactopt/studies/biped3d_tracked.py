@@ -30,12 +30,15 @@ sweep of design_lqr + run_closed_loop only; executed vs nominal cost of transpor
 No setting tracked the second step of those gaits.
 
 Push trials (5.4.3): impulses of 10 N·s in uniformly random 3D directions applied at the
-pelvis mid-stance (the middle of the first left stance), one half-period simulated (cut
-at the nominal's end: with ``--quick``'s one step, to the end of the double support); the
+pelvis mid-stance (the middle of the first left stance), one half-period simulated; the
 LQR cost-to-go x̃ᵀS x̃ right after the push (one 0.2 ms step, the stance contact's impulse
 resolved) and one half-period later (the same phase of the next, mirrored stance), and
-the fraction of trials in which it fell. ``--quick`` executes one step, the halt, and 3
-pushes; its check asks for 2 of 3, the full run's for the thesis's 96 % of 300.
+the fraction of trials in which it fell — 5.4.3's two instants ("after the disturbance
+and after one step") and its measure (the fraction with the cost-to-go reduced).
+``--quick`` executes two steps (so a push trial spans the next stance, with the same
+controller as the full run), the halt, and 3 pushes; its check asks for 2 of 3, the full
+run's for the thesis's 96 % of 300. Each trial's numbers are in the report's
+``push_trials`` history; :func:`push_trials` takes ``indices`` to run a subset.
 
 Unplanned contacts (measured on the full gait, the study's first 24 push directions,
 R = 0.1): with the QP's default, an unplanned contact enters sticking (its normal and
@@ -90,9 +93,25 @@ B 23 (medians 0.73, 0.94; walk +0.44 %)**; k = 2 A: 2 failures in the first 23 (
 blown up to 27). Kept k = 1.5. The full run with it: **91.0 % of 300 reduced** (median
 3.11 → 0.84; none of the 27 failures pushed forward, x > 0.3), walk +0.44 %, halt
 0.0040 m/s: still short of the thesis's 96 %.
-``--quick``'s one step cuts its push trials at the touchdown, before the stance the
-term acts in (with it 1 of 3 reduced, walk −0.17 %, halt 0.0062 m/s): its pushes run
-without it (``push_swing_placement`` 0), the walk and the halt with it.
+
+Anisotropic, ramped placement (``STEP``'s ``step_gain_lateral``, ``step_ramp``): of the
+first 77 trials of that run all 5 failures pushed to the right (the swing side, y < −0.2)
+and down (z < −0.2): the ground absorbs the downward part at once, so the cost-to-go
+after the push is small (0.8–1.9), and the lateral error then persists through the next
+stance. At the trial's end the new swing leg was the largest term (trial 5: left knee
+0.11 rad and 0.98 rad/s off, 1.2 of 2.83): the offset pulled it off its nominal 0.25 s
+before its touchdown, which lies after the span. Measured (script, :func:`push_trial`'s
+loop; H the 16 first of the 41 directions with y < −0.2 and z < −0.2, A the first 48;
+walk as above): k = 1.5 everywhere H 5 of 16 (A 46 of 48, walk +0.44 %); lateral gain
+2.5, 1.5, 1, 0.75, 0.5, 0: H 4, 5, 10, 11, 10, 2 (walk +0.67 % at 1 and 0.75); backward
+gain 1 / 2.5: H 9 / 5 (walk +1.31 %); lateral 1 with the offset ramped in over τ before
+each touchdown, τ = 0.25 s: H 13 (walk +22.9 %: the foot held on its nominal early in the
+swing, like k = 0), **τ = 0.5 s: H 13, A 47 of 48 (walk +1.14 %)**; with lateral 0.75:
+H 13; adding backward gain 1 / 1.25: H 15 / 14, walk +10.3 / +3.44 % (not kept).
+The full run with lateral 1, τ = 0.5 s: **95.3 % of 300 reduced** (286; median 3.12 →
+0.82; all 14 failures pushed right and down, 11 of them also backward, x < −0.3), walk
++1.14 %, halt 0.0036 m/s: two trials short of the thesis's 96 %. ``--quick`` (two
+steps, the same controller in its push trials): +0.41 %, halt 0.0063 m/s, 3 of 3 reduced.
 
 The halt: the full (6, 8)-knot halt re-integrates 3.9 off its knots (DirconResult.check,
 47 ms swing intervals), so its nominal is not a solution of the dynamics and the executed
@@ -148,14 +167,16 @@ Q_POS, Q_VEL, R_U = 200.0, 1.5, 0.1     # R: module docstring
 R_HALT = 0.01                        # the halt: at R = 1 it does not come to rest
 PUSH = 10.0                          # N·s
 STEPS = 4
+QUICK_STEPS = 2                      # the push trials span one step: into the next stance
 UNPLANNED = "best"                   # QP: unplanned contacts stuck or released (docstring)
 # QP swing-height term (QPOptions.swing_weight): a swing corner below its nominal height
 # is pulled back up, so a pushed robot's swing foot does not land early (docstring)
 SWING = dict(swing_weight=1.0, swing_gains=(400.0, 40.0), swing_margin=5e-4,
              swing_below=1e-3)
 # QP swing-placement term (QPOptions.step_weight): the swing corners' horizontal target
-# moved by the capture-point offset Δ = k (v − v₀)_xy √(z₀/g), k = 1.5 (docstring)
-STEP = dict(step_weight=1.0, step_gain=1.5)
+# moved by the capture-point offset Δ = k (v − v₀)_xy √(z₀/g), k = 1.5 along the walking
+# direction and 1 across it, ramped in over the 0.5 s before each touchdown (docstring)
+STEP = dict(step_weight=1.0, step_gain=1.5, step_gain_lateral=1.0, step_ramp=0.5)
 PUSH_GOAL, QUICK_PUSH_GOAL = 0.96, 0.5   # the thesis's 96 %; 3 quick trials cannot show it
 HALT_KNOTS = (10, 6)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
 HOLD = 0.5                           # s of rest appended to the halt's nominal
@@ -210,11 +231,10 @@ def nominal_of(system, result) -> Nominal:
     return Nominal.build(t, q, v, u, act, system=system.name)
 
 
-def controller(system, lqr, place: bool = True) -> QPController:
+def controller(system, lqr) -> QPController:
     """The study's QP controller (5.19) on ``lqr``: unplanned contacts ``UNPLANNED``, the
-    swing-height term ``SWING`` and, with ``place``, the swing-placement term ``STEP``."""
-    return QPController(system, lqr, unplanned=UNPLANNED, **SWING,
-                        **(STEP if place else {}))
+    swing-height term ``SWING`` and the swing-placement term ``STEP``."""
+    return QPController(system, lqr, unplanned=UNPLANNED, **SWING, **STEP)
 
 
 def _execute(system, nominal, r=R_U, **kw):
@@ -258,54 +278,85 @@ def _tail(nominal: Nominal, k: int) -> Nominal:
                          system=nominal.system)
 
 
-def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
-    """5.4.3: each trial starts from the unpushed closed loop's state mid-stance, takes a
-    10 N·s pelvis impulse in a uniformly random 3D direction and runs one half-period."""
+def push_directions(rng: np.random.Generator, trials: int) -> np.ndarray:
+    """``trials`` uniformly random unit directions (trials × 3), drawn in order from
+    ``rng`` (trial i's direction does not depend on how many are run after it)."""
+    out = rng.normal(size=(trials, 3))
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def push_start(nominal, executed, gait) -> tuple:
+    """(t_push, tail of the nominal from there, q0, v0 of the unpushed closed loop there,
+    span): the push is applied mid-stance (the middle knot of the gait's first mode) and
+    the trial runs one half-period T, or to the nominal's end if that comes first."""
     ks = gait.pieces[0].knots
     t_push = float(gait.t[ks[len(ks) // 2]])
-    T = gait.duration
     k_nom = int(np.searchsorted(nominal.t, t_push))
     k_sim = int(np.argmin(np.abs(executed.t - nominal.t[k_nom])))
-    q0, v0 = executed.sim.q[k_sim], executed.sim.v[k_sim]
-    tail = _tail(nominal, k_nom)
-    span = min(T, float(nominal.t[-1]) - t_push)
-    after, later, lowest, forward, solve_times = [], [], [], [], []
-    # foot placement acts in the stance after the touchdown: a trial cut at the touchdown
-    # (--quick's one step) sees only its cost there (measured: 1 of 3 with it, 2 without)
-    place = span >= T
-    rng = ctx.rng
-    for _ in range(trials):
-        direction = rng.normal(size=3)
-        direction /= np.linalg.norm(direction)
-        impulse = pelvis_impulse(system, q0, direction)
-        res = run_closed_loop(system, controller(system, lqr, place), tail,
-                              control_rate=RATE,
-                              h=H, duration=span, q0=q0,
-                              v0=v0 + np.linalg.solve(system.mass_matrix(q0), impulse))
-        after.append(lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]))  # contacts resolved
-        later.append(lqr.cost_to_go(res.t[-1], res.sim.q[-1], res.sim.v[-1]))
-        lowest.append(float(res.sim.q[:, 2].min()))
-        forward.append(direction[0])
-        solve_times.append(res.qp_solve_times())
-    after, later, forward = np.array(after), np.array(later), np.array(forward)
+    span = min(gait.duration, float(nominal.t[-1]) - t_push)
+    return (t_push, _tail(nominal, k_nom), executed.sim.q[k_sim], executed.sim.v[k_sim],
+            span)
+
+
+def push_trial(system, lqr, start, direction) -> dict:
+    """One trial of 5.4.3 from ``start`` (:func:`push_start`): the 10 N·s pelvis impulse
+    along ``direction``, the closed loop run for the span; the LQR cost-to-go x̃ᵀS(t)x̃
+    one simulator step after the push (the stance contact's impulse resolved) and at the
+    span's end (one step later: the same phase of the next, mirrored stance)."""
+    _, tail, q0, v0, span = start
+    impulse = pelvis_impulse(system, q0, direction)
+    res = run_closed_loop(system, controller(system, lqr), tail, control_rate=RATE,
+                          h=H, duration=span, q0=q0,
+                          v0=v0 + np.linalg.solve(system.mass_matrix(q0), impulse))
+    return dict(after=lqr.cost_to_go(res.t[1], res.sim.q[1], res.sim.v[1]),
+                later=lqr.cost_to_go(res.t[-1], res.sim.q[-1], res.sim.v[-1]),
+                lowest=float(res.sim.q[:, 2].min()), solve_times=res.qp_solve_times(),
+                qp_relaxed=int(res.stats["qp_relaxed"].sum()))
+
+
+def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int,
+                indices=None) -> dict:
+    """5.4.3: each trial starts from the unpushed closed loop's state mid-stance, takes a
+    10 N·s pelvis impulse in a uniformly random 3D direction and runs one half-period;
+    ``indices`` (default: all) runs a subset of the ``trials`` directions."""
+    start = push_start(nominal, executed, gait)
+    t_push, _, _, _, span = start
+    if span < gait.duration:
+        raise ValueError(f"push_trials: the nominal ends {span:.3f} s after the push, "
+                         f"before one step ({gait.duration:.3f} s): chain two steps or more")
+    directions = push_directions(ctx.rng, trials)
+    indices = np.arange(trials) if indices is None else np.asarray(indices, int)
+    rows, times = [], []
+    for i in indices:
+        r = push_trial(system, lqr, start, directions[i])
+        times.append(r.pop("solve_times"))
+        rows.append(dict(trial=int(i), dx=directions[i, 0], dy=directions[i, 1],
+                         dz=directions[i, 2], **r))
+    after = np.array([r["after"] for r in rows])
+    later = np.array([r["later"] for r in rows])
+    forward = np.array([r["dx"] for r in rows])
     reduced = later < after
-    times = np.concatenate(solve_times)
+    times = np.concatenate(times)
+    ctx.convergence("push_trials", [dict(r, reduced=float(red))
+                                    for r, red in zip(rows, reduced)])
     goal = QUICK_PUSH_GOAL if ctx.quick else PUSH_GOAL
-    out = {"push_trials": trials, "push_time_s": t_push, "push_span_s": span,
-           "push_swing_placement": float(place),
+    out = {"push_trials": len(rows), "push_time_s": t_push, "push_span_s": span,
            "push_median_cost_to_go_after_push": float(np.median(after)),
            "push_median_cost_to_go_after_step": float(np.median(later)),
            "push_fraction_reduced": float(np.mean(reduced)),
-           "push_lowest_pelvis_height_m": float(min(lowest)),
-           # where the failures are: a forward push lands the swing foot early
+           "push_lowest_pelvis_height_m": float(min(r["lowest"] for r in rows)),
+           # where the failures are (forward: x > 0.3; backward: x < −0.3)
            "push_failed_forward_fraction": float(np.mean(forward[~reduced] > 0.3))
            if not reduced.all() else 0.0,
+           "push_failed_backward_fraction": float(np.mean(forward[~reduced] < -0.3))
+           if not reduced.all() else 0.0,
+           "push_qp_relaxed_steps": int(sum(r["qp_relaxed"] for r in rows)),
            "push_qp_solve_time_median_s": float(np.median(times)),
            "push_qp_solve_time_p99_s": float(np.percentile(times, 99))}
     for k, v in out.items():
         ctx.metric(k, v)
     ctx.check("push_cost_to_go_reduced", np.mean(reduced) >= goal,
-              f"cost-to-go fell over one step in {int(np.sum(reduced))} of {trials} "
+              f"cost-to-go fell over one step in {int(np.sum(reduced))} of {len(rows)} "
               f"pushes (goal {goal:.0%}; thesis: 96%)")
     return out
 
@@ -313,7 +364,7 @@ def push_trials(ctx, system, lqr, nominal, executed, gait, trials: int) -> dict:
 def run(ctx: StudyRun) -> None:
     system = build_model("biped3d", jit=True)
     knots = walk.QUICK_KNOTS if ctx.quick else walk.KNOTS
-    steps = 1 if ctx.quick else STEPS
+    steps = QUICK_STEPS if ctx.quick else STEPS
     ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
                           control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
                           midpoint_guards=True,
