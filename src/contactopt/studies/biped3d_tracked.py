@@ -112,6 +112,10 @@ The full run with lateral 1, τ = 0.5 s: **95.3 % of 300 reduced** (286; median 
 0.82; all 14 failures pushed right and down, 11 of them also backward, x < −0.3), walk
 +1.14 %, halt 0.0036 m/s: two trials short of the thesis's 96 %. ``--quick`` (two
 steps, the same controller in its push trials): +0.41 %, halt 0.0063 m/s, 3 of 3 reduced.
+Backward gain 1.25 added (kept): the script on all 300 directions reduced 290, and the full
+run (18.5 min alone, peak RSS 4.4 GB) **96.7 % of 300 reduced** (median 3.12 → 0.89; 6 of
+the 10 failures backward), walk +3.44 % (max position error 0.135, was 0.076), halt
+0.0036 m/s, every check passed.
 
 The halt: the full (6, 8)-knot halt re-integrates 3.9 off its knots (DirconResult.check,
 47 ms swing intervals), so its nominal is not a solution of the dynamics and the executed
@@ -174,9 +178,11 @@ UNPLANNED = "best"                   # QP: unplanned contacts stuck or released 
 SWING = dict(swing_weight=1.0, swing_gains=(400.0, 40.0), swing_margin=5e-4,
              swing_below=1e-3)
 # QP swing-placement term (QPOptions.step_weight): the swing corners' horizontal target
-# moved by the capture-point offset Δ = k (v − v₀)_xy √(z₀/g), k = 1.5 along the walking
-# direction and 1 across it, ramped in over the 0.5 s before each touchdown (docstring)
-STEP = dict(step_weight=1.0, step_gain=1.5, step_gain_lateral=1.0, step_ramp=0.5)
+# moved by the capture-point offset Δ = k (v − v₀)_xy √(z₀/g), k = 1.5 forward, 1.25
+# backward and 1 across the walking direction, ramped in over the 0.5 s before each
+# touchdown (docstring)
+STEP = dict(step_weight=1.0, step_gain=1.5, step_gain_back=1.25, step_gain_lateral=1.0,
+            step_ramp=0.5)
 PUSH_GOAL, QUICK_PUSH_GOAL = 0.96, 0.5   # the thesis's 96 %; 3 quick trials cannot show it
 HALT_KNOTS = (10, 6)                 # full halt: (6, 8) re-integrates 3.9 off (docstring)
 HOLD = 0.5                           # s of rest appended to the halt's nominal
