@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bundle import bundle_base, read_bundle, write_bundle
-from ..errors import DimensionError
+from ..errors import DimensionError, SolveError
 from ..model import ContactSystem
 from ..sim import Disturbance, SimulationResult, TimeStepper, TimeSteppingOptions
 from .nominal import Nominal
@@ -102,10 +102,14 @@ class ClosedLoopResult:
 def run_closed_loop(system: ContactSystem, controller, nominal: Nominal, *,
                     duration: float | None = None, h: float = 1e-3,
                     control_rate: float | None = 500.0, disturbances=(), q0=None, v0=None,
-                    stepper: TimeStepper | None = None, **sim_options) -> ClosedLoopResult:
+                    stepper: TimeStepper | None = None, keep_failure: bool = False,
+                    **sim_options) -> ClosedLoopResult:
     """Run ``controller(t, q, v)`` at ``control_rate`` Hz (None: every step) in the time
     stepper from the nominal's first state (or q0, v0) for ``duration`` (default: the
-    nominal's). ``disturbances`` are :class:`~contactopt.sim.Disturbance` impulses."""
+    nominal's). ``disturbances`` are :class:`~contactopt.sim.Disturbance` impulses.
+    ``keep_failure``: when a time step fails (its LCP unsolved, e.g. after a fall) and
+    the stepper's error carries the motion up to it, return that motion (``sim.status``
+    FAILED, ``sim.message`` saying why) instead of raising, so the run can be judged."""
     t0 = float(nominal.t[0])
     duration = nominal.duration if duration is None else float(duration)
     q0 = nominal.q[0] if q0 is None else np.asarray(q0, float)
@@ -114,8 +118,13 @@ def run_closed_loop(system: ContactSystem, controller, nominal: Nominal, *,
     sampled = SampledController(controller, control_rate, t0)
     disturbances = [d if isinstance(d, Disturbance) else Disturbance(*d)
                     for d in disturbances]
-    sim = stepper.simulate(q0, v0, duration, controller=sampled,
-                           disturbances=disturbances, t0=t0)
+    try:
+        sim = stepper.simulate(q0, v0, duration, controller=sampled,
+                               disturbances=disturbances, t0=t0)
+    except SolveError as err:
+        if not (keep_failure and isinstance(err.last_iterate, SimulationResult)):
+            raise
+        sim = err.last_iterate
     samples = [nominal.sample(t) for t in sim.t]
     stats = controller.stats.arrays() if hasattr(controller, "stats") else {}
     return ClosedLoopResult(sim, np.array([s[0] for s in samples]),

@@ -274,9 +274,10 @@ class QPController:
         return tau
 
     # ------------------------------------------------------------------ swing height
-    def _blend(self, samples: np.ndarray, t: float, axis: int = 0) -> np.ndarray:
-        """``samples`` (one entry per nominal sample along ``axis``) interpolated at t."""
-        k, w = self.lqr.nominal.locate(t)
+    def _blend(self, samples: np.ndarray, t: float, axis: int = 0, at=None) -> np.ndarray:
+        """``samples`` (one entry per nominal sample along ``axis``) interpolated at t
+        (``at``: the nominal's ``locate(t)``, if already known)."""
+        k, w = self.lqr.nominal.locate(t) if at is None else at
         j = min(k + 1, samples.shape[axis] - 1)
         return (1 - w) * np.take(samples, k, axis) + w * np.take(samples, j, axis)
 
@@ -296,19 +297,19 @@ class QPController:
             out[2, k] = Jn @ lqr.vdot[k] + s.Jdot_v(q, v)[0][idx]
         return idx, out
 
-    def _corner_positions(self, poses, names) -> np.ndarray:
-        """World positions (k × 3) of the point contacts ``names`` at the body poses
-        ``poses`` = system.body_poses(q)."""
+    @staticmethod
+    def _corner_positions(poses, anchors) -> np.ndarray:
+        """World positions (k × 3) of the points ``anchors`` = [(body index, point in the
+        body)] at the body poses ``poses`` = system.body_poses(q)."""
         p, R = poses
-        body = {b.name: i for i, b in enumerate(self.system.tree.bodies)}
-        cons = {c.name: c.constraint for c in self.system.contacts}
-        return np.array([p[body[cons[n].body]] + R[body[cons[n].body]] @ cons[n].point
-                         for n in names])
+        return np.array([p[b] + R[b] @ point for b, point in anchors])
 
     def _step_profile(self) -> tuple:
-        """([p₀, ṗ₀, p̈₀] (3 × samples × corners × 2) of the frictional point contacts'
-        tangent rows along the nominal, [z_b₀, v_b₀ (world, x y)] per sample) for the
-        swing-placement term; a 3D floating base and point contacts are required."""
+        """The swing-placement term's data along the nominal: (contact names, tangent
+        rows, [p₀, ṗ₀, p̈₀] (3 × samples × corners × 2) of the frictional point contacts,
+        [z_b₀, v_b₀ (world, x y)] per sample, contact indices, [(body index, point)] per
+        contact, each corner's next planned touchdown time from every sample on (inf:
+        none)). A 3D floating base and point contacts are required."""
         s, lqr = self.system, self.lqr
         if s.planar or s.tree.bodies[0].joint.kind is not JointType.FREE:
             raise DimensionError("QPOptions.step_weight needs a 3D floating base (its "
@@ -319,6 +320,8 @@ class QPController:
             raise DimensionError(f"QPOptions.step_weight needs point contacts, not {bad}")
         names = [c.name for c in frictional]
         rows = np.array([c.tangent_rows for c in frictional], int)
+        body = {b.name: i for i, b in enumerate(s.tree.bodies)}
+        anchors = [(body[c.constraint.body], c.constraint.point) for c in frictional]
         nom = lqr.nominal
         out = np.zeros((3, nom.n_samples, len(names), 2))
         base = np.zeros((nom.n_samples, 3))
@@ -326,7 +329,7 @@ class QPController:
             q, v = nom.q[k], nom.v[k]
             Jt = s.J_t(q)
             poses = s.body_poses(q)
-            out[0, k] = self._corner_positions(poses, names)[:, :2]
+            out[0, k] = self._corner_positions(poses, anchors)[:, :2]
             out[1, k] = (Jt @ v)[rows]
             out[2, k] = (Jt @ lqr.vdot[k] + s.Jdot_v(q, v)[1])[rows]
             base[k] = [poses[0][0, 2], *(poses[1][0] @ v[:3])[:2]]
@@ -338,8 +341,7 @@ class QPController:
             planned = nom.active[k].contact_names()
             nxt = np.where([n in planned for n in names], nom.t[k], nxt)
             touchdown[k] = nxt
-        self._touchdown = touchdown
-        return names, rows, out, base, index
+        return names, rows, out, base, index, anchors, touchdown
 
     def capture_offset(self, e, vb0, z0: float) -> np.ndarray:
         """The swing-placement term's offset Δ for the base's horizontal velocity error
@@ -367,10 +369,11 @@ class QPController:
         """(tangent rows, p̈_des) of the swing-placement term at (t, q, v): the corners
         with a nominal gap above ``swing_margin`` not planned at t, each pulled to its
         nominal horizontal position moved by the capture-point offset Δ."""
-        names, rows, prof, base, index = self._step
+        names, rows, prof, base, index, anchors, touchdown = self._step
         o = self.options
-        p0, dp0, ddp0 = self._blend(prof, t, axis=1)
-        z0, vx0, vy0 = self._blend(base, t)
+        at = self.lqr.nominal.locate(t)
+        p0, dp0, ddp0 = self._blend(prof, t, axis=1, at=at)
+        z0, vx0, vy0 = self._blend(base, t, at=at)
         phi0 = self.system.phi(self.lqr.nominal.sample(t)[0])[index]
         planned = self.lqr.nominal.active_at(t).contact_names()
         sel = [i for i, n in enumerate(names) if phi0[i] > o.swing_margin
@@ -380,12 +383,12 @@ class QPController:
         poses = self.system.body_poses(q)
         vb = (poses[1][0] @ v[:3])[:2]
         delta = self.capture_offset(vb - [vx0, vy0], np.array([vx0, vy0]), z0)
-        p = self._corner_positions(poses, [names[i] for i in sel])[:, :2]
+        p = self._corner_positions(poses, [anchors[i] for i in sel])[:, :2]
         r = rows[sel]
         kp, kd = o.swing_gains
         delta = np.tile(delta, (len(sel), 1))
         if o.step_ramp > 0:
-            t_td = self._touchdown[self.lqr.nominal.locate(t)[0] + 1, sel]
+            t_td = touchdown[at[0] + 1, sel]
             ramp = np.where(np.isfinite(t_td),
                             np.clip(1 - (t_td - t) / o.step_ramp, 0.0, 1.0), 1.0)
             delta *= ramp[:, None]

@@ -17,12 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..control import Nominal, QPController, design_lqr, run_closed_loop, state_weight
-from ..control.closed_loop import ClosedLoopResult
-from ..errors import SolveError
 from ..pipeline.execute import _half_gait_samples
 from ..robots import build_model
 from ..robots.humanoid import FOOT_CONTACTS, contact_points
-from ..sim import SimulationResult
 from .climb_step import climb_summary, plan_climb, planning_model
 from .contract import Study, StudyRun
 
@@ -40,21 +37,6 @@ def climb_nominal(system, climb, dt: float = DT, hold: float = HOLD) -> Nominal:
     U = np.vstack([U, np.tile(U[-1], (len(extra), 1))])
     active = list(active) + [active[-1]] * len(extra)
     return Nominal.build(t - t[0], Q, V, U, active, system=system.name)
-
-
-def execute(system, controller, nominal: Nominal) -> ClosedLoopResult:
-    """The closed loop at RATE in the time stepper at H; when the stepper fails (its LCP
-    unsolved, e.g. after a fall), the motion up to the failing step, its ``sim.status``
-    FAILED and ``sim.message`` saying why, so the run is judged rather than lost."""
-    try:
-        return run_closed_loop(system, controller, nominal, control_rate=RATE, h=H)
-    except SolveError as err:
-        sim = err.last_iterate
-        if not isinstance(sim, SimulationResult):
-            raise
-        samples = [nominal.sample(t) for t in sim.t]
-        return ClosedLoopResult(sim, *(np.array([x[i] for x in samples]) for i in range(3)),
-                                RATE, controller.stats.arrays())
 
 
 def executed_summary(system, nominal: Nominal, res) -> dict:
@@ -98,7 +80,9 @@ def run(ctx: StudyRun) -> None:
     nominal = climb_nominal(system, climb)
     nominal.save(ctx.out / "nominal")
     lqr = design_lqr(system, nominal, state_weight(system, 100.0, 1.0), 0.01)
-    res = execute(system, QPController(system, lqr), nominal)
+    # a failed time step (after a fall) ends the run with the motion up to it
+    res = run_closed_loop(system, QPController(system, lqr), nominal, control_rate=RATE,
+                          h=H, keep_failure=True)
     res.save(ctx.out / "executed")
     ctx.metric("simulated_until_s", float(res.t[-1]))
     ctx.check("simulated", res.sim.success,

@@ -513,7 +513,7 @@ def continue_variant(kind, n_steps, speed, duration, gait, options, *,
 def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None,
                   objective="track", max_speed_factor=MAX_SPEED_FACTOR,
                   step_range=(0.5, 1.5), strides=1, start_fraction=None,
-                  duration_factor=1.0, end="gait", end_from=None):
+                  end="gait", end_from=None):
     """``strides`` full strides (two half gaits each, 2N steps) from the optimized gait's
     first state to the same state that many strides on, moved onto the new ground
     (:func:`variant_terrain` at ``fraction`` of the change, which lies in the first
@@ -537,8 +537,7 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
     system = runner(terrain=terrain)
     N = 2 * n_steps * strides
     prob, clutches = gait_problem(system, N, speed, (N // n_steps * duration[0],
-                                                     N // n_steps * duration[1]
-                                                     * duration_factor),
+                                                     N // n_steps * duration[1]),
                                   periodic=False, pair_segment=n_steps,
                                   max_speed=(None if max_speed_factor is None
                                              else max_speed_factor * speed),
