@@ -232,12 +232,13 @@ def solve_initial(system, n_steps, speed, duration, stance, options, clutch_cycl
     return prob.solve(options), clutches, q_nom
 
 
-def _add_tracking(prob, q_ref, system) -> None:
-    """Σ_k ‖W^½ (q_k − q_ref,k)‖² (torso x free, height and pitch weighted 10) plus a small
-    effort term: the objective of the tracking solves."""
+def _add_tracking(prob, q_ref, system, track_x: float = 0.0) -> None:
+    """Σ_k ‖W^½ (q_k − q_ref,k)‖² (torso x weighted ``track_x``, by default free, height
+    and pitch weighted 10) plus a small effort term: the objective of the tracking
+    solves."""
     Q = ca.DM(np.asarray(q_ref)[1:].T)
     p = prob.program
-    W = np.r_[0.0, 10.0, 10.0, np.ones(system.nq - 3)]
+    W = np.r_[track_x, 10.0, 10.0, np.ones(system.nq - 3)]
     p.add_cost("track", lambda view: ca.sumsqr(ca.DM(np.sqrt(W))
                                                * (view.q - Q[:, view.knot - 1])),
                knots=range(1, prob.N + 1))
@@ -311,7 +312,8 @@ def stance_steps(lam) -> np.ndarray:
     return on[: end[0] + 1] if end.size else on
 
 
-def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
+def variant_terrain(kind: str, system, gait, fraction: float = 1.0, gap_width=None,
+                    gap_stretch=None):
     """Solid ground for a variant over one full stride, and the final state's shift.
 
     ``up``/``down``: a step of ±0.2 m whose edge lies midway between the last toe that
@@ -322,7 +324,9 @@ def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
     forward to ``GAP_WIDTH``: the nominal footholds fall into it, so the foot must land
     on its far side and the stride lengthen (Figure 4-9); the final state moves at least
     ``GAP_STRETCH`` forward. ``fraction`` scales the step height, the gap and the stretch
-    (the continuation of :func:`continue_variant`). The ground is
+    (the continuation of :func:`continue_variant`); ``gap_width``/``gap_stretch``, when
+    given, hold the gap's width or its stretch at that fraction instead (the two phases of
+    :func:`continue_gap`). The ground is
     :class:`~contactopt.robots.runner.SolidGround`: its φ is continuous across the riser
     and the gap's walls."""
     far = 100.0
@@ -340,11 +344,13 @@ def variant_terrain(kind: str, system, gait, fraction: float = 1.0):
         dz = fraction * (STEP_HEIGHT if kind == "up" else -STEP_HEIGHT)
         return SolidGround(((-far, edge, 0.0), (edge, far, dz))), (0.0, dz)
     near = land.min() - GAP_MARGIN
-    return (SolidGround(((-far, near, 0.0), (near + fraction * GAP_WIDTH, far, 0.0))),
-            (fraction * GAP_STRETCH, 0.0))
+    width = fraction if gap_width is None else gap_width
+    stretch = fraction if gap_stretch is None else gap_stretch
+    return (SolidGround(((-far, near, 0.0), (near + width * GAP_WIDTH, far, 0.0))),
+            (stretch * GAP_STRETCH, 0.0))
 
 
-def _predict(kind, gait, start, done, fraction) -> np.ndarray:
+def _predict(kind, gait, start, done, fraction, **gap) -> np.ndarray:
     """The continuation's predictor: ``start``'s poses (an answer at fraction ``done`` of
     the change) moved by the change from ``done`` to ``fraction``: unchanged through the
     last knot whose loaded toes stand on the old ground (before the step's edge or the
@@ -354,8 +360,8 @@ def _predict(kind, gait, start, done, fraction) -> np.ndarray:
     q = np.array(start.q, float)
     if done is None or done == fraction:
         return q
-    _, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
-    ground, (dx0, dz0) = variant_terrain(kind, gait.system, gait, done)
+    _, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction, **gap)
+    ground, (dx0, dz0) = variant_terrain(kind, gait.system, gait, done, **gap)
     (_, near, _), (far, _, _) = ground.blocks
     old, new = [], []
     for k in range(1, start.N + 1):
@@ -429,6 +435,16 @@ VARIANT_BUILD = {"max_speed_factor": None, "step_range": (0.3, 2.5), "end": "fre
 # docs/trajopt.md): first step, smallest step after halvings, most solves (quick gap:
 # 10 solves reached 0.75 of the change, 885 s)
 CONTINUATION = (0.25, 1 / 16, 16)
+
+
+# the gap's two phases (:func:`continue_gap`): the stride's torso x tracked (weight 1) to
+# the guess moved forward by twice the stretch (the stride-length row stays + 0.4 m), so
+# the landing clears the gap before it opens (measured, default gait N = 16: with the
+# stretch alone the last flight steps absorbed it and the foothold moved 4 cm; tracked
+# with lead 1, 21 cm, short of the gap's far edge; with lead 2, 35 cm, beyond it: the gap
+# then opened in one solve, 5 solves, 98 s; widening the gap with the stretch, as up and
+# down do, failed at 1/4 and 1/8 of it, docs/trajopt.md)
+GAP_BUILD = {"track_x": 1.0, "lead": 2.0}
 
 
 def polish_options(options) -> dict:
@@ -510,10 +526,53 @@ def continue_variant(kind, n_steps, speed, duration, gait, options, *,
     return good, done, last, log
 
 
+def continue_gap(n_steps, speed, duration, gait, options, *, continuation=CONTINUATION,
+                 **build):
+    """The gap in two phases (a :func:`continue_variant` each): first the stride
+    lengthens by ``GAP_STRETCH`` on unbroken ground (``gap_width=0``: the landing moves
+    forward with the modes kept), then the gap opens under the old foothold, first in one
+    step (``gap_stretch=1``). Returns what :func:`continue_variant` does for the second
+    phase (its fraction is the gap's width; 0 with the answer of the first if that
+    phase did not finish), the two logs joined (the first's fractions as
+    ``"stretch f"``), and the build keywords of the program last solved."""
+    first, smallest, most = continuation
+    good, done, last, log = continue_variant("gap", n_steps, speed, duration, gait, options,
+                                             continuation=continuation, gap_width=0.0,
+                                             **build)
+    log = [(f"stretch {e[0]:g}",) + tuple(e[1:]) for e in log]
+    if done < 1.0:
+        return None, 0.0, last, log, {**build, "gap_width": 0.0}
+    good2, done2, last2, log2 = continue_variant(
+        "gap", n_steps, speed, duration, gait, options, continuation=(1.0, smallest, most),
+        resume=(0.0, good), gap_stretch=1.0, **build)
+    return good2, done2, last2, log + log2, {**build, "gap_stretch": 1.0}
+
+
+# subsets of the final state a variant may be held to (``build_variant(end_rows=)``):
+# ``state`` every row but the torso's x (the thesis's strides end on the gait);
+# ``pose`` the configuration only, all rates free; ``actuated`` the configuration and
+# the rates of the torso and the hips (the motors), the passive knees' and toes' free
+END_ROWS = ("state", "pose", "actuated")
+
+
+def end_state_rows(system, end_rows: str) -> tuple[np.ndarray, np.ndarray]:
+    """The q rows and v rows of a variant's final state that ``end_rows`` fixes."""
+    if end_rows not in END_ROWS:
+        raise ModelError(f"end_rows must be one of {END_ROWS}, got {end_rows!r}")
+    q = np.arange(1, system.nq)
+    if end_rows == "state":
+        return q, np.arange(system.nv)
+    if end_rows == "pose":
+        return q, np.arange(0)
+    names = ("torso_x", "torso_z", "torso_pitch") + tuple(f"{s}_hip" for s in SIDES)
+    return q, np.array([system.v_names.index(n) for n in names])
+
+
 def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None,
                   objective="track", max_speed_factor=MAX_SPEED_FACTOR,
                   step_range=(0.5, 1.5), strides=1, start_fraction=None,
-                  end="gait", end_from=None):
+                  end="gait", end_from=None, gap_width=None, gap_stretch=None,
+                  track_x=0.0, lead=1.0, end_rows="state"):
     """``strides`` full strides (two half gaits each, 2N steps) from the optimized gait's
     first state to the same state that many strides on, moved onto the new ground
     (:func:`variant_terrain` at ``fraction`` of the change, which lies in the first
@@ -526,14 +585,20 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
     v²/(2g)·… (about 5 cm here) — so the second stance, on the new ground, has to do
     it); ``"free"``: no final-state rows; a number s in [0, 1]: the final state blended
     from ``end_from`` = (q, v) (s = 0) to the gait's (s = 1). Always x_N ≥ the gait's
-    x_N (``gap``: + 0.4 m).
+    x_N (``gap``: + 0.4 m). ``end_rows``: which rows of that final state are fixed
+    (:data:`END_ROWS`; the rest stay free).
 
     ``objective``: ``"track"`` (default) stays near the guess (the two halves, the change
     ramped in after the first stance) with :func:`_add_tracking`; ``"cost_of_transport"``
     minimizes (4.22) as stage 2 does; ``"stay"`` tracks ``start``'s own poses (the polish
     of :func:`continue_variant`). Measured (quick, ``down``): on flat ground (fraction
-    0) tracking solved (1048 iterations), the cost of transport stopped at the limit."""
-    terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction)
+    0) tracking solved (1048 iterations), the cost of transport stopped at the limit.
+    ``track_x``: the tracking weight on the torso's x (default 0: free); ``lead``: the
+    guess's forward shift after the first stance is ``lead`` × the stride's required
+    lengthening (``GAP_BUILD``). ``gap_width``, ``gap_stretch``: see
+    :func:`variant_terrain`."""
+    gap = {"gap_width": gap_width, "gap_stretch": gap_stretch}
+    terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction, **gap)
     system = runner(terrain=terrain)
     N = 2 * n_steps * strides
     prob, clutches = gait_problem(system, N, speed, (N // n_steps * duration[0],
@@ -561,10 +626,18 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
         if s < 1.0:
             q_end = (1 - s) * np.asarray(end_from[0]) + s * q_end
             v_end = (1 - s) * np.asarray(end_from[1]) + s * v_end
-        prob.set_final_state(v=v_end)
-        lo, up = q_end.copy(), q_end.copy()
-        lo[0], up[0] = -np.inf, np.inf
-        prob.bound("q", lo, up, knots=N)
+        if end_rows == "state":
+            prob.set_final_state(v=v_end)
+            lo, up = q_end.copy(), q_end.copy()
+            lo[0], up[0] = -np.inf, np.inf
+            prob.bound("q", lo, up, knots=N)
+        else:
+            for block, value, rows in zip(("q", "v"), (q_end, v_end),
+                                          end_state_rows(system, end_rows)):
+                b = prob.program.block(block)
+                lo, up = b.lower[b.row(N)].copy(), b.upper[b.row(N)].copy()
+                lo[rows] = up[rows] = np.asarray(value)[rows]
+                prob.bound(block, lo, up, knots=N)
     # at least the gait's strides, and for the gap dx longer (measured: with the end
     # free and no such row the quick step up ran 3.8 cm short of one stride)
     prob.program.add_constraint("stride_length", prob.program.var("q", N)[0],
@@ -574,14 +647,15 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
              for name in second}
     stance = stance_steps(gait.lambda_n)
     k_lift = int(stance.max()) + 1 if stance.size else 0
-    guess["q"][:, 0] += dx * _ramp(k_lift, n_steps, N)
+    guess["q"][:, 0] += lead * dx * _ramp(k_lift, n_steps, N)
     # down: lowered before the first half's last touch (the swing toe brushing the old
     # ground at the quick gait's step 9) the guess would put that toe 0.17 m into it
     touches = np.flatnonzero(np.any(gait.lambda_n[:, :6] > 1e-6, axis=1))
     k_down = int(touches.max()) + 1 if dz < 0 and touches.size else k_lift
     guess["q"][:, 1] += dz * _ramp(k_down, n_steps, N)
     if start is not None:
-        prob.set_initial_guess(start, q=_predict(kind, gait, start, start_fraction, fraction))
+        prob.set_initial_guess(start, q=_predict(kind, gait, start, start_fraction, fraction,
+                                                    **gap))
         for c in clutches:
             set_clutch_guess(prob, c, clutch_state(c, start), start.q)
     else:
@@ -594,7 +668,7 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
         add_cost_of_transport(prob, "torso_x", contact_work=True,
                               actuators=motor_columns(system))
     elif objective == "track":
-        _add_tracking(prob, guess["q"], system)
+        _add_tracking(prob, guess["q"], system, track_x)
     elif objective == "stay" and start is not None:
         _add_tracking(prob, start.q, system)
     else:
@@ -659,7 +733,8 @@ def _check_result(ctx, system, label, result, clutches, report):
 
 
 def _log_metric(log) -> list:
-    return [f"{f:g}: {st}, {it} it, {'feasible' if ok else 'infeasible'}, {t:.0f} s"
+    return [f"{f if isinstance(f, str) else format(f, 'g')}: {st}, {it} it, "
+            f"{'feasible' if ok else 'infeasible'}, {t:.0f} s"
             for f, st, it, ok, t in log]
 
 
@@ -674,17 +749,22 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
     iterations, solve_time = 0, 0.0
     motors = motor_columns(system)
     for kind in ("up", "down", "gap"):
-        good, done, last, log = continue_variant(
-            kind, n_steps, speed, duration, best, variant, continuation=continuation,
-            **VARIANT_BUILD)
+        if kind == "gap":
+            good, done, last, log, _ = continue_gap(
+                n_steps, speed, duration, best, variant, continuation=continuation,
+                **VARIANT_BUILD, **GAP_BUILD)
+        else:
+            good, done, last, log = continue_variant(
+                kind, n_steps, speed, duration, best, variant, continuation=continuation,
+                **VARIANT_BUILD)
         for entry in log:
             iterations, solve_time = iterations + entry[2], solve_time + entry[4]
         ctx.metric(f"{kind}_continuation", _log_metric(log))
         ctx.metric(f"{kind}_fraction_reached", done)
-        # the answer, or the failed attempt, checked against the program it solves
-        res = good if done == 1.0 else last[0]
-        vprob, cl, vsys = build_variant(kind, n_steps, speed, duration, best,
-                                        1.0 if done == 1.0 else log[-1][0], **VARIANT_BUILD)
+        # the answer, or the failed attempt, checked against the program it solves (the
+        # last attempt is the answer when the full change was reached)
+        res, cl, vsys, vprob = last
+        assert done < 1.0 or res is good
         res.save(ctx.out / f"runner_{kind}")
         if good is not None and done < 1.0:
             good.save(ctx.out / f"runner_{kind}_partial")
