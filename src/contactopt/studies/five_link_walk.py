@@ -13,6 +13,14 @@ mode 0 against end of mode 1) would be implied by them through the symmetric imp
 make the constraint Jacobian rank deficient.
 
 Robustness (5.5): every solve starts from the constant nominal pose and white-noise inputs.
+
+IPOPT runs with a limited-memory (L-BFGS) Hessian (``IPOPT_OPTIONS``): with the exact SX
+Hessian (1.5 M instructions, ~8 ms per evaluation, 3–4 s to build symbolically) IPOPT
+needed 2–3 inertia-correcting factorizations per iteration (the equality Jacobian has
+10 dependent rows at the optimum, 4 at the guess: the mirror closures repeat the stance
+rows of the touchdown knots; leaving the implied base rows out of the closures made the
+exact-Hessian solve diverge) and took 56–212 iterations at ~28 ms of CPU each; L-BFGS takes 188–216 iterations
+at ~17 ms to the same optimum (J = 688.47 on seeds 0–2), and no Hessian is built.
 """
 from __future__ import annotations
 
@@ -28,6 +36,8 @@ from .contract import Study, StudyRun
 
 STEP_LENGTH = 0.3
 KNOTS = 10
+# measured in the module docstring (bench/collocation.py --five-link repeats it)
+IPOPT_OPTIONS = {"hessian_approximation": "limited-memory"}
 
 
 def mirror_map(system) -> np.ndarray:
@@ -89,12 +99,27 @@ def step_length(result) -> float:
 
 
 def solve_gait(system, rng, *, knots: int = KNOTS, options=None):
-    """Build and solve the gait from a seeded guess; returns (result, (wall s, CPU s))."""
+    """Build and solve the gait from a seeded guess: first with ``IPOPT_OPTIONS``
+    (L-BFGS), and if that fails, again from the same guess with the exact Hessian
+    (``options`` may set either through its ``plugin_options``; naming
+    ``hessian_approximation`` there disables the fallback). Returns (result, (wall s,
+    CPU s) of the build and every attempt, attempts: [(hessian, status, iterations)])."""
+    options = dict(options or {})
+    given = dict(options.pop("plugin_options", None) or {})
+    plugin = {**IPOPT_OPTIONS, **given}
+    first = plugin["hessian_approximation"]
+    tries = [first] + (["exact"] if "hessian_approximation" not in given else [])
+    t0, c0 = time.perf_counter(), time.process_time()
     prob = build_gait(system, knots=knots)
     seed_gait(prob, rng)
-    t0, c0 = time.perf_counter(), time.process_time()
-    result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
-    return result, (time.perf_counter() - t0, time.process_time() - c0)
+    attempts = []
+    for hessian in tries:
+        result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **options,
+                             "plugin_options": {**plugin, "hessian_approximation": hessian}})
+        attempts.append((hessian, result.status.value, result.program.iterations))
+        if result.success:
+            break
+    return result, (time.perf_counter() - t0, time.process_time() - c0), attempts
 
 
 def run(ctx: StudyRun) -> None:
@@ -107,9 +132,15 @@ def run(ctx: StudyRun) -> None:
                           cost="∫ 10 uᵀu + vᵀv dt", friction="cone μ²λ_N² ≥ λ_T²")
     results = []
     for seed in range(n_seeds):
-        r, wall = solve_gait(system, np.random.default_rng(ctx.seed + seed), knots=knots)
+        r, wall, attempts = solve_gait(system, np.random.default_rng(ctx.seed + seed),
+                                       knots=knots)
         results.append((r, wall))
         record_seed(ctx, seed, r)
+        ctx.metric(f"seed_{seed}_attempts", [list(a) for a in attempts])
+        ctx.metric(f"seed_{seed}_build_and_solve_wall_s", wall[0])
+        ctx.metric(f"seed_{seed}_build_and_solve_cpu_s", wall[1])
+    ctx.metric("build_and_solve_wall_s_median", float(np.median([w[0] for _, w in results])))
+    ctx.metric("build_and_solve_cpu_s_median", float(np.median([w[1] for _, w in results])))
     converged = [(r, w) for r, w in results if r.success]
     ctx.metric("seeds_converged", len(converged))
     ctx.metric("seeds_tried", n_seeds)
