@@ -11,7 +11,14 @@ and the fitted growth exponent of the solve time.
 pydrake is a peer for measurement only (pip install drake into /tmp/venv), never a
 dependency of contactopt; if it cannot be imported, the output says so.
 
-    /tmp/venv/bin/python bench/collocation.py [--quick]
+The five-link gait (issue 5's goal: build and solve in ≤ 5 s): the five-link-walk study's
+problem (3 modes × 10 knots, white-noise seeds 0–2) solved by its ``solve_gait``, each
+seed in a fresh process (so every run pays the one-time symbolic work), repeated; wall
+and CPU time of build and solve, iterations, cost, the load average around each run, and
+the same with IPOPT's exact Hessian for comparison. ``--five-link`` runs only this part
+and adds it to the existing JSON under ``five_link_gait``.
+
+    /tmp/venv/bin/python bench/collocation.py [--quick] [--five-link]
 """
 from __future__ import annotations
 
@@ -148,6 +155,61 @@ def scaling(sizes) -> list[dict]:
     return rows
 
 
+FIVE_LINK_SEEDS = (0, 1, 2)
+
+
+def five_link_one(seed: int, hessian: str) -> dict:
+    """One five-link gait solve (in a fresh process): build and solve, wall and CPU.
+    ``hessian``: "study" (the study's L-BFGS, exact-Hessian fallback) or an IPOPT
+    ``hessian_approximation`` value (no fallback)."""
+    from contactopt.studies.five_link_walk import solve_gait
+
+    system = build_model("five-link-biped")
+    load = os.getloadavg()[0]
+    opts = None if hessian == "study" else {"plugin_options":
+                                            {"hessian_approximation": hessian}}
+    result, (wall, cpu), attempts = solve_gait(system, np.random.default_rng(seed),
+                                               options=opts)
+    p = result.program
+    return {"seed": seed, "hessian": hessian, "attempts": attempts,
+            "status": result.status.value, "cost": result.objective,
+            "iterations": sum(a[2] for a in attempts), "wall_s": wall, "cpu_s": cpu,
+            "solve_s": p.solve_time_s, "build_s": wall - p.solve_time_s,
+            "load_before": load, "load_after": os.getloadavg()[0]}
+
+
+def five_link(repeats: int, exact: bool = True) -> dict:
+    """The gait for every seed, ``repeats`` times each in fresh processes; medians."""
+    runs = {"study": [], "exact": []}
+    for hessian, n in (("study", repeats), ("exact", 1 if exact else 0)):
+        for _ in range(n):
+            for seed in FIVE_LINK_SEEDS:
+                out = subprocess.run([sys.executable, __file__, "--five-link-one", str(seed),
+                                      hessian], check=True, capture_output=True,
+                                     text=True).stdout
+                row = json.loads(out.strip().splitlines()[-1])
+                runs[hessian].append(row)
+                print(f"  five-link seed {seed} ({hessian} Hessian): {row['status']}, "
+                      f"J = {row['cost']:.4f}, {row['iterations']} iterations, wall "
+                      f"{row['wall_s']:.2f} s (build {row['build_s']:.2f}), CPU "
+                      f"{row['cpu_s']:.2f} s, load {row['load_before']:.1f}", flush=True)
+    body = {"problem": "five-link-walk gait, 3 modes × 10 knots, white-noise seeds "
+                       f"{list(FIVE_LINK_SEEDS)}, each in a fresh process; 'study': its "
+                       "solve_gait (L-BFGS, exact-Hessian fallback), 'exact': exact "
+                       "Hessian only; wall_s and cpu_s include the build (build_s)",
+            "goal_s": 5.0, "repeats": repeats}
+    for hessian, rows in runs.items():
+        if rows:
+            body[hessian] = {
+                "runs": rows,
+                **{f"median_{k}": float(np.median([r[k] for r in rows]))
+                   for k in ("wall_s", "cpu_s", "build_s", "solve_s", "iterations",
+                             "load_before")},
+                "costs": sorted({round(r["cost"], 4) for r in rows}),
+                "all_solved": all(r["status"] == "solved" for r in rows)}
+    return body
+
+
 def growth(rows, key) -> float:
     N = np.array([r["N"] for r in rows], float)
     return float(np.polyfit(np.log(N), np.log([r[key] for r in rows]), 1)[0])
@@ -156,10 +218,23 @@ def growth(rows, key) -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--five-link", action="store_true",
+                    help="only the five-link gait, added to the existing JSON")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--five-link-one", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
         print(json.dumps(one_size(args.one)))
+        return 0
+    if args.five_link_one:
+        print(json.dumps(five_link_one(int(args.five_link_one[0]), args.five_link_one[1])))
+        return 0
+    if args.five_link:
+        body = json.loads(OUT.read_text()) if OUT.exists() else {"benchmark": "collocation"}
+        body["five_link_gait"] = _five_link_report(1 if args.quick else 3, not args.quick)
+        OUT.parent.mkdir(exist_ok=True)
+        OUT.write_text(json.dumps(body, indent=2) + "\n")
+        print("wrote", OUT)
         return 0
     repeats = 1 if args.quick else 3
     print("head to head (median of", repeats, "):", flush=True)
@@ -175,7 +250,8 @@ def main(argv=None) -> int:
             "ipopt": IPOPT, "head_to_head": h2h, "scaling": rows,
             "solve_time_growth_exponent": growth(rows, "solve_s"),
             "build_time_growth_exponent": growth(rows, "build_s"),
-            "memory_growth_exponent": growth(rows, "peak_delta_mb")}
+            "memory_growth_exponent": growth(rows, "peak_delta_mb"),
+            "five_link_gait": _five_link_report(repeats, not args.quick)}
     print(f"growth exponents: solve {body['solve_time_growth_exponent']:.2f}, build "
           f"{body['build_time_growth_exponent']:.2f}, memory "
           f"{body['memory_growth_exponent']:.2f}")
@@ -183,6 +259,15 @@ def main(argv=None) -> int:
     OUT.write_text(json.dumps(body, indent=2) + "\n")
     print("wrote", OUT)
     return 0
+
+
+def _five_link_report(repeats: int, exact: bool) -> dict:
+    print(f"five-link gait ({repeats} repeats of seeds {list(FIVE_LINK_SEEDS)}):", flush=True)
+    body = five_link(repeats, exact)
+    lm = body["study"]
+    print(f"  median wall {lm['median_wall_s']:.2f} s, CPU {lm['median_cpu_s']:.2f} s "
+          f"(goal ≤ {body['goal_s']:g} s), load {lm['median_load_before']:.1f}", flush=True)
+    return body
 
 
 if __name__ == "__main__":
