@@ -167,6 +167,9 @@ def _variant_checks(out, m, best, kind, stride, dx, dz):
                                atol=1e-9)
     end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(11)], res.v[-1] - best.v[0]]
     assert np.max(np.abs(end)) == pytest.approx(m[f"{kind}_end_state_gap"], abs=1e-12)
+    assert np.max(np.abs(end[11:])) == pytest.approx(m[f"{kind}_end_rate_gap"], abs=1e-12)
+    if m[f"{kind}_end"] == "gait pose":      # the gait's pose one stride on, rates free
+        assert np.max(np.abs(end[:11])) < 1e-6
     assert m[f"{kind}_rejoins_gait"] == (np.max(np.abs(end)) < 1e-6)
     assert res.q[-1, 0] >= best.q[0, 0] + stride + dx - 1e-6
     assert (res.q[-1, 0] - res.q[0, 0]) / np.sum(res.h) >= 9.0 - 1e-6
@@ -211,6 +214,10 @@ def test_runner_quick_variants(quick_run):
         assert m[f"{kind}_speed_mps"] >= 9.0 - 1e-6
     assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
     assert m["resim_max_state_error"] < 1e-4
+    # up and down then end on the gait's pose (rates free), nearer the gait than free
+    for kind in ("up", "down"):
+        assert m[f"{kind}_end"] == "gait pose" and m[f"{kind}_end_pose_gap"] < 1e-6
+        assert m[f"{kind}_end_state_gap"] < m[f"{kind}_free_end_state_gap"]
 
 
 def _ground_phi(ground):
@@ -346,3 +353,44 @@ def test_flat_stride_guess_from_the_gait_is_exactly_feasible(quick_run):
     nlp = assemble(prob.program, Relaxation())
     res = group_residuals(nlp, nlp.x0[:nlp.n_program])
     assert max(res.values()) <= 1e-9, {k: v for k, v in res.items() if v > 1e-9}
+
+
+@pytest.mark.slow
+def test_gap_phases_and_end_subsets_pose_the_rows_they_name(quick_run):
+    """The gap's two phases (``continue_gap``): the stretch on unbroken ground (two
+    blocks touching at the gap's near edge), then the gap at the full stretch; and the
+    final-state subsets of ``build_variant(end_rows=)``: q_N (but x) always, v_N all
+    (``state``), none (``pose``) or the torso's and hips' (``actuated``)."""
+    from contactopt.errors import ModelError
+    from contactopt.studies.runner import (GAP_STRETCH, GAP_WIDTH, build_variant,
+                                           variant_terrain)
+
+    out, _, m = quick_run
+    gait = ContactImplicitResult.load(out / "runner_min_cot", system=SYSTEM)
+    (a0, near, _), (far, a1, _) = variant_terrain("gap", SYSTEM, gait, 0.5,
+                                                  gap_width=0.0)[0].blocks
+    assert far == near and variant_terrain("gap", SYSTEM, gait, 0.5, gap_width=0.0)[1] \
+        == (0.5 * GAP_STRETCH, 0.0)
+    ground, shift = variant_terrain("gap", SYSTEM, gait, 0.5, gap_stretch=1.0)
+    assert ground.blocks[1][0] - ground.blocks[0][1] == pytest.approx(0.5 * GAP_WIDTH)
+    assert shift == (GAP_STRETCH, 0.0)
+    assert [e.split(":")[0] for e in m["gap_continuation"]][:4] == \
+        ["stretch 0.25", "stretch 0.5", "stretch 0.75", "stretch 1"]
+    fixed = {}
+    for rows in ("state", "pose", "actuated"):
+        prob, _, _ = build_variant("up", 10, 9.0, (0.18, 0.26), gait, end="gait",
+                                   end_rows=rows)
+        q, v = prob.program.block("q"), prob.program.block("v")
+        kq, kv = q.row(prob.N), v.row(prob.N)
+        q_end = gait.q[0] + np.r_[0.0, 0.2, np.zeros(SYSTEM.nq - 2)]
+        np.testing.assert_allclose(q.lower[kq, 1:], q_end[1:])
+        np.testing.assert_allclose(q.upper[kq, 1:], q_end[1:])
+        assert q.lower[kq, 0] == -np.inf and q.upper[kq, 0] == np.inf
+        pinned = np.flatnonzero(v.lower[kv] == v.upper[kv])
+        np.testing.assert_allclose(v.lower[kv, pinned], gait.v[0, pinned])
+        fixed[rows] = [SYSTEM.v_names[i] for i in pinned]
+    assert fixed["state"] == SYSTEM.v_names and fixed["pose"] == []
+    assert fixed["actuated"] == ["torso_x", "torso_z", "torso_pitch", "left_hip",
+                                 "right_hip"]
+    with pytest.raises(ModelError, match="end_rows must be one of"):
+        build_variant("up", 10, 9.0, (0.18, 0.26), gait, end="gait", end_rows="toes")

@@ -19,12 +19,15 @@ Stages:
 3. *variants*: one full stride (two half gaits) onto a 0.2 m step, one down a 0.2 m
    step and one across a 0.3 m gap under the nominal foothold (solid ground
    :class:`~contactopt.robots.runner.SolidGround`, reached by a continuation over the
-   step height and gap width, :func:`continue_variant`, each step first keeping the
-   previous stride's modes), each starting exactly at the optimized gait's first state,
+   step height, :func:`continue_variant`, each step first keeping the previous stride's
+   modes; the gap by lengthening the stride first, then opening the gap,
+   :func:`continue_gap`), each starting exactly at the optimized gait's first state,
    covering at least one stride (the gap 0.4 m more) at ≥ 9 m/s, its final state free
-   (``VARIANT_BUILD``; the thesis matched it to the gait, which the study reports as
-   ``*_end_state_gap`` and does not reach: docs/trajopt.md), warm started from the
-   optimized gait and its mirror image and staying near it (:func:`solve_variant`). On
+   (``VARIANT_BUILD``), then one try at ending on the gait's pose with the rates free
+   (:func:`end_on_gait_pose`; the thesis matched the whole state to the gait, which the
+   study reports as ``*_end_state_gap`` and does not reach: docs/trajopt.md), warm
+   started from the optimized gait and its mirror image and staying near it
+   (:func:`solve_variant`). On
    flat ground that guess is an exact solution (each half's own (4.20) pairs,
    ``pair_segment``; the (4.26) slacks set, :func:`set_clutch_guess`). A variant
    succeeds when its answer at the full change is strictly feasible
@@ -738,6 +741,35 @@ def _log_metric(log) -> list:
             for f, st, it, ok, t in log]
 
 
+def end_state_gap(gait, result, kind) -> tuple[float, float, float]:
+    """max |state − the gait's state one stride on (z moved with the ground)| at the
+    stride's end, over the whole state (but x), the pose and the rates."""
+    _, (_, dz) = variant_terrain(kind, gait.system, gait)
+    dq = result.q[-1, 1:] - gait.q[0, 1:] - np.r_[dz, np.zeros(gait.system.nq - 2)]
+    dv = result.v[-1] - gait.v[0]
+    return (float(np.max(np.abs(np.r_[dq, dv]))), float(np.max(np.abs(dq))),
+            float(np.max(np.abs(dv))))
+
+
+def end_on_gait_pose(kind, n_steps, speed, duration, gait, options, good, **build):
+    """One try at ending the free-end stride ``good`` (the full change) on the gait's
+    pose one stride on, its rates free (``build_variant(end="gait", end_rows="pose")``),
+    with the stride's modes kept (:func:`keep_modes_options`). Returns (strictly
+    feasible, the attempt (result, clutches, system, problem), a log entry). Measured
+    (quick gait, from the free strides): up 32, down 25, gap 113 iterations, the rates
+    off by 0.95, 0.56, 3.1 rad/s (free: 4.7, 5.2, 3.3); all rates held too (``state``)
+    failed before; from the default gait only down reached it (65 iterations), up and
+    gap failed even with relaxed solves and the polish (docs/trajopt.md), hence one try."""
+    attempt = solve_variant(kind, n_steps, speed, duration, gait,
+                            keep_modes_options(options), start=good,
+                            **{**build, "fraction": 1.0, "start_fraction": 1.0,
+                               "end": "gait", "end_rows": "pose"})
+    ok, _ = strictly_feasible(attempt[3], attempt[0], attempt[1])
+    r = attempt[0]
+    return ok, attempt, ("end: gait pose", r.status.value, r.program.iterations, ok,
+                         r.program.solve_time_s)
+
+
 def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuation,
                  reports) -> tuple[int, float]:
     """The step up, step down and gap strides of ``run`` from the optimized gait
@@ -757,6 +789,15 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
             good, done, last, log = continue_variant(
                 kind, n_steps, speed, duration, best, variant, continuation=continuation,
                 **VARIANT_BUILD)
+        end = VARIANT_BUILD["end"]
+        if done == 1.0:         # then onto the gait's pose (one mode-kept try)
+            ok, attempt, entry = end_on_gait_pose(
+                kind, n_steps, speed, duration, best, variant, good,
+                **VARIANT_BUILD, **(GAP_BUILD if kind == "gap" else {}))
+            log.append(entry)
+            ctx.metric(f"{kind}_free_end_state_gap", end_state_gap(best, good, kind)[0])
+            if ok:
+                good, last, end = attempt[0], attempt, "gait pose"
         for entry in log:
             iterations, solve_time = iterations + entry[2], solve_time + entry[4]
         ctx.metric(f"{kind}_continuation", _log_metric(log))
@@ -770,7 +811,7 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
             good.save(ctx.out / f"runner_{kind}_partial")
         _, (dx, dz) = variant_terrain(kind, system, best, done)
         ctx.metric(f"{kind}_change_reached_m", abs(dz) if kind != "gap" else done * GAP_WIDTH)
-        ctx.metric(f"{kind}_end", VARIANT_BUILD["end"])
+        ctx.metric(f"{kind}_end", end)
         feasible, num = strictly_feasible(vprob, res, cl)
         reports[kind] = num["report"]
         ctx.metric(f"{kind}_status", res.status.value)
@@ -783,10 +824,10 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
                          f"clutch {num['clutch']:.1e}, re-simulation {num['resim']}")
         _, (dx, dz) = variant_terrain(kind, system, best)
         start_gap = np.max(np.abs(np.r_[res.q[0] - best.q[0], res.v[0] - best.v[0]]))
-        end_gap = np.max(np.abs(np.r_[res.q[-1, 1:] - best.q[0, 1:]
-                                      - np.r_[dz, np.zeros(system.nq - 2)],
-                                      res.v[-1] - best.v[0]]))
-        ctx.metric(f"{kind}_end_state_gap", float(end_gap))
+        end_gap, pose_gap, rate_gap = end_state_gap(best, res, kind)
+        ctx.metric(f"{kind}_end_state_gap", end_gap)
+        ctx.metric(f"{kind}_end_pose_gap", pose_gap)
+        ctx.metric(f"{kind}_end_rate_gap", rate_gap)
         travel = res.q[-1, 0] - res.q[0, 0]
         starts = ctx.check(f"variant {kind}: starts on the gait; stride ≥ the gait's + "
                            f"{dx:g} m", start_gap < 1e-6
