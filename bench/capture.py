@@ -121,6 +121,7 @@ def degree_label(b: Basin) -> str:
         v = f"V{d.get('V_x')}+t{d.get('V_t', 0)}"
         v += f" (7.7){d['step_condition']}" if "step_condition" in d else ""
         v += " hom" if d.get("homogeneous") else ""
+        v += " tau" if d.get("unit_time") else ""
     return v + (f" sos{d['sos_max']}" if "sos_max" in d else "")
 
 

@@ -120,3 +120,17 @@ def test_outer_relax_puts_only_the_large_gram_blocks_in_the_sdsos_cone():
     assert exact - tol <= a <= area(basin_rows([full], SL), SL) + tol
     with pytest.raises(ModelError, match="relax must be"):
         OuterOptions(relax=(6, "sos"))
+
+
+def test_inner_options_per_n_are_used_in_order(tmp_path):
+    """``inner`` as a sequence (one InnerOptions per N, the last repeats): here the funnel
+    gets one alternation iteration (two history rows, A and B) while N = 0 gets two."""
+    ins, outs = run_chain(lipm_capture(P), 1,
+                          [InnerOptions(radius=6.0, max_iters=2),
+                           InnerOptions(radius=6.0, max_iters=1, homogeneous=True)],
+                          OuterOptions(degree=2), tmp_path, log=lambda s: None)
+    assert [b.verified for b in ins] == [True, True], [b.message for b in ins]
+    assert max(h[0] for h in ins[1].history) == 0 and ins[1].degrees["homogeneous"]
+    assert max(h[0] for h in ins[0].history) == 1 and "homogeneous" not in ins[0].degrees
+    with pytest.raises(ModelError, match="inner must be"):
+        run_chain(lipm_capture(P), 0, [], OuterOptions(degree=2), log=lambda s: None)

@@ -130,6 +130,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
                          outer_eliminate: bool = True,
                          inner_time_degree: int = 2,
                          inner_linkage_degree: int = 2, inner_homogeneous: bool = False,
+                         inner_unit_time: bool = False, funnel_options: dict | None = None,
+                         inner_warm_time_degree: int | None = None,
                          name: str) -> None:
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
@@ -144,7 +146,12 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     ``inner_time_degree`` in t with the step condition (7.7) at ``inner_linkage_degree``
     (--quick: dense SOS, degree 2 in t, (7.7) at 2), homogeneous in x when
     ``inner_homogeneous`` (:attr:`~..verify.capture.inner.InnerOptions.homogeneous`, also in
-    --quick)."""
+    --quick), solved in τ = t/T when ``inner_unit_time`` (``InnerOptions.unit_time``, also
+    in --quick), warm-started from the funnel of degree ``inner_warm_time_degree`` in t (full
+    run; ``InnerOptions.warm_time_degree``); ``funnel_options``: InnerOptions fields that the full run
+    changes for N ≥ 1 (e.g. fewer alternation iterations than N = 0's 4)."""
+    from dataclasses import replace
+
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 
@@ -154,7 +161,10 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4,
                          time_degree=2 if ctx.quick else inner_time_degree,
                          linkage_degree=2 if ctx.quick else inner_linkage_degree,
-                         homogeneous=inner_homogeneous)
+                         homogeneous=inner_homogeneous, unit_time=inner_unit_time,
+                         warm_time_degree=None if ctx.quick else inner_warm_time_degree)
+    if not ctx.quick and funnel_options:
+        inner = [inner, replace(inner, **funnel_options)]
     kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)
     relaxes = outer_relax if isinstance(outer_relax, list) else [outer_relax]
     degrees = outer_degree if isinstance(outer_degree, (tuple, list)) else (outer_degree,)

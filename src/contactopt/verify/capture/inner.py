@@ -31,13 +31,13 @@ import itertools
 import math
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
 
 from ...errors import ModelError
-from ...sos import CheckOptions, Poly, SolveOptions, SosProgram
+from ...sos import CheckOptions, Poly, SolveOptions, SosProgram, variable
 from ...sos.handles import SosKind
 from ...sos.alternation import AlternationOptions, StepOutcome, alternate, bisect
 from ...sos.monomials import monomial_basis
@@ -70,6 +70,8 @@ class InnerOptions(_FromDict):
     nonnegative_start: bool = True   # V_N(0, x) ≥ 0 (SOS): ∫V then measures {V < 1}
     init_shrink: float = 0.05        # N ≥ 1 starts from (1 + δ)·V_0 held over [0, T]
     homogeneous: bool = False        # N ≥ 1: V_N(t, x) without terms of degree < 2 in x
+    unit_time: bool = False          # N ≥ 1: the programs in τ = t/T ∈ [0, 1] (basin in t)
+    warm_time_degree: int | None = None  # N ≥ 1: first the funnel of this degree in t, as start
     lqr_q: tuple | None = None
     lqr_r: tuple | None = None
     frame: tuple | None = None       # rows of M: E = {M ζ : ‖ζ‖ ≤ 1}
@@ -454,7 +456,7 @@ def balancing_inner(model: CaptureModel, options: InnerOptions = InnerOptions())
 
 # ---- N steps -------------------------------------------------------------------------------
 def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
-                   options: InnerOptions = InnerOptions()) -> Basin:
+                   options: InnerOptions = InnerOptions(), start: Basin | None = None) -> Basin:
     """The N-step inner approximation (7.3.1.3) from the (N−1)-step ``previous``,
     initialized with the balancing barrier (scaled by 1 + δ, so that (7.7) holds strictly)
     held constant over [0, T].
@@ -464,11 +466,35 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     measures its size. With the constant and linear terms free, step (B) can lower ∫V by
     flattening the quadratic part while raising V(t, 0) above 1: the extended models'
     1-step funnels of the fifth and sixth sessions ended with min V_1 = 1.46, 1.25, 1.007
-    (variable height, impacts, height + inertia): certified but empty sets."""
+    (variable height, impacts, height + inertia): certified but empty sets.
+
+    ``options.unit_time``: the programs are written in τ = t/T ∈ [0, 1] (the dynamics
+    multiplied by T, the interval τ − τ², (7.7) at τ = 1), so that the t^k monomials of
+    the bases are O(1) on the step instead of T^k (T⁴ = 0.0081 for T = 0.3 s): the same
+    conditions by the chain rule. The certificate is the τ-program's; the basin's V_N and
+    S_N are stored in t (V_N(t, x) = V^τ(t/T, x)).
+
+    ``start``: a certified N-step funnel of the same model (in t, e.g. of a lower degree
+    in t) tried first, unscaled, as the alternation's initial funnel (a warm start; its
+    monomials must lie in this problem's bases). ``options.warm_time_degree`` = d (< the
+    degree in t): that funnel is solved first, with the same options at degree d in t, and
+    used as ``start`` when verified (its time counts in ``solve_time_s``)."""
     if previous.kind != "inner" or balancing.kind != "inner":
         raise ModelError("stepping_inner chains inner approximations")
+    if start is not None and (start.kind != "inner" or start.steps != previous.steps + 1
+                              or start.model != model.name):
+        raise ModelError(f"stepping_inner: start must be an inner {previous.steps + 1}-step "
+                         f"funnel of {model.name}, got the {start.kind} {start.steps}-step "
+                         f"basin of {start.model}")
     t0 = time.perf_counter()
+    warm = options.warm_time_degree
+    if start is None and warm is not None and warm < options.time_degree:
+        first = stepping_inner(model, previous, balancing,
+                               replace(options, time_degree=warm, warm_time_degree=None))
+        start = first if first.verified else None
     m = model.normalized()
+    if options.unit_time:
+        m = _unit_time(m)
     xs = m.states
     vars = xs + (TIME_VAR,)
     linkage = StepLinkage.build(m, previous, options.linkage_degree, options.linkage_products,
@@ -477,16 +503,49 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     x_min = 2 if options.homogeneous else 0
     st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree, x_min),
                 tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
-    state = _initial_funnel(st, [previous, balancing] if previous.steps > 0 else [balancing])
+    state = _initial_funnel(st, [previous, balancing] if previous.steps > 0 else [balancing],
+                            start, model.period)
     state, reason, history, fixed = _alternation(st, state)
-    return _certify(st, state, previous.steps + 1, model, t0, reason, history, fixed)
+    if start is not None:
+        reason = f"warm start from a {_describe(start)} funnel; {reason}"
+    basin = _certify(st, state, previous.steps + 1, model, t0, reason, history, fixed)
+    if start is not None:
+        basin = replace(basin, degrees={**basin.degrees,
+                                        "start_V_t": start.degrees.get("V_t")})
+    if not options.unit_time:
+        return basin
+    to_t = {TIME_VAR: variable(TIME_VAR, vars) * (1.0 / model.period)}
+    return replace(basin, value=basin.value.subs(to_t),
+                   switching=tuple(s.subs(to_t) for s in basin.switching),
+                   degrees={**basin.degrees, "unit_time": True})
 
 
-def _initial_funnel(st: _Setup, candidates: list) -> dict:
-    """The first strictly feasible of: the previous funnel V_{N−1}(t, x), the balancing
-    barrier held over [0, T] (each scaled by 1 + δ so that (7.7) can hold strictly); else
-    the one with the smallest γ of step (A)."""
+def _describe(b: Basin) -> str:
+    return f"{b.degrees.get('V_x')} + {b.degrees.get('V_t')} (x + t) certified"
+
+
+def _unit_time(m: CaptureModel) -> CaptureModel:
+    """The model in τ = t/T: dx/dτ = T (f + g u), period 1 (resets and unsafe sets kept)."""
+    T = float(m.period)
+    return replace(m, f=tuple(p * T for p in m.f),
+                   g=tuple(tuple(p * T for p in col) for col in m.g), period=1.0)
+
+
+def _initial_funnel(st: _Setup, candidates: list, start: Basin | None = None,
+                    period: float = 1.0) -> dict:
+    """The first strictly feasible of: ``start`` (a certified funnel, unscaled), the
+    previous funnel V_{N−1}(t, x), the balancing barrier held over [0, T] (each scaled by
+    1 + δ so that (7.7) can hold strictly); else the one with the smallest γ of step (A).
+    ``period``: T in seconds (the funnels' t is in seconds, the program's in τ = t/T
+    under ``unit_time``)."""
     best, best_gamma = None, math.inf
+    if start is not None:
+        state = _pack(st, _over(start.value, st, period),
+                      [_over(s, st, period) for s in start.switching])
+        _, gamma = _step_a(st, state)
+        if gamma < -st.options.margin:
+            return state
+        best, best_gamma = state, gamma
     # with program (R)'s goal κ times thinner than the zero-impact one (impact models),
     # the previous basin shrunk by about κ is tried as well (just above κ (7.7) is tight and
     # step (A) can fail numerically; much above, the smaller set is not invariant)
@@ -494,8 +553,8 @@ def _initial_funnel(st: _Setup, candidates: list) -> dict:
     shrinks = [1.0] + ([goal.kappa * f for f in (1.1, 1.3, 1.6, 2.0)]
                        if goal is not None and goal.kappa > 1.0 else [])
     for basin, shrink in itertools.product(candidates, shrinks):
-        V = _over(basin.value, st) * ((1.0 + st.options.init_shrink) * shrink)
-        S = [_over(s, st) for s in basin.switching]
+        V = _over(basin.value, st, period) * ((1.0 + st.options.init_shrink) * shrink)
+        S = [_over(s, st, period) for s in basin.switching]
         try:
             state = _pack(st, V, S)
         except ValueError:
@@ -510,8 +569,11 @@ def _initial_funnel(st: _Setup, candidates: list) -> dict:
     return best
 
 
-def _over(p: Poly, st: _Setup) -> Poly:
-    """``p`` (over the states, or states and t) written over (states, t)."""
+def _over(p: Poly, st: _Setup, period: float = 1.0) -> Poly:
+    """``p`` (over the states, or states and t in seconds) written over (states, t), t in
+    the program's time (τ = t/T under ``unit_time``, T = ``period``)."""
     if TIME_VAR not in p.vars:
         p = p.with_vars(st.model.states)
+    elif st.options.unit_time:
+        p = p.subs({TIME_VAR: variable(TIME_VAR, p.vars) * float(period)})
     return p.with_vars(st.vars)

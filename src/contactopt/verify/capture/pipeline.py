@@ -46,12 +46,13 @@ class StageReport:
     notes: list = field(default_factory=list)
 
 
-def run_chain(model: CaptureModel, steps: int, inner: InnerOptions,
+def run_chain(model: CaptureModel, steps: int, inner: InnerOptions | Sequence[InnerOptions],
               outer: OuterOptions | Sequence[OuterOptions], out: Path | None = None, log=print,
               inner_steps: int | None = None) -> tuple[list, list]:
     """Outer and inner basins for N = 0 … ``steps`` (inner ones up to ``inner_steps``);
     saved (and re-loaded) under ``out``. ``outer`` is one OuterOptions for every N or one
-    per N (the last one repeats), e.g. a lower degree for (O2) than for (O1). An inner
+    per N (the last one repeats), e.g. a lower degree for (O2) than for (O1); ``inner``
+    likewise (e.g. fewer alternation iterations for the funnels than for N = 0). An inner
     basin that cannot be built (a ModelError, e.g. program (R) certifying only an empty
     goal) ends the inner chain; the reason is logged and the chain is shorter (callers
     report it as a failed check)."""
@@ -60,6 +61,10 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions,
     if not per_n or not all(isinstance(o, OuterOptions) for o in per_n):
         raise ModelError(f"run_chain: outer must be an OuterOptions or a non-empty sequence "
                          f"of them, got {outer!r}")
+    inner_n = [inner] if isinstance(inner, InnerOptions) else list(inner)
+    if not inner_n or not all(isinstance(o, InnerOptions) for o in inner_n):
+        raise ModelError(f"run_chain: inner must be an InnerOptions or a non-empty sequence "
+                         f"of them, got {inner!r}")
     outs, ins, goals = [], [], {}
     for N in range(steps + 1):
         t0 = time.perf_counter()
@@ -73,9 +78,11 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions,
         if N > inner_steps:
             continue
         t0 = time.perf_counter()
-        opts = replace(inner, frame=inertia_frame(ob))
-        if inner.checkpoint_dir:
-            opts = replace(opts, checkpoint_dir=str(Path(inner.checkpoint_dir) / f"inner{N}"))
+        inner_opts = inner_n[min(N, len(inner_n) - 1)]
+        opts = replace(inner_opts, frame=inertia_frame(ob))
+        if inner_opts.checkpoint_dir:
+            opts = replace(opts, checkpoint_dir=str(Path(inner_opts.checkpoint_dir)
+                                                    / f"inner{N}"))
         try:
             ib = balancing_inner(model, opts) if N == 0 else stepping_inner(model, ins[-1],
                                                                             ins[0], opts)
