@@ -11,7 +11,8 @@ Stages:
 1. *initial gait*: a kinematic running half step (left stance over the first part, a
    flight phase, torso at constant height and speed; :func:`kinematic_half_step`) tracked
    by the contact-implicit program (4.1)–(4.7): a dynamically consistent gait whose
-   contact sequence comes from the guess;
+   contact sequence comes from the guess, on the quick study's grid (``INITIAL_GRID``)
+   in both runs;
 2. *optimized gait*: the same program minimizing the mechanical cost of transport (4.22)
    of the two hip motors (the clutch channels are springs, not motors), with the
    backward-Euler contact work charged like actuator work as in ``flamingo-walk``,
@@ -845,11 +846,16 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
     return iterations, solve_time
 
 
+# knots and half-period bounds of the initial gait, the quick study's grid in both runs
+INITIAL_GRID = (10, (0.18, 0.26))
+
+
 def run(ctx: StudyRun) -> None:
     speed, stance = 9.0, 0.45
     n_steps, duration = (10, (0.18, 0.26)) if ctx.quick else (16, (0.16, 0.30))
     ctx.parameters.update(n_steps=n_steps, min_speed_mps=speed, duration_bounds_s=duration,
-                          max_speed_mps=MAX_SPEED_FACTOR * speed, model="FastRunner-class runner built here (no public model)")
+                          max_speed_mps=MAX_SPEED_FACTOR * speed, initial_grid=INITIAL_GRID,
+                          model="FastRunner-class runner built here (no public model)")
     system = runner()
     # the cold start relaxes from ε = 1 (clutches free to switch, test_clutch.py); warm
     # starts from a strictly feasible gait need only a short schedule (measured: the full
@@ -866,11 +872,15 @@ def run(ctx: StudyRun) -> None:
     continuation = CONTINUATION
     # the rolling-foot force guess first, the even one if its initial gait fails (measured:
     # quick, rolling 9 modes and cost of transport 0.79 against even 5 and 1.72; at N = 16
-    # the rolling initial gait is infeasible after 2848 iterations, the even one solves)
+    # the rolling initial gait is infeasible after 2848 iterations, the even one solves).
+    # The initial gait is always solved on the quick grid (INITIAL_GRID) and the
+    # cost-of-transport stage resamples it (measured, N = 16 from the quick rolling gait:
+    # solved in 1571 iterations, 11 modes and cost of transport 0.520, against 5 and
+    # 0.639 from the even N = 16 initial gait)
     iterations, solve_time = 0, 0.0
     for forces in GUESSES:
-        initial, clutches, _ = solve_initial(system, n_steps, speed, duration, stance, cold,
-                                             forces=forces)
+        initial, clutches, _ = solve_initial(system, INITIAL_GRID[0], speed, INITIAL_GRID[1],
+                                             stance, cold, forces=forces)
         iterations += initial.program.iterations
         solve_time += initial.program.solve_time_s
         if initial.success:
