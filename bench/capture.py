@@ -45,7 +45,7 @@ class Case:
 
     make: object
     outer: tuple
-    inner: InnerOptions
+    inner: InnerOptions | tuple      # one for all N, or one per N (the last repeats)
     steps: int = 1
     quick: str = ""
 
@@ -74,7 +74,9 @@ def cases(full: bool) -> dict:
             "height-inertia": Case(height_inertia_capture,
                                    (OuterOptions(degree=4, radius=1.5, kind="sdsos",
                                                  margin=1e-5),),
-                                   InnerOptions(radius=3.0, max_iters=4))}
+                                   (InnerOptions(radius=3.0, max_iters=4, homogeneous=True),
+                                    InnerOptions(radius=3.0, max_iters=1, homogeneous=True,
+                                                 bisection_rel_tol=0.1)))}
     d2 = OuterOptions(degree=2, radius=1.5)
     return {
         # the full capture-lipm settings (268 s for N ≤ 2 in the study run)
