@@ -252,3 +252,36 @@ def test_hand_chain_singular_straight_and_folded(humanoid):
         assert abs(np.linalg.det(J)) == pytest.approx(
             p.upper_arm_length * p.forearm_length * abs(np.sin(el)), rel=1e-6)
 
+
+
+def test_liftoffs_unloaded_on_the_refinement_stages():
+    """UNLOAD bounds exactly the normal rows of the contacts each lift-off releases, at the
+    last knot before it (crouch → right swing: the right toe and heel; right_up → left
+    swing: the left ones, here from its end sub-mode; left swing → stand: the hand), and
+    nothing at a touchdown or inside a graded contact mode; the coarse stage has none."""
+    from contactopt.errors import ModelError
+    from contactopt.studies import climb_step as cs
+
+    system = cs.planning_model()
+    expected = {"crouch": ["right_heel", "right_toe"], "right_up_end": ["left_heel", "left_toe"],
+                "left_swing_end": ["hand"]}
+    prob = cs.build_climb(system, cs.GRADED_KNOTS, transcription=cs.TRANSCRIPTION,
+                          unload=cs.UNLOAD)
+    found = {}
+    for j, mode in enumerate(prob.modes):
+        b = prob.program.block(f"lambda:{j}")
+        rows = prob.sets[j].rows
+        for k in prob.knots(j):
+            up = b.upper[b.row(k)]
+            bounded = sorted(rows[i].source for i in np.flatnonzero(np.isfinite(up)))
+            if bounded:
+                assert k == prob.knots(j)[-1]
+                assert all(rows[i].kind == "normal" and up[i] == cs.UNLOAD
+                           for i in np.flatnonzero(np.isfinite(up)))
+                found[mode.name] = bounded
+    assert found == {m: sorted(set(c)) for m, c in expected.items()}
+    coarse = cs.build_climb(system, cs.COARSE_KNOTS)
+    assert all(np.isinf(coarse.program.block(f"lambda:{j}").upper).all()
+               for j in range(len(coarse.modes)))
+    with pytest.raises(ModelError, match="unloading bound"):
+        cs.build_climb(system, cs.COARSE_KNOTS, unload=-1.0)

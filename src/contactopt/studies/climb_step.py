@@ -39,7 +39,10 @@ lift-offs' impulses, implied λ_N ≥ 0, guards repeated through ``jump:q``): ea
 DIRCON mode has one uniform step, so short start / end sub-modes of the same active set
 (steps in END_STEP) resolve the fast transients after a touchdown and around a
 lift-off, where the one-step integration errors of the uniform meshes sat
-(as biped-walk grades its single support). The five contact modes are then ten DIRCON
+(as biped-walk grades its single support). The refinement stages also unload each
+contact before its lift-off (λ_N ≤ UNLOAD at the last knot before it,
+:func:`unload_liftoffs`): a foot or the hand let go under load leaves its holding torque
+on a light free limb, a fast transient no mesh of this size follows. The five contact modes are then ten DIRCON
 modes (:func:`contact_modes` counts the contact modes). On the graded mesh the solver's
 variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
 IPOPT's inertia-corrected steps (‖d‖∞ ~ 1e-2 at a regularization of 0.03–0.2) moved the
@@ -113,6 +116,16 @@ TRANSCRIPTION = {"liftoff_continuity": True, "implied_normal_bounds": False,
 # intervals, right_up 1.2 and 2.3, the left swing 17.8, 4.7, 1.4; the crouch and the
 # stand ≤ 0.01 at 0.067 s), cut to steps of ~0.1 s
 REFINED_KNOTS = (4, 9, 5, 9, 4)
+# N: the refinement stages unload every contact a lift-off leaves, λ_N ≤ UNLOAD at the
+# last knot before it (about 1e-3 of the weight: a bound, not a fixed value, so no row of
+# the friction cone loses its gradient). Held with its full share of the weight up to the
+# lift-off, a foot or the hand is released carrying the ankle or elbow torque that held
+# it, and the light free limb (the foot's inertia is 0.01 kg·m²) spins up within the next
+# interval: on the quick plan those intervals missed their next knot by 0.65 (right
+# ankle), 0.47 (left ankle) and 1.11 (elbow). Unloaded, the same refinement from the same
+# coarse plan solved (1313 iterations) with 0.049, 0.093 and 0.033 there, worst 0.36
+# (was 1.12; measured)
+UNLOAD = 1.0
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
@@ -215,10 +228,13 @@ def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
     return early, list(range(min(late), max(late) + 1))
 
 
-def build_climb(system, knots=KNOTS, *, scale=None, transcription=None) -> DirconProblem:
+def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
+                unload: float | None = None) -> DirconProblem:
     """The problem of the module docstring (not yet seeded); ``scale``: the solver's
     variable scales (SCALE), or None; ``transcription``: DirconProblem options (e.g.
-    TRANSCRIPTION; None: the plain transcription)."""
+    TRANSCRIPTION; None: the plain transcription); ``unload``: a bound (N) on the normal
+    force of every contact a lift-off leaves, at the last knot before it (UNLOAD), or
+    None."""
     par = system.parameters
     prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step",
                          scale=scale, **(transcription or {}))
@@ -285,7 +301,29 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None) -> Dirco
     prob.bound("vdot", lo, hi, knots=[last])
     prob.add_running_cost("effort", lambda view: 0.01 * ca.sumsqr(view.u)
                           + ca.sumsqr(view.v))
+    if unload is not None:
+        unload_liftoffs(prob, unload)
     return prob
+
+
+def unload_liftoffs(prob: DirconProblem, bound: float) -> list[tuple[int, list[str]]]:
+    """λ_N ≤ ``bound`` at the last knot of every mode for the contacts the next mode
+    releases (a lift-off): the contact is unloaded before it lets go, so the joint that
+    held it is not left with its holding torque on a free, light limb. Returns (mode,
+    released contacts) per lift-off."""
+    if not bound >= 0:
+        raise ModelError(f"climb-step: the unloading bound must be ≥ 0 N, got {bound}")
+    out = []
+    for j in range(len(prob.modes) - 1):
+        rows, after = prob.sets[j].rows, {r.source for r in prob.sets[j + 1].rows}
+        leaving = sorted({r.source for r in rows} - after)
+        if not leaving:
+            continue
+        upper = np.full(len(rows), np.inf)
+        upper[[i for i, r in enumerate(rows) if r.source in leaving and r.kind == "normal"]] = bound
+        prob.program.set_bounds(f"lambda:{j}", None, upper, knots=[prob.knots(j)[-1]])
+        out.append((j, leaving))
+    return out
 
 
 def final_guess(system) -> np.ndarray:
@@ -341,9 +379,10 @@ def seed_from(prob: DirconProblem, coarse) -> None:
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
-                options=None, scale=None, transcription=None):
+                options=None, scale=None, transcription=None, unload=None):
     """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
-    prob = build_climb(system, knots, scale=scale, transcription=transcription)
+    prob = build_climb(system, knots, scale=scale, transcription=transcription,
+                       unload=unload)
     seed_climb(prob, rng, interpolate=interpolate)
     if coarse is not None:
         seed_from(prob, coarse)
@@ -395,7 +434,8 @@ def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool
         else:
             result, w = solve_climb(system, rng, knots=knots, interpolate=previous is None,
                                     coarse=previous, scale=scale,
-                                    transcription=transcription)
+                                    transcription=transcription,
+                                    unload=None if previous is None else UNLOAD)
             wall += w
             if path is not None:
                 result.save(path)
@@ -412,6 +452,7 @@ def run(ctx: StudyRun) -> None:
                           coarse_knots=list(COARSE_KNOTS),
                           transcription=dict(TRANSCRIPTION),
                           modes=[m.name for m in modes(knots)], seeds=n_seeds,
+                          refinement_unload_n=UNLOAD,
                           seed_max_iter=SEED_MAX_ITER, end_step_s=list(END_STEP),
                           max_duration=MAX_DURATION, cost="∫ 0.01 uᵀu + vᵀv dt",
                           friction="polyhedral μλ_N ± λ_T ≥ 0 (exact in the plane)",
