@@ -218,7 +218,7 @@ def test_refinement_transcription_drops_the_liftoff_impulses():
     assert plan[1][1] == cs.REFINED_KNOTS and plan[1][3] == cs.TRANSCRIPTION
     assert cs.stages(quick=False)[-1][1:3] == (cs.GRADED_KNOTS, cs.SCALE)
     system = cs.planning_model()
-    for knots, expected in ((cs.REFINED_KNOTS, [True, False, True, False]),
+    for knots, expected in ((cs.REFINED_KNOTS, [True, False, True, True, False]),
                             (cs.GRADED_KNOTS, [True, False, True, True, True, True, True,
                                                False, True])):
         prob = cs.build_climb(system, knots, transcription=cs.TRANSCRIPTION)
@@ -285,3 +285,18 @@ def test_liftoffs_unloaded_on_the_refinement_stages():
                for j in range(len(coarse.modes)))
     with pytest.raises(ModelError, match="unloading bound"):
         cs.build_climb(system, cs.COARSE_KNOTS, unload=-1.0)
+
+
+def test_refinement_acceleration_bound():
+    """ACCEL_MAX bounds |v̇| at every knot but the last, where the base and the arm are
+    at rest (v̇ = 0) and the legs follow the feet; the coarse stage is unbounded."""
+    from contactopt.studies import climb_step as cs
+
+    system = cs.planning_model()
+    prob = cs.build_climb(system, cs.REFINED_KNOTS, accel=cs.ACCEL_MAX)
+    b = prob.program.block("vdot")
+    assert np.all(b.upper[:-1] == cs.ACCEL_MAX) and np.all(b.lower[:-1] == -cs.ACCEL_MAX)
+    rest = [system.q_names.index(c)
+            for c in ("pelvis_x", "pelvis_z", "pelvis_pitch", "shoulder", "elbow")]
+    assert np.all(b.upper[-1, rest] == 0) and np.isinf(np.delete(b.upper[-1], rest)).all()
+    assert np.isinf(cs.build_climb(system, cs.COARSE_KNOTS).program.block("vdot").upper[:-1]).all()

@@ -114,8 +114,14 @@ TRANSCRIPTION = {"liftoff_continuity": True, "implied_normal_bounds": False,
 # the quick run's refinement of the coarse plan: the right and left swings and right_up,
 # where the coarse plan's one-step errors sat (right swing 9.7 and 38.4 in two 0.4 s
 # intervals, right_up 1.2 and 2.3, the left swing 17.8, 4.7, 1.4; the crouch and the
-# stand ≤ 0.01 at 0.067 s), cut to steps of ~0.1 s
-REFINED_KNOTS = (4, 9, 5, 9, 4)
+# stand ≤ 0.01 at 0.067 s), cut to steps of ~0.1 s, with a 3-knot end sub-mode (steps in END_STEP) before the
+# left touchdown: with UNLOAD and ACCEL_MAX the left swing's last 0.07 s interval missed the
+# touchdown knot by 0.36 (left ankle rate) on (4, 9, 5, 9, 4); with the sub-mode the
+# refinement solved (433 iterations) with the worst interval 0.085 (the right swing's 4th,
+# h = 0.1 s at the mode's duration bound), the left swing's first 0.066, the rest ≤ 0.06
+# (measured, scripts; finer right or left swings (11, 10 knots) reached 0.060 but stopped
+# at 3000 iterations)
+REFINED_KNOTS = (4, 9, 5, (0, 9, 3), 4)
 # N: the refinement stages unload every contact a lift-off leaves, λ_N ≤ UNLOAD at the
 # last knot before it (about 1e-3 of the weight: a bound, not a fixed value, so no row of
 # the friction cone loses its gradient). Held with its full share of the weight up to the
@@ -126,6 +132,12 @@ REFINED_KNOTS = (4, 9, 5, 9, 4)
 # coarse plan solved (1313 iterations) with 0.049, 0.093 and 0.033 there, worst 0.36
 # (was 1.12; measured)
 UNLOAD = 1.0
+# rad/s², m/s²: |v̇| ≤ ACCEL_MAX at every knot of the refinement stages. The unloaded plan
+# braked its left leg at the touchdown knot itself (v̇ 330 rad/s² on the knee, −252 on
+# the ankle; elsewhere the median |v̇| was 47), a deceleration no cubic on a 0.07 s
+# interval follows; the bound makes the mesh carry it (measured with REFINED_KNOTS:
+# 100 → worst 0.085, 150 → 0.12, 80 → the crouch's steps grew to 0.27 s, 0.97)
+ACCEL_MAX = 100.0
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
@@ -229,12 +241,12 @@ def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
 
 
 def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
-                unload: float | None = None) -> DirconProblem:
+                unload: float | None = None, accel: float | None = None) -> DirconProblem:
     """The problem of the module docstring (not yet seeded); ``scale``: the solver's
     variable scales (SCALE), or None; ``transcription``: DirconProblem options (e.g.
     TRANSCRIPTION; None: the plain transcription); ``unload``: a bound (N) on the normal
     force of every contact a lift-off leaves, at the last knot before it (UNLOAD), or
-    None."""
+    None; ``accel``: |v̇| ≤ accel at every knot (ACCEL_MAX), or None."""
     par = system.parameters
     prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step",
                          scale=scale, **(transcription or {}))
@@ -242,6 +254,8 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
     prob.set_total_duration(0.5, MAX_DURATION)
     prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
     prob.bound("v", -10.0, 10.0)
+    if accel is not None:   # the last knot's rest rows below replace it there
+        prob.bound("vdot", -accel, accel)
     # the hand chain kept off its straight and folded singularities; knot 0 is fixed
     hand = [k for j, m in enumerate(prob.modes) if HAND in m.active for k in prob.knots(j)]
     lo, hi = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
@@ -379,10 +393,10 @@ def seed_from(prob: DirconProblem, coarse) -> None:
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
-                options=None, scale=None, transcription=None, unload=None):
+                options=None, scale=None, transcription=None, unload=None, accel=None):
     """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
     prob = build_climb(system, knots, scale=scale, transcription=transcription,
-                       unload=unload)
+                       unload=unload, accel=accel)
     seed_climb(prob, rng, interpolate=interpolate)
     if coarse is not None:
         seed_from(prob, coarse)
@@ -435,7 +449,8 @@ def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool
             result, w = solve_climb(system, rng, knots=knots, interpolate=previous is None,
                                     coarse=previous, scale=scale,
                                     transcription=transcription,
-                                    unload=None if previous is None else UNLOAD)
+                                    unload=None if previous is None else UNLOAD,
+                                    accel=None if previous is None else ACCEL_MAX)
             wall += w
             if path is not None:
                 result.save(path)
@@ -452,7 +467,7 @@ def run(ctx: StudyRun) -> None:
                           coarse_knots=list(COARSE_KNOTS),
                           transcription=dict(TRANSCRIPTION),
                           modes=[m.name for m in modes(knots)], seeds=n_seeds,
-                          refinement_unload_n=UNLOAD,
+                          refinement_unload_n=UNLOAD, refinement_accel_max=ACCEL_MAX,
                           seed_max_iter=SEED_MAX_ITER, end_step_s=list(END_STEP),
                           max_duration=MAX_DURATION, cost="∫ 0.01 uᵀu + vᵀv dt",
                           friction="polyhedral μλ_N ± λ_T ≥ 0 (exact in the plane)",
