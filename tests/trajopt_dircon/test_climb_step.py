@@ -3,9 +3,9 @@
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
 The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (2082
-IPOPT iterations) and refines it onto 31 knots (76 iterations): ~235 s of IPOPT at load
-~5 plus the builds and the check (283 s), so it is marked slow (and fails: one-step error
-1.12, leg transients at the left touchdown; docs/dircon.md).
+IPOPT iterations, ~190 s) and refines it onto 34 knots (433 iterations, ~65 s), so it is
+marked slow (and fails: one-step error 0.085 against 5e-2, the right swing at h = 0.1 s;
+docs/dircon.md).
 """
 import json
 
