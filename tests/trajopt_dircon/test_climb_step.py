@@ -300,3 +300,22 @@ def test_refinement_acceleration_bound():
             for c in ("pelvis_x", "pelvis_z", "pelvis_pitch", "shoulder", "elbow")]
     assert np.all(b.upper[-1, rest] == 0) and np.isinf(np.delete(b.upper[-1], rest)).all()
     assert np.isinf(cs.build_climb(system, cs.COARSE_KNOTS).program.block("vdot").upper[:-1]).all()
+
+
+def test_refinement_knee_margin_keeps_the_elbow_bounds():
+    """KNEE_MAX bounds both knees below the model's stop at every knot after the first and
+    leaves the hand knots' elbow bounds (ELBOW_MIN, ELBOW_MAX) in place."""
+    from contactopt.studies import climb_step as cs
+
+    system = cs.planning_model()
+    n = list(system.q_names)
+    knees, elbow = [n.index("left_knee"), n.index("right_knee")], n.index("elbow")
+    plain = cs.build_climb(system, cs.REFINED_KNOTS).program.block("q")
+    b = cs.build_climb(system, cs.REFINED_KNOTS, knee_max=cs.KNEE_MAX).program.block("q")
+    assert cs.KNEE_MAX < system.parameters.knee_upper
+    assert np.all(b.upper[1:, knees] == cs.KNEE_MAX)
+    assert np.array_equal(b.upper[0], plain.upper[0])
+    others = [i for i in range(system.nq) if i not in knees]
+    assert np.array_equal(b.upper[:, others], plain.upper[:, others])
+    assert np.array_equal(b.lower, plain.lower)
+    assert np.any(b.upper[1:, elbow] == cs.ELBOW_MAX)

@@ -138,6 +138,14 @@ UNLOAD = 1.0
 # interval follows; the bound makes the mesh carry it (measured with REFINED_KNOTS:
 # 100 → worst 0.085, 150 → 0.12, 80 → the crouch's steps grew to 0.27 s, 0.97)
 ACCEL_MAX = 100.0
+# rad: the refinement stages keep both knees at or below KNEE_MAX at every knot after the
+# first, a margin below the model's 2.6 rad stop. Without it the quick plan squatted on the
+# stop (the stance knee at 2.600 rad for 0.2 s of the right swing, pelvis at z = 0.09 m): a
+# joint limit the plan treats as a guard but the simulator engages, and the tracked
+# execution left the plan there (0.54 s). With it the quick refinement solved (747
+# iterations, J 287.9, worst one-step error 0.115) and climb-step-tracked --quick tracked it
+# to 0.019 (measured)
+KNEE_MAX = 2.4
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
@@ -241,12 +249,14 @@ def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
 
 
 def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
-                unload: float | None = None, accel: float | None = None) -> DirconProblem:
+                unload: float | None = None, accel: float | None = None,
+                knee_max: float | None = None) -> DirconProblem:
     """The problem of the module docstring (not yet seeded); ``scale``: the solver's
     variable scales (SCALE), or None; ``transcription``: DirconProblem options (e.g.
     TRANSCRIPTION; None: the plain transcription); ``unload``: a bound (N) on the normal
     force of every contact a lift-off leaves, at the last knot before it (UNLOAD), or
-    None; ``accel``: |v̇| ≤ accel at every knot (ACCEL_MAX), or None."""
+    None; ``accel``: |v̇| ≤ accel at every knot (ACCEL_MAX), or None; ``knee_max``: both
+    knees ≤ knee_max at every knot after the first (KNEE_MAX), or None."""
     par = system.parameters
     prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step",
                          scale=scale, **(transcription or {}))
@@ -261,6 +271,13 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
     lo, hi = np.full(system.nq, -np.inf), np.full(system.nq, np.inf)
     lo[system.q_names.index("elbow")], hi[system.q_names.index("elbow")] = ELBOW_MIN, ELBOW_MAX
     prob.bound("q", lo, hi, knots=sorted({k for k in hand if k}))
+    if knee_max is not None:   # on top of the elbow's bounds (each knot's upper kept)
+        q_block = p.block("q")
+        knees = [system.q_names.index(f"{side}_knee") for side in ("left", "right")]
+        for k in range(1, prob.n_knots):
+            upper = q_block.upper[q_block.row(k)].copy()
+            upper[knees] = np.minimum(upper[knees], knee_max)
+            prob.bound("q", None, upper, knots=[k])
     beyond = par.step_x + EDGE_MARGIN
     phases = [c for c, _ in phase_modes(knots)]
     # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent
@@ -393,10 +410,11 @@ def seed_from(prob: DirconProblem, coarse) -> None:
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
-                options=None, scale=None, transcription=None, unload=None, accel=None):
+                options=None, scale=None, transcription=None, unload=None, accel=None,
+                knee_max=None):
     """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
     prob = build_climb(system, knots, scale=scale, transcription=transcription,
-                       unload=unload, accel=accel)
+                       unload=unload, accel=accel, knee_max=knee_max)
     seed_climb(prob, rng, interpolate=interpolate)
     if coarse is not None:
         seed_from(prob, coarse)
@@ -450,7 +468,8 @@ def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool
                                     coarse=previous, scale=scale,
                                     transcription=transcription,
                                     unload=None if previous is None else UNLOAD,
-                                    accel=None if previous is None else ACCEL_MAX)
+                                    accel=None if previous is None else ACCEL_MAX,
+                                    knee_max=None if previous is None else KNEE_MAX)
             wall += w
             if path is not None:
                 result.save(path)
@@ -468,6 +487,7 @@ def run(ctx: StudyRun) -> None:
                           transcription=dict(TRANSCRIPTION),
                           modes=[m.name for m in modes(knots)], seeds=n_seeds,
                           refinement_unload_n=UNLOAD, refinement_accel_max=ACCEL_MAX,
+                          refinement_knee_max_rad=KNEE_MAX,
                           seed_max_iter=SEED_MAX_ITER, end_step_s=list(END_STEP),
                           max_duration=MAX_DURATION, cost="∫ 0.01 uᵀu + vᵀv dt",
                           friction="polyhedral μλ_N ± λ_T ≥ 0 (exact in the plane)",
