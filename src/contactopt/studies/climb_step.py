@@ -42,8 +42,10 @@ lift-off, where the one-step integration errors of the uniform meshes sat
 (as biped-walk grades its single support). The refinement stages also unload each
 contact before its lift-off (λ_N ≤ UNLOAD at the last knot before it,
 :func:`unload_liftoffs`): a foot or the hand let go under load leaves its holding torque
-on a light free limb, a fast transient no mesh of this size follows. The five contact modes are then ten DIRCON
-modes (:func:`contact_modes` counts the contact modes). On the graded mesh the solver's
+on a light free limb, a fast transient no mesh of this size follows; they also bound |v̇|
+(ACCEL_MAX) and keep the knees off their stop (KNEE_MAX). The five contact modes are then
+ten DIRCON modes (:func:`contact_modes` counts the contact modes). On the graded mesh the
+solver's
 variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
 IPOPT's inertia-corrected steps (‖d‖∞ ~ 1e-2 at a regularization of 0.03–0.2) moved the
 forces and torques by hundredths of a newton per iteration and the fine mesh crept to
@@ -146,6 +148,8 @@ ACCEL_MAX = 100.0
 # iterations, J 287.9, worst one-step error 0.115) and climb-step-tracked --quick tracked it
 # to 0.019 (measured)
 KNEE_MAX = 2.4
+# build_climb's bounds of every refinement stage (the coarse stage has none)
+REFINEMENT_BOUNDS = {"unload": UNLOAD, "accel": ACCEL_MAX, "knee_max": KNEE_MAX}
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
 LEFT, RIGHT, HAND = ("left_toe", "left_heel"), ("right_toe", "right_heel"), "hand"
 
@@ -272,12 +276,11 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
     lo[system.q_names.index("elbow")], hi[system.q_names.index("elbow")] = ELBOW_MIN, ELBOW_MAX
     prob.bound("q", lo, hi, knots=sorted({k for k in hand if k}))
     if knee_max is not None:   # on top of the elbow's bounds (each knot's upper kept)
-        q_block = p.block("q")
+        q_block, later = p.block("q"), list(range(1, prob.n_knots))
         knees = [system.q_names.index(f"{side}_knee") for side in ("left", "right")]
-        for k in range(1, prob.n_knots):
-            upper = q_block.upper[q_block.row(k)].copy()
-            upper[knees] = np.minimum(upper[knees], knee_max)
-            prob.bound("q", None, upper, knots=[k])
+        upper = q_block.upper[[q_block.row(k) for k in later]].copy()
+        upper[:, knees] = np.minimum(upper[:, knees], knee_max)
+        prob.bound("q", None, upper, knots=later)
     beyond = par.step_x + EDGE_MARGIN
     phases = [c for c, _ in phase_modes(knots)]
     # landed feet and the hand beyond the edge: the offsets are the contacts' x (tangent
@@ -337,14 +340,12 @@ def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
     return prob
 
 
-def unload_liftoffs(prob: DirconProblem, bound: float) -> list[tuple[int, list[str]]]:
+def unload_liftoffs(prob: DirconProblem, bound: float) -> None:
     """λ_N ≤ ``bound`` at the last knot of every mode for the contacts the next mode
     releases (a lift-off): the contact is unloaded before it lets go, so the joint that
-    held it is not left with its holding torque on a free, light limb. Returns (mode,
-    released contacts) per lift-off."""
+    held it is not left with its holding torque on a free, light limb."""
     if not bound >= 0:
         raise ModelError(f"climb-step: the unloading bound must be ≥ 0 N, got {bound}")
-    out = []
     for j in range(len(prob.modes) - 1):
         rows, after = prob.sets[j].rows, {r.source for r in prob.sets[j + 1].rows}
         leaving = sorted({r.source for r in rows} - after)
@@ -353,8 +354,6 @@ def unload_liftoffs(prob: DirconProblem, bound: float) -> list[tuple[int, list[s
         upper = np.full(len(rows), np.inf)
         upper[[i for i, r in enumerate(rows) if r.source in leaving and r.kind == "normal"]] = bound
         prob.program.set_bounds(f"lambda:{j}", None, upper, knots=[prob.knots(j)[-1]])
-        out.append((j, leaving))
-    return out
 
 
 def final_guess(system) -> np.ndarray:
@@ -467,9 +466,7 @@ def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool
             result, w = solve_climb(system, rng, knots=knots, interpolate=previous is None,
                                     coarse=previous, scale=scale,
                                     transcription=transcription,
-                                    unload=None if previous is None else UNLOAD,
-                                    accel=None if previous is None else ACCEL_MAX,
-                                    knee_max=None if previous is None else KNEE_MAX)
+                                    **({} if previous is None else REFINEMENT_BOUNDS))
             wall += w
             if path is not None:
                 result.save(path)
