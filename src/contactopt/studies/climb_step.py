@@ -45,8 +45,7 @@ contact before its lift-off (λ_N ≤ UNLOAD at the last knot before it,
 on a light free limb, a fast transient no mesh of this size follows; they also bound |v̇|
 (ACCEL_MAX) and keep the knees off their stop (KNEE_MAX). The five contact modes are then
 ten DIRCON modes (:func:`contact_modes` counts the contact modes). On the graded mesh the
-solver's
-variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
+solver's variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
 IPOPT's inertia-corrected steps (‖d‖∞ ~ 1e-2 at a regularization of 0.03–0.2) moved the
 forces and torques by hundredths of a newton per iteration and the fine mesh crept to
 its iteration limit (measured). Every stage is checkpointed in the run folder
