@@ -3,9 +3,9 @@
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
 The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (2082
-IPOPT iterations, ~190 s) and refines it onto 34 knots (433 iterations, ~65 s), so it is
-marked slow (and fails: one-step error 0.085 against 5e-2, the right swing at h = 0.1 s;
-docs/dircon.md).
+IPOPT iterations, ~190 s), refines it onto 34 knots (747 iterations) and then onto the
+fine mesh of 51 knots (89 iterations, 7 s), so it is marked slow; the fine plan meets the
+5e-2 one-step bound (0.011; docs/dircon.md).
 """
 import json
 
@@ -141,8 +141,12 @@ def test_flat_foot_heel_normal_only_keeps_full_rank(humanoid):
         ActiveSet(humanoid, ("left_sole/normal",))
 
 
+# a mesh graded at every mode change, for the sub-mode machinery (phase_modes, seed_from)
+GRADED = (15, 17, (4, 6, 4), (3, 15, 3), (3, 7, 0))
+
+
 def test_graded_mesh_modes_and_seed_spans():
-    """GRADED_KNOTS: start / end sub-modes hold their contact mode's active set with steps
+    """A graded mesh: start / end sub-modes hold their contact mode's active set with steps
     in END_STEP; the five contact modes are counted once each; edge bounds sit once per
     contact mode; a five-mode climb seeds the graded mesh with the end sub-modes cut at
     the middle of their duration bounds and the rest of each contact mode in its main mode."""
@@ -150,7 +154,7 @@ def test_graded_mesh_modes_and_seed_spans():
 
     from contactopt.studies import climb_step as cs
 
-    pairs = cs.phase_modes(cs.GRADED_KNOTS)
+    pairs = cs.phase_modes(GRADED)
     names = [m.name for _, m in pairs]
     assert names == ["crouch", "right_swing", "right_up_start", "right_up", "right_up_end",
                      "left_swing_start", "left_swing", "left_swing_end", "stand_start", "stand"]
@@ -166,7 +170,7 @@ def test_graded_mesh_modes_and_seed_spans():
     with pytest.raises(Exception, match="one entry per contact mode"):
         cs.phase_modes((15, 17, 5, 15))
     system = cs.planning_model()
-    prob = cs.build_climb(system, cs.GRADED_KNOTS)
+    prob = cs.build_climb(system, GRADED)
     edges = [g for g in prob.program.groups if g.startswith("beyond_edge:")]
     assert edges == ["beyond_edge:crouch", "beyond_edge:right_swing",
                      "beyond_edge:right_up_start", "beyond_edge:left_swing_start",
@@ -214,12 +218,15 @@ def test_refinement_transcription_drops_the_liftoff_impulses():
     from contactopt.studies import climb_step as cs
 
     plan = cs.stages(quick=True)
-    assert [s[0] for s in plan] == ["coarse", "refined"] and plan[0][3] == {}
-    assert plan[1][1] == cs.REFINED_KNOTS and plan[1][3] == cs.TRANSCRIPTION
-    assert cs.stages(quick=False)[-1][1:3] == (cs.GRADED_KNOTS, cs.SCALE)
+    assert [s.name for s in plan] == ["coarse", "refined", "fine"]
+    assert plan[0].transcription == {} and plan[0].step_max is None
+    assert plan[1].knots == cs.REFINED_KNOTS and plan[1].transcription == cs.TRANSCRIPTION
+    assert [s.name for s in cs.stages(quick=False)] == ["coarse", "refined", "fine", "full"]
+    for s in cs.stages(quick=False)[2:]:
+        assert s.transcription == cs.TRANSCRIPTION and s.ipopt == cs.FINE_IPOPT
     system = cs.planning_model()
     for knots, expected in ((cs.REFINED_KNOTS, [True, False, True, True, False]),
-                            (cs.GRADED_KNOTS, [True, False, True, True, True, True, True,
+                            (GRADED, [True, False, True, True, True, True, True,
                                                False, True])):
         prob = cs.build_climb(system, knots, transcription=cs.TRANSCRIPTION)
         assert [prob.continuous(j) for j in range(len(prob.modes) - 1)] == expected
@@ -265,7 +272,7 @@ def test_liftoffs_unloaded_on_the_refinement_stages():
     system = cs.planning_model()
     expected = {"crouch": ["right_heel", "right_toe"], "right_up_end": ["left_heel", "left_toe"],
                 "left_swing_end": ["hand"]}
-    prob = cs.build_climb(system, cs.GRADED_KNOTS, transcription=cs.TRANSCRIPTION,
+    prob = cs.build_climb(system, GRADED, transcription=cs.TRANSCRIPTION,
                           unload=cs.UNLOAD)
     found = {}
     for j, mode in enumerate(prob.modes):
@@ -319,3 +326,67 @@ def test_refinement_knee_margin_keeps_the_elbow_bounds():
     assert np.array_equal(b.upper[:, others], plain.upper[:, others])
     assert np.array_equal(b.lower, plain.lower)
     assert np.any(b.upper[1:, elbow] == cs.ELBOW_MAX)
+
+
+def test_fine_meshes_bound_the_steps():
+    """The fine stages bound every main mode's step h by their step_max (each duration
+    bound lowered to step_max·(knots − 1), never raised), leave the sub-modes' END_STEP
+    bounds, keep the refined mesh's DIRCON modes (so each seeds the next mode by mode),
+    and refuse a mesh whose steps cannot reach a mode's minimum duration."""
+    from contactopt.errors import ModelError
+    from contactopt.studies import climb_step as cs
+
+    system = cs.planning_model()
+    free = {m.name: m.bounds() for m in cs.modes(cs.FINE_KNOTS)}
+    for stage in cs.stages(quick=False)[2:]:
+        prob = cs.build_climb(system, stage.knots, transcription=stage.transcription,
+                              step_max=stage.step_max)
+        assert [m.name for m in prob.modes] == [m.name for m in cs.modes(cs.REFINED_KNOTS)]
+        for j, m in enumerate(prob.modes):
+            h = prob.program.block(f"h:{j}")
+            lo, hi = free[m.name]
+            if m.name in cs.PHASES:
+                expected = min(hi, stage.step_max * (m.knots - 1)) / (m.knots - 1)
+                assert np.all(h.upper == pytest.approx(expected))
+                assert stage.step_max * (m.knots - 1) >= lo
+            else:
+                assert np.all(h.upper == pytest.approx(cs.END_STEP[1]))
+    assert cs.FULL_STEP < cs.FINE_STEP
+    with pytest.raises(ModelError, match="crouch needs at least 0.2 s"):
+        cs.modes((3, 12, 5, (0, 20, 3), 5), step_max=0.05)
+
+
+def test_edge_band_points_keep_the_seeds_side():
+    """clear_the_edge: a free toe or heel that the seed puts over the edge band keeps the
+    seed's side at that knot — behind the edge (x ≤ step_x) or EDGE_LIFT above the top —
+    held feet, points outside the band and touchdown knots get no row."""
+    from contactopt.robots.humanoid import contact_points
+    from contactopt.studies import climb_step as cs
+
+    system = cs.planning_model()
+    par = system.parameters
+    x_pelvis = system.q_names.index("pelvis_x")
+    for offset, kind in ((0.01, "above"), (-0.01, "behind")):
+        prob = cs.build_climb(system, cs.FINE_KNOTS, step_max=cs.FINE_STEP)
+        q = system.nominal_q.copy()   # the crouch, moved so both toes sit at the edge ± 1 cm
+        q[x_pelvis] += par.step_x + offset - contact_points(system, q)["left_toe"][0]
+        pts = contact_points(system, q)
+        assert abs(pts["left_toe"][0] - pts["right_toe"][0]) < 1e-9
+        assert abs(pts["left_heel"][0] - par.step_x) > cs.EDGE_MARGIN   # heels off the band
+        prob.program.set_guess("q", np.tile(q, (prob.n_knots, 1)))
+        added = cs.clear_the_edge(prob)
+        rows = sorted(g for g in prob.program.groups if g.startswith("edge_"))
+        expected = []
+        for j, m in enumerate(prob.modes):
+            free = [t for t in ("left_toe", "right_toe") if t not in m.active]
+            nxt = prob.modes[j + 1].active if j + 1 < len(prob.modes) else ()
+            for k in prob.knots(j):
+                expected += [f"edge_{kind}:{t}:{k}" for t in free
+                             if not (k == prob.knots(j)[-1] and t in nxt)]
+        assert added == len(rows) == len(expected) > 20
+        assert rows == sorted(expected)
+        bound = par.step_height + cs.EDGE_LIFT if kind == "above" else par.step_x
+        for name in rows:
+            g = prob.program.groups[name]
+            lo, up = (bound, np.inf) if kind == "above" else (-np.inf, bound)
+            assert g.lower == pytest.approx([lo]) and g.upper == pytest.approx([up])

@@ -32,31 +32,29 @@ not isolated from the other changes). The planning model smooths the step's edge
 
 The plan (:func:`plan_climb`, :func:`stages`) is solved on a coarse schedule
 (4, 3, 3, 4, 4) from q linear between the crouch and a pose on the step, with white-noise
-inputs; the quick run refines it onto REFINED_KNOTS, the full run onto the graded
-GRADED_KNOTS (steps of ~0.03–0.05 s, finer at the mode changes), both in TRANSCRIPTION
-(DirconProblem's options that leave out the rows linearly dependent at a solution: the
-lift-offs' impulses, implied λ_N ≥ 0, guards repeated through ``jump:q``): each
-DIRCON mode has one uniform step, so short start / end sub-modes of the same active set
-(steps in END_STEP) resolve the fast transients after a touchdown and around a
-lift-off, where the one-step integration errors of the uniform meshes sat
-(as biped-walk grades its single support). The refinement stages also unload each
-contact before its lift-off (λ_N ≤ UNLOAD at the last knot before it,
-:func:`unload_liftoffs`): a foot or the hand let go under load leaves its holding torque
-on a light free limb, a fast transient no mesh of this size follows; they also bound |v̇|
-(ACCEL_MAX) and keep the knees off their stop (KNEE_MAX). The five contact modes are then
-ten DIRCON modes (:func:`contact_modes` counts the contact modes). On the graded mesh the
-solver's variables are scaled (SCALE: torques, forces, impulses, accelerations near unit size): unscaled,
-IPOPT's inertia-corrected steps (‖d‖∞ ~ 1e-2 at a regularization of 0.03–0.2) moved the
-forces and torques by hundredths of a newton per iteration and the fine mesh crept to
-its iteration limit (measured). Every stage is checkpointed in the run folder
-(``--resume`` reloads it). Robustness (5.5, full run only): five solves of the coarse
-schedule from the constant crouch and white-noise inputs, each given SEED_MAX_ITER
-iterations (``seeds_converged``).
+inputs, then on finer meshes, each seeded from the one before: REFINED_KNOTS, FINE_KNOTS
+and (full run) FULL_KNOTS, all in TRANSCRIPTION (DirconProblem's options that leave out
+the rows linearly dependent at a solution: the lift-offs' impulses, implied λ_N ≥ 0,
+guards repeated through ``jump:q``). Each DIRCON mode has one uniform step, so short start
+/ end sub-modes of the same active set (steps in END_STEP) resolve the fast transient
+before the left touchdown; the fine meshes bound every main mode's step (FINE_STEP,
+FULL_STEP), so a mode cannot stretch its few knots over a slow stretch, and are solved
+with a limited-memory Hessian (FINE_IPOPT: with the exact one IPOPT's inertia-corrected
+steps crept). The refinement stages also unload each contact before its lift-off
+(λ_N ≤ UNLOAD at the last knot before it, :func:`unload_liftoffs`): a foot or the hand
+let go under load leaves its holding torque on a light free limb, a fast transient no
+mesh of this size follows; they also bound |v̇| (ACCEL_MAX) and keep the knees off their
+stop (KNEE_MAX). The five contact modes are then six DIRCON modes (:func:`contact_modes`
+counts the contact modes). Every stage is checkpointed in the run folder (``--resume``
+reloads it). Robustness (5.5, full run only): five solves of the coarse schedule from the
+constant crouch and white-noise inputs, each given SEED_MAX_ITER iterations
+(``seeds_converged``).
 """
 from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -72,17 +70,30 @@ from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)              # MODELS.md's published schedule
 COARSE_KNOTS = (4, 3, 3, 4, 4)
-# the full run's mesh, seeded from the coarse plan: steps ≤ ~0.05 s in every mode (on
-# the published schedule one step from a knot missed the next by up to 6.5, in the swings'
-# 0.13–0.26 s intervals; its 0.03–0.05 s intervals by ≤ 0.08), graded at the mode changes,
-# where the one-step errors of the uniform (15, 17, 5, 15, 7) sat: 1.66 and 1.15 in
-# right_up's last and first 0.075 s intervals, 0.22 / 0.088 in the left swing's first /
-# last, 0.026 in the stand's first, the rest ≤ 0.004 (measured)
-GRADED_KNOTS = (15, 17, (4, 6, 4), (3, 15, 3), (3, 7, 0))
+# the fine meshes after the refinement (quick: FINE_KNOTS; full: then FULL_KNOTS), each
+# seeded from the last and with every main mode's step bounded (FINE_STEP, FULL_STEP): with
+# free steps a finer mesh spent its knots where the dynamics are slow and stretched the
+# few-knot crouch instead (from the refined plan onto (4, 9, 5, (3, 9, 3), 4): crouch
+# h 0.13 → 0.27 s, one-step error 2.9 there). The refined plan's remaining errors sat in
+# the left swing's first interval (0.115, h = 0.089 s, the swing leg kicked off at
+# |v̇| ≈ 140 inside it); on FINE_KNOTS (left swing h 0.042 s) the worst is 0.020 (the
+# right swing's last, h 0.07 s; 260 iterations), on FULL_KNOTS (left swing h 0.029 s)
+# 0.0049 (the same interval at h 0.05 s; 347 iterations; measured by scripts wrapping
+# build_climb)
+FINE_KNOTS = (6, 12, 5, (0, 20, 3), 5)
+FINE_STEP = 0.07
+FULL_KNOTS = (8, 16, 5, (0, 28, 3), 6)
+FULL_STEP = 0.05
+# IPOPT on the fine meshes: a limited-memory Hessian, stopped at its acceptable level
+# with the constraints held to 1e-8. With the exact Hessian the fine mesh crept (J −0.01
+# per iteration at full steps of ‖d‖ ~ 5e-3: inertia correction at a regularization of
+# 0.3–8, 3000 iterations, 739 s); with L-BFGS and the default tol = 1e-9 it crept to
+# inf_du 6e-5 at 1700 iterations; with these options it stopped after 260 (41 s). The
+# result's residuals are recomputed against 1e-6 as for every solve (a stop at the
+# acceptable level counts as solved only then; ``*_solver_status`` records IPOPT's word)
+FINE_IPOPT = {"hessian_approximation": "limited-memory", "acceptable_tol": 1e-4,
+              "acceptable_iter": 10, "acceptable_constr_viol_tol": 1e-8}
 END_STEP = (0.005, 0.015)            # s: the step bounds of a start / end sub-mode
-# the solver's variable scales (DirconProblem(scale=)): torques in 100 N·m, forces in
-# 300 N (the weight is ~1 kN over 3–8 rows), impulses in 30 N·s, accelerations in 10 /s²
-SCALE = {"u": 100.0, "lambda": 300.0, "impulse": 30.0, "vdot": 10.0}
 MAX_DURATION = 2.9
 CLEARANCE = 0.06
 EDGE_MARGIN = 0.05
@@ -147,6 +158,13 @@ ACCEL_MAX = 100.0
 # iterations, J 287.9, worst one-step error 0.115) and climb-step-tracked --quick tracked it
 # to 0.019 (measured)
 KNEE_MAX = 2.4
+# m: a swing foot's toe or heel that the seed places over the step's edge band (within
+# EDGE_MARGIN of it, below the clearance height) stays at that knot either behind the edge
+# (x ≤ step_x) or EDGE_LIFT above the step's top (:func:`clear_the_edge`). The smoothed
+# step has a steep face, not a corner: on FINE_KNOTS the left toe slid across it at a knot
+# (x 4.5 mm past the edge, z 4.3 cm below the top: φ = 0 on the smoothed step, −0.043 on
+# the sharp one; measured), between the swing's lifted-behind and clear-above knots
+EDGE_LIFT = 0.01
 # build_climb's bounds of every refinement stage (the coarse stage has none)
 REFINEMENT_BOUNDS = {"unload": UNLOAD, "accel": ACCEL_MAX, "knee_max": KNEE_MAX}
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
@@ -184,11 +202,13 @@ def sharp_step_gaps(sharp, result) -> tuple[float, float]:
 PHASES = ("crouch", "right_swing", "right_up", "left_swing", "stand")
 
 
-def phase_modes(knots=KNOTS) -> list[tuple[int, Mode]]:
+def phase_modes(knots=KNOTS, step_max: float | None = None) -> list[tuple[int, Mode]]:
     """(contact mode, DIRCON mode) pairs of a mesh. ``knots`` has one entry per contact
     mode (PHASES): an int (one DIRCON mode) or (start, main, end) knot counts, a 0 for no
     sub-mode — short sub-modes of the same active set, steps in END_STEP, that grade the
-    mesh at the mode changes (each DIRCON mode has one uniform step)."""
+    mesh at the mode changes (each DIRCON mode has one uniform step). ``step_max`` (s):
+    every main mode's step h at most this (its duration bound lowered to
+    step_max·(knots − 1)), or None."""
     if len(knots) != len(PHASES):
         raise ModelError(f"climb-step: knots need one entry per contact mode {PHASES}, got "
                          f"{knots!r}")
@@ -203,14 +223,19 @@ def phase_modes(knots=KNOTS) -> list[tuple[int, Mode]]:
             if not m:
                 continue
             bounds = dur if not label else ((m - 1) * END_STEP[0], (m - 1) * END_STEP[1])
+            if step_max is not None and not label:
+                bounds = (dur[0], min(dur[1], step_max * (m - 1)))
+                if bounds[0] > bounds[1]:
+                    raise ModelError(f"climb-step: {name} needs at least {dur[0]} s, more "
+                                     f"than {m} knots at steps ≤ {step_max} s allow")
             out.append((c, Mode(f"{name}_{label}" if label else name, active, m, bounds)))
     return out
 
 
-def modes(knots=KNOTS) -> list[Mode]:
+def modes(knots=KNOTS, step_max: float | None = None) -> list[Mode]:
     """The climb's DIRCON modes: crouch, right swing, right foot up, left swing, stand —
     each perhaps graded into start / main / end sub-modes (:func:`phase_modes`)."""
-    return [m for _, m in phase_modes(knots)]
+    return [m for _, m in phase_modes(knots, step_max)]
 
 
 def contact_modes(result) -> int:
@@ -251,18 +276,20 @@ def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
     return early, list(range(min(late), max(late) + 1))
 
 
-def build_climb(system, knots=KNOTS, *, scale=None, transcription=None,
+def build_climb(system, knots=KNOTS, *, transcription=None,
                 unload: float | None = None, accel: float | None = None,
-                knee_max: float | None = None) -> DirconProblem:
-    """The problem of the module docstring (not yet seeded); ``scale``: the solver's
-    variable scales (SCALE), or None; ``transcription``: DirconProblem options (e.g.
+                knee_max: float | None = None, step_max: float | None = None
+                ) -> DirconProblem:
+    """The problem of the module docstring (not yet seeded); ``transcription``:
+    DirconProblem options (e.g.
     TRANSCRIPTION; None: the plain transcription); ``unload``: a bound (N) on the normal
     force of every contact a lift-off leaves, at the last knot before it (UNLOAD), or
     None; ``accel``: |v̇| ≤ accel at every knot (ACCEL_MAX), or None; ``knee_max``: both
-    knees ≤ knee_max at every knot after the first (KNEE_MAX), or None."""
+    knees ≤ knee_max at every knot after the first (KNEE_MAX), or None; ``step_max``: the
+    main modes' steps h ≤ step_max (:func:`phase_modes`), or None."""
     par = system.parameters
-    prob = DirconProblem(system, modes(knots), friction="polyhedral", name="climb step",
-                         scale=scale, **(transcription or {}))
+    prob = DirconProblem(system, modes(knots, step_max), friction="polyhedral",
+                         name="climb step", **(transcription or {}))
     p = prob.program
     prob.set_total_duration(0.5, MAX_DURATION)
     prob.set_initial_state(system.nominal_q, np.zeros(system.nv))
@@ -355,6 +382,43 @@ def unload_liftoffs(prob: DirconProblem, bound: float) -> None:
         prob.program.set_bounds(f"lambda:{j}", None, upper, knots=[prob.knots(j)[-1]])
 
 
+def clear_the_edge(prob: DirconProblem, lift: float = EDGE_LIFT) -> int:
+    """After seeding: at every knot where a foot is free and the seed puts its toe or heel
+    over the step's edge band (|x − step_x| < EDGE_MARGIN, z below the step's top plus
+    CLEARANCE), keep that point on the side of the edge the seed chose: behind it
+    (x ≤ step_x, where the smoothed terrain lies above the sharp one) if the seed's x is,
+    else above the top (z ≥ step_height + ``lift``). Either side is valid on the sharp step;
+    the seed picks the branch of the disjunction, as a warm start keeps its contact modes.
+    Returns how many rows it added."""
+    system, p = prob.system, prob.program
+    par = system.parameters
+    names = LEFT + RIGHT
+    pts = point_function(system, names)
+    guess = np.asarray(p.block("q").guess).reshape(prob.n_knots, -1)
+    added = 0
+    for j in range(len(prob.modes)):
+        held = {r.source for r in prob.sets[j].rows}
+        free = [i for i, n in enumerate(names) if n not in held]
+        landing = {r.source for r in prob.sets[j + 1].rows} if j + 1 < len(prob.modes) else set()
+        for k in prob.knots(j) if free else ():
+            seed = pts(guess[k]).full()
+            P = pts(p.var("q", k))
+            for i in free:
+                if k == prob.knots(j)[-1] and names[i] in landing:
+                    continue   # the touchdown knot: the point lands beyond the edge
+                x, z = seed[0, i], seed[2, i]
+                if abs(x - par.step_x) >= EDGE_MARGIN or z >= par.step_height + CLEARANCE:
+                    continue
+                if x <= par.step_x:
+                    p.add_constraint(f"edge_behind:{names[i]}:{k}", P[0, i], lower=-np.inf,
+                                     upper=par.step_x, knots=0)
+                else:
+                    p.add_constraint(f"edge_above:{names[i]}:{k}", P[2, i],
+                                     lower=par.step_height + lift, upper=np.inf, knots=0)
+                added += 1
+    return added
+
+
 def final_guess(system) -> np.ndarray:
     """A guess of the end pose: standing on the step's top, the arm lowered."""
     return stance_pose(system, x_feet=system.parameters.step_x + 0.17, knee=0.6, pitch=0.2,
@@ -408,14 +472,17 @@ def seed_from(prob: DirconProblem, coarse) -> None:
 
 
 def solve_climb(system, rng, *, knots=KNOTS, interpolate: bool = False, coarse=None,
-                options=None, scale=None, transcription=None, unload=None, accel=None,
-                knee_max=None):
-    """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`)."""
-    prob = build_climb(system, knots, scale=scale, transcription=transcription,
-                       unload=unload, accel=accel, knee_max=knee_max)
+                options=None, transcription=None, unload=None, accel=None,
+                knee_max=None, step_max=None, clear_edge: bool = False):
+    """One solve; ``coarse``: a solved climb to refine (see :func:`seed_from`);
+    ``clear_edge``: the seed's side of the step's edge kept (:func:`clear_the_edge`)."""
+    prob = build_climb(system, knots, transcription=transcription,
+                       unload=unload, accel=accel, knee_max=knee_max, step_max=step_max)
     seed_climb(prob, rng, interpolate=interpolate)
     if coarse is not None:
         seed_from(prob, coarse)
+    if clear_edge:
+        clear_the_edge(prob)
     t0 = time.perf_counter()
     result = prob.solve({"raise_on_failure": False, "max_iter": 3000, **(options or {})})
     return result, time.perf_counter() - t0
@@ -436,47 +503,64 @@ def climb_summary(system, result) -> dict:
             "final_foot_x": feet_end[:, 0].tolist()}
 
 
-def stages(quick: bool) -> list[tuple[str, tuple, dict | None, dict]]:
-    """The plan's stages (name, knots, variable scales, DirconProblem options): the coarse
-    solve in the plain transcription (from the interpolated seed the LICQ options ended in
-    IPOPT's restoration phase, measured), every refinement with TRANSCRIPTION."""
-    plan = [("coarse", COARSE_KNOTS, None, {}), ("refined", REFINED_KNOTS, None, TRANSCRIPTION)]
-    return plan if quick else plan[:1] + [("graded", GRADED_KNOTS, SCALE, TRANSCRIPTION)]
+class Stage(NamedTuple):
+    """One mesh of the plan: its knots (:func:`phase_modes`), DirconProblem options, the
+    main modes' step bound (s), IPOPT options over the defaults, and whether the seed's
+    side of the step's edge is kept (:func:`clear_the_edge`)."""
+    name: str
+    knots: tuple
+    transcription: dict
+    step_max: float | None = None
+    ipopt: dict | None = None
+    clear_edge: bool = False
+
+
+def stages(quick: bool) -> list[Stage]:
+    """The plan's meshes, each seeded from the one before: the coarse solve in the plain
+    transcription (from the interpolated seed the LICQ options ended in IPOPT's
+    restoration phase, measured), the refinement onto REFINED_KNOTS with TRANSCRIPTION and
+    REFINEMENT_BOUNDS, then the fine meshes (FINE_KNOTS; the full run also FULL_KNOTS)
+    with bounded steps, the seed's side of the step's edge kept, solved with FINE_IPOPT."""
+    plan = [Stage("coarse", COARSE_KNOTS, {}),
+            Stage("refined", REFINED_KNOTS, TRANSCRIPTION),
+            Stage("fine", FINE_KNOTS, TRANSCRIPTION, FINE_STEP, FINE_IPOPT, True)]
+    return plan if quick else plan + [Stage("full", FULL_KNOTS, TRANSCRIPTION, FULL_STEP,
+                                            FINE_IPOPT, True)]
 
 
 def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool = False):
     """The plan (:func:`stages`): the coarse schedule COARSE_KNOTS from q seeded linearly
-    from the crouch to a pose on the step (white-noise inputs), then refined from its last
-    iterate onto REFINED_KNOTS (``quick``) or the graded GRADED_KNOTS with the solver's
-    variables scaled (SCALE; the coarse solve unscaled: scaled, it ended locally
-    infeasible, measured). With ``checkpoints`` (a folder) every stage's result is saved
-    there, and with ``resume`` a stage saved by an earlier run is loaded instead of
-    solved. Returns (result, wall time, {stage: result})."""
+    from the crouch to a pose on the step (white-noise inputs), then each finer mesh
+    seeded from the last iterate of the one before. With ``checkpoints`` (a folder) every
+    stage's result is saved there, and with ``resume`` a stage saved by an earlier run is
+    loaded instead of solved. Returns (result, wall time, {stage: result})."""
     rng = np.random.default_rng(seed)
     out, wall = {}, 0.0
     # each stage only seeds the next: its last iterate does so even when IPOPT stopped at
     # its iteration limit (the last stage's result is what is checked)
     previous = None
-    for name, knots, scale, transcription in stages(quick):
-        path = None if checkpoints is None else Path(checkpoints) / f"climb_{name}"
+    for stage in stages(quick):
+        path = None if checkpoints is None else Path(checkpoints) / f"climb_{stage.name}"
         if resume and path is not None and path.with_suffix(".json").exists():
             result = DirconResult.load(path, system)
         else:
-            result, w = solve_climb(system, rng, knots=knots, interpolate=previous is None,
-                                    coarse=previous, scale=scale,
-                                    transcription=transcription,
-                                    **({} if previous is None else REFINEMENT_BOUNDS))
+            result, w = solve_climb(
+                system, rng, knots=stage.knots, interpolate=previous is None,
+                coarse=previous, transcription=stage.transcription,
+                step_max=stage.step_max, clear_edge=stage.clear_edge,
+                options=stage.ipopt and {"plugin_options": stage.ipopt},
+                **({} if previous is None else REFINEMENT_BOUNDS))
             wall += w
             if path is not None:
                 result.save(path)
-        out[name] = previous = result
+        out[stage.name] = previous = result
     return previous, wall, out
 
 
 def run(ctx: StudyRun) -> None:
     system = planning_model(jit=True)
     sharp = build_model("planar-humanoid")
-    knots = stages(ctx.quick)[-1][1]
+    knots = stages(ctx.quick)[-1].knots
     n_seeds = 0 if ctx.quick else 5
     ctx.parameters.update(knots_per_mode=[m.knots for m in modes(knots)],
                           coarse_knots=list(COARSE_KNOTS),
@@ -495,6 +579,8 @@ def run(ctx: StudyRun) -> None:
         ctx.metric(f"{name}_status", r.status.value)
         ctx.metric(f"{name}_iterations", r.program.iterations)
         ctx.metric(f"{name}_solve_time_s", r.program.solve_time_s)
+        ctx.metric(f"{name}_solver_status",
+                   r.program.stages[-1].solver_status if r.program.stages else None)
     # robustness (5.5): constant crouch, white-noise inputs, on the coarse schedule, each
     # given SEED_MAX_ITER iterations
     converged = 0
