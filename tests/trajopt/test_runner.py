@@ -142,11 +142,14 @@ def _independent_checks(out, m):
 
 
 def _variant_checks(out, m, best, kind, stride, dx, dz):
-    """A variant stride from its saved answer: residuals and re-simulation on its own
-    ground, tips never inside the ground (hand kinematics), the second stance on the new
-    ground (up: loaded tips 0.2 m high; down: −0.2 m; gap: beyond the gap and none over
-    it), on the gait at the start, and at the end as the metrics say."""
-    from contactopt.studies.runner import variant_terrain
+    """A variant from its saved answer: residuals and re-simulation on its own ground,
+    tips never inside the ground (hand kinematics), the second stance on the new ground
+    (up: loaded tips 0.2 m high; down: −0.2 m; gap: beyond the gap and none over it), on
+    the gait at the start, and at the end as the metrics say: when it rejoins the gait,
+    its final state is the gait's last half-gait state under the symmetry map (4.23)
+    (the next stride's start, computed from the gait's other end), z moved with the
+    ground."""
+    from contactopt.studies.runner import REJOIN_TOL, variant_terrain
 
     ground, _ = variant_terrain(kind, SYSTEM, best)
     res = ContactImplicitResult.load(out / f"runner_{kind}", system=runner(terrain=ground))
@@ -168,10 +171,14 @@ def _variant_checks(out, m, best, kind, stride, dx, dz):
     end = np.r_[res.q[-1, 1:] - best.q[0, 1:] - np.r_[dz, np.zeros(11)], res.v[-1] - best.v[0]]
     assert np.max(np.abs(end)) == pytest.approx(m[f"{kind}_end_state_gap"], abs=1e-12)
     assert np.max(np.abs(end[11:])) == pytest.approx(m[f"{kind}_end_rate_gap"], abs=1e-12)
-    if m[f"{kind}_end"] == "gait pose":      # the gait's pose one stride on, rates free
-        assert np.max(np.abs(end[:11])) < 1e-6
-    assert m[f"{kind}_rejoins_gait"] == (np.max(np.abs(end)) < 1e-6)
-    assert res.q[-1, 0] >= best.q[0, 0] + stride + dx - 1e-6
+    assert m[f"{kind}_rejoins_gait"] == (np.max(np.abs(end)) <= REJOIN_TOL)
+    if m[f"{kind}_rejoins_gait"]:
+        S = symmetry_map(SYSTEM, SWAP)
+        nxt = np.r_[(S @ best.q[-1])[1:] + np.r_[dz, np.zeros(11)], S @ best.v[-1]]
+        assert np.max(np.abs(np.r_[res.q[-1, 1:], res.v[-1]] - nxt)) < 2e-6
+    strides = res.N // (2 * best.N)
+    assert res.N == 2 * best.N * strides and strides == m[f"{kind}_strides"]
+    assert res.q[-1, 0] >= best.q[0, 0] + strides * stride + dx - 1e-6
     assert (res.q[-1, 0] - res.q[0, 0]) / np.sum(res.h) >= 9.0 - 1e-6
 
 
@@ -206,18 +213,24 @@ def test_runner_quick_gait(quick_run):
 @pytest.mark.slow
 def test_runner_quick_variants(quick_run):
     """All three variants reach the full change (0.2 m up, 0.2 m down, a 0.3 m gap under
-    the nominal foothold), strictly feasible, starting on the gait; the saved answers
-    pass the checks of :func:`_variant_checks` (in ``test_runner_quick_gait``)."""
+    the nominal foothold), strictly feasible, starting on the gait, and rejoin it: two
+    strides whose whole final state (but x) is the gait's within 1e-6 (the thesis's
+    strides start and end on the nominal gait); the saved answers pass the checks of
+    :func:`_variant_checks` (in ``test_runner_quick_gait``)."""
     out, code, m = quick_run
     for kind in ("up", "down", "gap"):
         assert m[f"{kind}_success"] and m[f"{kind}_fraction_reached"] == 1.0, m["checks"]
         assert m[f"{kind}_speed_mps"] >= 9.0 - 1e-6
     assert m["complementarity_residual"] <= 1e-6 and m["dynamics_residual"] <= 1e-6
     assert m["resim_max_state_error"] < 1e-4
-    # up and down then end on the gait's pose (rates free), nearer the gait than free
-    for kind in ("up", "down"):
-        assert m[f"{kind}_end"] == "gait pose" and m[f"{kind}_end_pose_gap"] < 1e-6
-        assert m[f"{kind}_end_state_gap"] < m[f"{kind}_free_end_state_gap"]
+    # ... and end on the gait's whole state, from a free end off by rad/s
+    for kind in ("up", "down", "gap"):
+        assert m[f"{kind}_end"] == "gait state" and m[f"{kind}_rejoins_gait"], m["checks"]
+        assert m[f"{kind}_strides"] == 2 and m[f"{kind}_end_state_gap"] <= 1e-6
+        assert m[f"{kind}_free_end_state_gap"] > 0.1
+        rejoin = [v for k, v in m["checks"].items()
+                  if k.startswith(f"variant {kind}: ends on the gait's whole state")]
+        assert rejoin == [True]
 
 
 def _ground_phi(ground):
@@ -353,6 +366,55 @@ def test_flat_stride_guess_from_the_gait_is_exactly_feasible(quick_run):
     nlp = assemble(prob.program, Relaxation())
     res = group_residuals(nlp, nlp.x0[:nlp.n_program])
     assert max(res.values()) <= 1e-9, {k: v for k, v in res.items() if v > 1e-9}
+
+
+@pytest.mark.slow
+def test_two_stride_guess_appending_the_gait_is_exactly_feasible(quick_run):
+    """``append_gait_stride``: a flat stride that ends on the gait (the gait and its
+    mirror image) followed by the gait's stride satisfies every group of the two-stride
+    program whose whole final state is the gait's (the rejoin of ``rejoin_gait``),
+    clutch states and (4.26) slacks included, with the duration factor; the end penalty
+    (``end_weight``) is 0 there and w·‖Δ‖² off it; a factor below 1 is refused."""
+    import dataclasses
+
+    import casadi as ca
+
+    from contactopt.errors import ModelError
+    from contactopt.studies.runner import append_gait_stride, build_variant, gait_strides
+    from contactopt.trajopt import Relaxation
+    from contactopt.trajopt.solve import assemble, group_residuals
+
+    out, _, _ = quick_run
+    gait = ContactImplicitResult.load(out / "runner_min_cot", system=SYSTEM)
+    blocks = gait_strides(gait, 1)
+    h = blocks.pop("h").ravel()
+    c = {side: gait.program.values[f"clutch_{side}_knee"].ravel() for side in ("left", "right")}
+    values = {**gait.program.values, "clutch_left_knee": np.r_[c["left"], c["right"]][:, None],
+              "clutch_right_knee": np.r_[c["right"], c["left"]][:, None]}
+    one = dataclasses.replace(gait, t=np.r_[0.0, np.cumsum(h)], h=h, **blocks,
+                              program=dataclasses.replace(gait.program, values=values))
+    two = append_gait_stride(gait, one)
+    assert two.N == 40
+    tail = gait_strides(gait, 1, np.r_[one.q[-1, 0] - gait.q[0, 0], np.zeros(12)])
+    np.testing.assert_allclose(two.q[20:], tail["q"], atol=1e-12)   # knot 20 shared
+    np.testing.assert_allclose(two.v[20:], tail["v"], atol=1e-12)
+    prob, _, _ = build_variant("down", 10, 9.0, (0.18, 0.26), gait, fraction=0.0, start=two,
+                               strides=2, end="gait", duration_factor=1.2, end_weight=3.0)
+    nlp = assemble(prob.program, Relaxation())
+    res = group_residuals(nlp, nlp.x0[:nlp.n_program])
+    assert max(res.values()) <= 1e-9, {k: v for k, v in res.items() if v > 1e-9}
+    # the end penalty: 0 on the gait's end state, 3 (0.1² + 0.2²) with a rate and a pose off
+    blocks = prob.program.blocks
+    vals = {n: np.array(b.guess, float) for n, b in blocks.items()}
+    x = prob.program.decision_vector()[0]
+    cost = ca.Function("end", [x], [prob.program.costs["end_state"][1]])
+    flat = lambda: np.concatenate([vals[n].ravel() for n in blocks])  # noqa: E731
+    assert abs(float(cost(flat()))) < 1e-18
+    vals["v"][-1, 4] += 0.1
+    vals["q"][-1, 5] -= 0.2
+    assert float(cost(flat())) == pytest.approx(3.0 * 0.05, rel=1e-9)
+    with pytest.raises(ModelError, match="duration_factor"):
+        build_variant("down", 10, 9.0, (0.18, 0.26), gait, duration_factor=0.9)
 
 
 @pytest.mark.slow

@@ -24,12 +24,11 @@ Stages:
    modes; the gap by lengthening the stride first, then opening the gap,
    :func:`continue_gap`), each starting exactly at the optimized gait's first state,
    covering at least one stride (the gap 0.4 m more) at ≥ 9 m/s, its final state free
-   (``VARIANT_BUILD``), then one try at ending on the gait's pose with the rates free
-   (:func:`end_on_gait_pose`; the thesis matched the whole state to the gait, which the
-   study reports as ``*_end_state_gap`` and does not reach: docs/trajopt.md), warm
-   started from the optimized gait and its mirror image and staying near it
-   (:func:`solve_variant`). On
-   flat ground that guess is an exact solution (each half's own (4.20) pairs,
+   (``VARIANT_BUILD``), then brought back onto the gait as the thesis's strides are
+   (:func:`rejoin_gait`: the end penalized on one stride, then two strides whose whole
+   final state is the gait's; ``*_rejoins_gait``), warm started from the optimized gait
+   and its mirror image and staying near it (:func:`solve_variant`). On flat ground
+   that guess is an exact solution (each half's own (4.20) pairs,
    ``pair_segment``; the (4.26) slacks set, :func:`set_clutch_guess`). A variant
    succeeds when its answer at the full change is strictly feasible
    (:func:`strictly_feasible`: every group of its program recomputed ≤ 1e-6, whatever
@@ -572,11 +571,29 @@ def end_state_rows(system, end_rows: str) -> tuple[np.ndarray, np.ndarray]:
     return q, np.array([system.v_names.index(n) for n in names])
 
 
+def gait_strides(gait, strides: int = 1, shift=None) -> dict:
+    """``strides`` strides of the periodic gait (the half gait, then its mirror image by
+    (4.23), repeated) as warm-start blocks (q, v on the 4N·strides + 1 knots…, the rest
+    per step), the poses moved by ``shift`` (an offset of q)."""
+    second = _mirror(gait.system, gait)
+    stride = 2 * (gait.q[-1, 0] - gait.q[0, 0])
+    shift = np.zeros(gait.system.nq) if shift is None else np.asarray(shift, float)
+    halves = []
+    for j in range(2 * strides):
+        half = dict(second if j % 2 else gait.resampled(gait.N))
+        half["q"] = half["q"] + np.eye(gait.system.nq)[0] * stride * (j // 2) + shift
+        halves.append(half)
+    return {name: np.vstack([halves[0][name]] + [h[name][1:] if name in ("q", "v")
+                                                 else h[name] for h in halves[1:]])
+            for name in second}
+
+
 def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None,
                   objective="track", max_speed_factor=MAX_SPEED_FACTOR,
                   step_range=(0.5, 1.5), strides=1, start_fraction=None,
                   end="gait", end_from=None, gap_width=None, gap_stretch=None,
-                  track_x=0.0, lead=1.0, end_rows="state"):
+                  track_x=0.0, lead=1.0, end_rows="state", duration_factor=1.0,
+                  end_weight=0.0):
     """``strides`` full strides (two half gaits each, 2N steps) from the optimized gait's
     first state to the same state that many strides on, moved onto the new ground
     (:func:`variant_terrain` at ``fraction`` of the change, which lies in the first
@@ -600,28 +617,33 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
     ``track_x``: the tracking weight on the torso's x (default 0: free); ``lead``: the
     guess's forward shift after the first stance is ``lead`` × the stride's required
     lengthening (``GAP_BUILD``). ``gap_width``, ``gap_stretch``: see
-    :func:`variant_terrain`."""
+    :func:`variant_terrain`. ``duration_factor``: the stride's longest duration × this
+    (≥ 1; the step bounds stay those of the unscaled duration): the gait runs at its
+    longest half period, so a longer stride (the gap's) cannot slow to the gait's speed
+    without it (:func:`rejoin_gait`). ``end_weight``: a cost w ‖(q_N, v_N) − the final
+    state above‖² (x excluded), the end as a penalty instead of a constraint."""
     gap = {"gap_width": gap_width, "gap_stretch": gap_stretch}
     terrain, (dx, dz) = variant_terrain(kind, gait.system, gait, fraction, **gap)
     system = runner(terrain=terrain)
     N = 2 * n_steps * strides
+    if not duration_factor >= 1.0:
+        raise ModelError(f"build_variant: duration_factor must be ≥ 1, got {duration_factor!r}")
+    # the step bounds stay those of the unscaled duration (they are relative to its mean)
+    scale = (duration[0] + duration[1]) / (duration[0] + duration[1] * duration_factor)
+    step_range = (step_range[0] * scale, step_range[1] * scale)
     prob, clutches = gait_problem(system, N, speed, (N // n_steps * duration[0],
-                                                     N // n_steps * duration[1]),
+                                                     N // n_steps * duration[1]
+                                                     * duration_factor),
                                   periodic=False, pair_segment=n_steps,
                                   max_speed=(None if max_speed_factor is None
                                              else max_speed_factor * speed),
                                   step_range=step_range, ground_shift=dz)
-    second = _mirror(gait.system, gait)
-    stride = 2 * (gait.q[-1, 0] - gait.q[0, 0])
-    halves = []
-    for j in range(2 * strides):
-        half = dict(second if j % 2 else gait.resampled(n_steps))
-        half["q"] = half["q"] + np.eye(system.nq)[0] * stride * (j // 2)
-        halves.append(half)
-    q_end = halves[-1]["q"][-1].copy()
+    guess = gait_strides(gait, strides)
+    x_end = guess["q"][-1, 0]
+    q_end = guess["q"][-1].copy()
     q_end[1] += dz
     prob.set_initial_state(q=gait.q[0], v=gait.v[0])
-    v_end = halves[-1]["v"][-1]
+    v_end = guess["v"][-1].copy()
     if end != "free":
         s = 1.0 if end == "gait" else (float(end) if isinstance(end, (int, float)) else -1.0)
         if not 0.0 <= s <= 1.0 or (s < 1.0 and end_from is None):
@@ -642,13 +664,14 @@ def build_variant(kind, n_steps, speed, duration, gait, fraction=1.0, start=None
                 lo, up = b.lower[b.row(N)].copy(), b.upper[b.row(N)].copy()
                 lo[rows] = up[rows] = np.asarray(value)[rows]
                 prob.bound(block, lo, up, knots=N)
+    if end_weight > 0.0:
+        target = ca.DM(np.r_[q_end[1:], v_end])
+        prob.program.add_cost("end_state", lambda view: end_weight * ca.sumsqr(
+            ca.vertcat(view.q[1:], view.v) - target), knots=[N])
     # at least the gait's strides, and for the gap dx longer (measured: with the end
     # free and no such row the quick step up ran 3.8 cm short of one stride)
     prob.program.add_constraint("stride_length", prob.program.var("q", N)[0],
-                                lower=halves[-1]["q"][-1, 0] + dx, upper=np.inf, knots=0)
-    guess = {name: np.vstack([halves[0][name]] + [h[name][1:] if name in ("q", "v")
-                                                  else h[name] for h in halves[1:]])
-             for name in second}
+                                lower=x_end + dx, upper=np.inf, knots=0)
     stance = stance_steps(gait.lambda_n)
     k_lift = int(stance.max()) + 1 if stance.size else 0
     guess["q"][:, 0] += lead * dx * _ramp(k_lift, n_steps, N)
@@ -752,33 +775,98 @@ def end_state_gap(gait, result, kind) -> tuple[float, float, float]:
             float(np.max(np.abs(dv))))
 
 
-def end_on_gait_pose(kind, n_steps, speed, duration, gait, options, good, **build):
-    """One try at ending the free-end stride ``good`` (the full change) on the gait's
-    pose one stride on, its rates free (``build_variant(end="gait", end_rows="pose")``),
-    with the stride's modes kept (:func:`keep_modes_options`). Returns (strictly
-    feasible, the attempt (result, clutches, system, problem), a log entry). Measured
-    (quick gait, from the free strides): up 32, down 25, gap 113 iterations, the rates
-    off by 0.95, 0.56, 3.1 rad/s (free: 4.7, 5.2, 3.3); all rates held too (``state``)
-    failed before; from the default gait only down reached it (65 iterations), up and
-    gap failed even with relaxed solves and the polish (docs/trajopt.md), hence one try."""
-    attempt = solve_variant(kind, n_steps, speed, duration, gait,
-                            keep_modes_options(options), start=good,
-                            **{**build, "fraction": 1.0, "start_fraction": 1.0,
-                               "end": "gait", "end_rows": "pose"})
-    ok, _ = strictly_feasible(attempt[3], attempt[0], attempt[1])
-    r = attempt[0]
-    return ok, attempt, ("end: gait pose", r.status.value, r.program.iterations, ok,
-                         r.program.solve_time_s)
+def append_gait_stride(gait, result, dz: float = 0.0):
+    """``result`` (a stride from the gait's first state) followed by one stride of the
+    gait moved to start where ``result`` ends (x) on ground ``dz`` higher: a warm start of
+    a longer variant, exact but at the junction (what ``result``'s end misses of the gait's
+    state). The clutch states go along (the gait's: c, then the other leg's)."""
+    shift = np.zeros(gait.system.nq)
+    shift[0], shift[1] = result.q[-1, 0] - gait.q[0, 0], dz
+    tail = gait_strides(gait, 1, shift)
+    blocks = {name: np.vstack([getattr(result, name), tail[name][1:] if name in ("q", "v")
+                               else tail[name]]) for name in tail if name != "h"}
+    h = np.r_[result.h, tail["h"].ravel()]
+    values = dict(result.program.values)
+    for side, other in zip(SIDES, SIDES[::-1]):
+        key = f"clutch_{side}_knee"
+        values[key] = np.r_[result.program.values[key].ravel(),
+                            gait.program.values[key].ravel(),
+                            gait.program.values[f"clutch_{other}_knee"].ravel()][:, None]
+    return dataclasses.replace(result, t=np.r_[0.0, np.cumsum(h)], h=h,
+                               program=dataclasses.replace(result.program, values=values),
+                               **blocks)
+
+
+# the return onto the gait (:func:`rejoin_gait`, chosen here, measured in docs/trajopt.md):
+# the strides' longest duration × DURATION_FACTOR (the quick gait's half period sits at
+# its bound 0.26 s, so the gap's 0.4 m longer stride had to run 10.67 m/s and could not
+# end at the gait's 9.9 m/s: with the factor 1 its two strides failed, with 1.2 they
+# rejoin); the fallback's end-state penalty weights; the whole final state within
+# REJOIN_TOL (it is posed as bounds, so it holds to rounding)
+DURATION_FACTOR = 1.2
+REJOIN_WEIGHTS = (1e4,)
+REJOIN_TOL = 1e-6
+
+
+def rejoin_gait(kind, n_steps, speed, duration, gait, options, good, **build):
+    """Bring the free-end stride ``good`` (the full change; its attempt (result,
+    clutches, system, problem)) back onto the periodic gait, as the thesis's strides are
+    ("initial and final states ... constrained to precisely match the nominal running
+    gait", 4.2.4): two strides, ``good``'s followed by the gait's own one on the new
+    ground (:func:`append_gait_stride`, the warm start exact but at the junction), whose
+    whole final state but x is the gait's first state (z moved with the ground), i.e.
+    x_N = x_0 under the periodic map (4.23) applied twice; modes kept
+    (:func:`keep_modes_options`), then the polish (:func:`polish_options`) if not
+    strictly feasible. If that fails too, the fallback: one stride with the end state
+    penalized (``build_variant(end_weight=w)``, w over ``REJOIN_WEIGHTS``, modes kept),
+    then the two strides from it. All with the duration × ``DURATION_FACTOR``. Returns
+    (strictly feasible, the last two-stride attempt, the last strictly feasible
+    one-stride attempt (``good`` unless the fallback ran), a log of (label, status,
+    iterations, feasible, s))."""
+    kw = {**build, "fraction": 1.0, "start_fraction": 1.0,
+          "duration_factor": DURATION_FACTOR}
+    kept, log, one = keep_modes_options(options), [], good
+    _, (_, dz) = variant_terrain(kind, gait.system, gait)
+    two = {"strides": 2, "end": "gait", "end_rows": "state"}
+
+    def solve(label, opts, start, **extra):
+        attempt = solve_variant(kind, n_steps, speed, duration, gait, opts, start=start,
+                                **{**kw, **extra})
+        ok, _ = strictly_feasible(attempt[3], attempt[0], attempt[1])
+        r = attempt[0]
+        log.append((label, r.status.value, r.program.iterations, ok, r.program.solve_time_s))
+        return ok, attempt
+
+    def two_strides(tag):
+        ok, attempt = solve(f"rejoin 2 strides{tag}", kept,
+                            append_gait_stride(gait, one[0], dz), **two)
+        if not ok:
+            ok, attempt = solve(f"rejoin 2 strides{tag} polish", polish_options(options),
+                                attempt[0], objective="stay", **two)
+        return ok, attempt
+
+    ok, attempt = two_strides("")
+    if not ok and REJOIN_WEIGHTS:
+        for w in REJOIN_WEIGHTS:
+            done, penalized = solve(f"rejoin 1 stride w {w:g}", kept, one[0], end="free",
+                                    end_weight=w)
+            if done:
+                one = penalized
+        if one is not good:
+            ok, attempt = two_strides(" from the penalized")
+    return ok, attempt, one, log
 
 
 def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuation,
                  reports) -> tuple[int, float]:
     """The step up, step down and gap strides of ``run`` from the optimized gait
     ``best``: the continuation over the terrain change (:func:`continue_variant`, the
-    stride's end free, ``VARIANT_BUILD``), checks, metrics (``*_end_state_gap``: how far
-    the end is from the gait's state, which the thesis's strides matched; ``*_success``
-    does not require it), figures; their CheckReports go into ``reports``. Returns
-    (iterations, solve time in s)."""
+    stride's end free, ``VARIANT_BUILD``), then back onto the gait (:func:`rejoin_gait`:
+    two strides ending on the gait's whole state, checked as ``*_rejoins_gait``; when it
+    fails the one-stride answer is reported, with ``*_end_state_gap``), checks, metrics
+    (``*_success``: the full change strictly feasible, whether or not it rejoins),
+    figures; their CheckReports go into ``reports``. Returns (iterations, solve time
+    in s)."""
     iterations, solve_time = 0, 0.0
     motors = motor_columns(system)
     for kind in ("up", "down", "gap"):
@@ -791,14 +879,18 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
                 kind, n_steps, speed, duration, best, variant, continuation=continuation,
                 **VARIANT_BUILD)
         end = VARIANT_BUILD["end"]
-        if done == 1.0:         # then onto the gait's pose (one mode-kept try)
-            ok, attempt, entry = end_on_gait_pose(
-                kind, n_steps, speed, duration, best, variant, good,
+        if done == 1.0:         # then back onto the gait
+            ok, two, one, rlog = rejoin_gait(
+                kind, n_steps, speed, duration, best, variant, last,
                 **VARIANT_BUILD, **(GAP_BUILD if kind == "gap" else {}))
-            log.append(entry)
+            log += rlog
             ctx.metric(f"{kind}_free_end_state_gap", end_state_gap(best, good, kind)[0])
-            if ok:
-                good, last, end = attempt[0], attempt, "gait pose"
+            if one is not last:     # the fallback's penalized stride
+                ctx.metric(f"{kind}_penalized_end_state_gap",
+                           end_state_gap(best, one[0], kind)[0])
+            end = "gait state" if ok else ("free (penalized)" if one is not last else "free")
+            last = two if ok else one
+            good = last[0]
         for entry in log:
             iterations, solve_time = iterations + entry[2], solve_time + entry[4]
         ctx.metric(f"{kind}_continuation", _log_metric(log))
@@ -830,14 +922,20 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
         ctx.metric(f"{kind}_end_pose_gap", pose_gap)
         ctx.metric(f"{kind}_end_rate_gap", rate_gap)
         travel = res.q[-1, 0] - res.q[0, 0]
-        starts = ctx.check(f"variant {kind}: starts on the gait; stride ≥ the gait's + "
-                           f"{dx:g} m", start_gap < 1e-6
-                           and travel >= 2 * (best.q[-1, 0] - best.q[0, 0]) + dx - 1e-6,
-                           f"max state gap {start_gap:.1e}, travel {travel:.3f} m")
+        strides = res.N // (2 * best.N)
+        ctx.metric(f"{kind}_strides", strides)
+        starts = ctx.check(f"variant {kind}: starts on the gait; travel ≥ the gait's "
+                           f"{strides} stride(s) + {dx:g} m", start_gap < 1e-6
+                           and travel >= 2 * strides * (best.q[-1, 0] - best.q[0, 0]) + dx
+                           - 1e-6, f"max state gap {start_gap:.1e}, travel {travel:.3f} m")
         fast = ctx.check(f"variant {kind}: speed ≥ {speed} m/s", travel / np.sum(res.h)
                          >= speed - 1e-6, f"{travel / np.sum(res.h):.3f} m/s")
         ctx.metric(f"{kind}_success", bool(full and starts and fast))
-        ctx.metric(f"{kind}_rejoins_gait", bool(full and starts and fast and end_gap < 1e-6))
+        rejoins = ctx.check(f"variant {kind}: ends on the gait's whole state (but x; z with "
+                            f"the ground) within {REJOIN_TOL:g}, recomputed", end_gap
+                            <= REJOIN_TOL, f"end {end}; max |state − gait's| {end_gap:.1e} "
+                            f"(pose {pose_gap:.1e}, rates {rate_gap:.1e})")
+        ctx.metric(f"{kind}_rejoins_gait", bool(full and starts and fast and rejoins))
         ctx.metric(f"{kind}_speed_mps", travel / np.sum(res.h))
         ctx.metric(f"{kind}_cost_of_transport",
                    cost_of_transport(vsys, res, "torso_x", motors))
