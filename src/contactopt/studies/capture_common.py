@@ -122,6 +122,15 @@ def rest_slice(states, box, rows: int) -> Slice:
     return Slice(axes, tuple(box[0]), tuple(box[1]), fixed, rows=rows)
 
 
+# The full runs' 1-step funnel of degree 2 + 4 (ninth session): solved in τ = t/T, one
+# alternation iteration with a 10 % bisection on c*, warm-started from the 2 + 2 funnel
+# solved in t with the base options (four iterations, 1 % bisection); for
+# ``run_centroidal_study(funnel_options=…)``
+FUNNEL_2_4 = {"time_degree": 4, "unit_time": True, "max_iters": 1, "bisection_rel_tol": 0.1,
+              "warm_time_degree": 2,
+              "warm_options": {"unit_time": False, "max_iters": 4, "bisection_rel_tol": 1e-2}}
+
+
 def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_degree: int,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
                          full_outer_margin=0.0, degree_target: int = 6,

@@ -14,15 +14,17 @@ of the sixth session (Λ kept, linked to a degree-4 (O1)) was tighter (union 5.5
 below the degree target; the degree-6 one is nearly trivial (docs/capture.md). The 1-step
 inner funnel goes through program (R) (Λ eliminated, S-procedure on the goal set), degree
 2 in x, homogeneous (``inner_homogeneous``: with free constant terms the funnel ended an
-empty set), 2 in t (with 4 in t the κ-shrunk start is not strictly feasible for step (A):
-γ 1.53, then solver failures).
+empty set), 4 in t (ninth session, ``FUNNEL_2_4``): solved in τ = t/T with one alternation
+iteration, warm-started from the 2 + 2 funnel (solved in t, four iterations). In t and
+from the κ-shrunk balancing barrier the 2 + 4 start was not strictly feasible for step (A)
+(γ 1.53, then solver failures); in τ from the 2 + 2 funnel it is (γ −0.041).
 """
 from __future__ import annotations
 
 import math
 
 from ..robots.capture_models import impact_capture
-from .capture_common import run_centroidal_study
+from .capture_common import FUNNEL_2_4, run_centroidal_study
 from .contract import Study, StudyRun
 
 
@@ -35,7 +37,8 @@ def run(ctx: StudyRun) -> None:
                          outer_kind=("sos", "sdsos"), outer_relax=[(60, "sdsos"), None],
                          outer_goal_degree=2, outer_eliminate=True,
                          outer_step_discount=omega, inner_time_degree=2,
-                         inner_homogeneous=True, name="impacts_basins")
+                         inner_homogeneous=True, funnel_options=FUNNEL_2_4,
+                         name="impacts_basins")
 
 
 STUDY = Study(

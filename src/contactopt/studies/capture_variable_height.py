@@ -8,22 +8,24 @@ Metrics per N: ``inner_area_N``, ``outer_area_N`` (slice areas in |x| ≤ 1, |�
 from __future__ import annotations
 
 from ..robots.capture_models import variable_height_capture
-from .capture_common import run_centroidal_study
+from .capture_common import FUNNEL_2_4, run_centroidal_study
 from .contract import Study, StudyRun
 
 
 def run(ctx: StudyRun) -> None:
     # full: outer degree 6 backed off by 1e-5, (O1) with its 70 × 70 blocks SDSOS (247 s),
     # (O2) all SDSOS (its 5 × 126 + 16 × 56 blocks dense did not finish in 28 min, 4.8 GB);
-    # the inner funnel V_1 homogeneous of degree 2 in x + 2 in t (seventh session: the free
-    # 2 + 4 funnel was certified but empty, min V_1 = 1.46; the homogeneous 2 + 4 one did not
-    # finish in 20 min). --quick: outer degree 4 SOS, N = 0
+    # the inner funnel V_1 homogeneous of degree 2 in x + 4 in t, solved in τ = t/T with one
+    # alternation iteration (10 % bisection on c*), warm-started from the 2 + 2 funnel
+    # (solved in t, four iterations: the seventh session's committed funnel). Before: the
+    # free 2 + 4 funnel was certified but empty (min V_1 = 1.46), the homogeneous 2 + 4 one
+    # in t did not finish in 20 min. --quick: outer degree 4 SOS, N = 0
     run_centroidal_study(ctx, variable_height_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
                          outer_degree=6, quick_outer_degree=4, inner_steps=1,
                          quick_inner_steps=0, full_outer_margin=1e-5,
                          outer_kind=("sos", "sdsos"), outer_relax=[(60, "sdsos"), None],
                          inner_time_degree=2, inner_homogeneous=True,
-                         name="variable_height_basins")
+                         funnel_options=FUNNEL_2_4, name="variable_height_basins")
 
 
 STUDY = Study(

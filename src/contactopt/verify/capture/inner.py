@@ -31,7 +31,7 @@ import itertools
 import math
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -72,6 +72,8 @@ class InnerOptions(_FromDict):
     homogeneous: bool = False        # N ≥ 1: V_N(t, x) without terms of degree < 2 in x
     unit_time: bool = False          # N ≥ 1: the programs in τ = t/T ∈ [0, 1] (basin in t)
     warm_time_degree: int | None = None  # N ≥ 1: first the funnel of this degree in t, as start
+    warm_options: tuple = ()         # (field, value) pairs (or a dict) that the warm-start
+                                     # funnel changes, e.g. {"max_iters": 4}
     lqr_q: tuple | None = None
     lqr_r: tuple | None = None
     frame: tuple | None = None       # rows of M: E = {M ζ : ‖ζ‖ ≤ 1}
@@ -88,6 +90,16 @@ class InnerOptions(_FromDict):
             except ValueError:
                 raise ModelError(f"InnerOptions.kind must be one of "
                                  f"{[k.value for k in SosKind]}, got {self.kind!r}") from None
+        warm = self.warm_options
+        pairs = tuple(sorted(warm.items() if isinstance(warm, dict) else warm,
+                             key=lambda kv: kv[0]))
+        keys = {k for k, _ in pairs}
+        bad = sorted(keys - {f.name for f in fields(self)}
+                     | keys & {"warm_options", "warm_time_degree", "time_degree"})
+        if bad:
+            raise ModelError(f"InnerOptions.warm_options: {bad} are not InnerOptions fields "
+                             "that the warm-start funnel can change")
+        object.__setattr__(self, "warm_options", pairs)
 
 
 @dataclass
@@ -477,8 +489,9 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     ``start``: a certified N-step funnel of the same model (in t, e.g. of a lower degree
     in t) tried first, unscaled, as the alternation's initial funnel (a warm start; its
     monomials must lie in this problem's bases). ``options.warm_time_degree`` = d (< the
-    degree in t): that funnel is solved first, with the same options at degree d in t, and
-    used as ``start`` when verified (its time counts in ``solve_time_s``)."""
+    degree in t): that funnel is solved first, with the same options at degree d in t
+    (changed by ``options.warm_options``, e.g. more iterations than the funnel itself),
+    and used as ``start`` when verified (its time counts in ``solve_time_s``)."""
     if previous.kind != "inner" or balancing.kind != "inner":
         raise ModelError("stepping_inner chains inner approximations")
     if start is not None and (start.kind != "inner" or start.steps != previous.steps + 1
@@ -490,7 +503,8 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
     warm = options.warm_time_degree
     if start is None and warm is not None and warm < options.time_degree:
         first = stepping_inner(model, previous, balancing,
-                               replace(options, time_degree=warm, warm_time_degree=None))
+                               replace(options, time_degree=warm, warm_time_degree=None,
+                                       **dict(options.warm_options), warm_options=()))
         start = first if first.verified else None
     m = model.normalized()
     if options.unit_time:
