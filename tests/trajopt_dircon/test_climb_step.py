@@ -356,37 +356,37 @@ def test_fine_meshes_bound_the_steps():
         cs.modes((3, 12, 5, (0, 20, 3), 5), step_max=0.05)
 
 
-def test_edge_band_points_keep_the_seeds_side():
-    """clear_the_edge: a free toe or heel that the seed puts over the edge band keeps the
-    seed's side at that knot — behind the edge (x ≤ step_x) or EDGE_LIFT above the top —
-    held feet, points outside the band and touchdown knots get no row."""
-    from contactopt.robots.humanoid import contact_points
+def test_swing_points_keep_one_side_of_the_edge():
+    """clear_the_edge: at every knot of a swing each free toe and heel is held behind the
+    edge (x ≤ step_x) until the seed first has it at or above the step's top, and on or
+    above the top (z ≥ step_height) from there; held feet and touchdown knots get no
+    row. Here the seed is one pose for all knots, on the ground (all behind) or lifted
+    above the top (all above)."""
     from contactopt.studies import climb_step as cs
 
     system = cs.planning_model()
     par = system.parameters
-    x_pelvis = system.q_names.index("pelvis_x")
-    for offset, kind in ((0.01, "above"), (-0.01, "behind")):
+    n = system.q_names
+    for lift, kind in ((0.0, "behind"), (0.5, "above")):
         prob = cs.build_climb(system, cs.FINE_KNOTS, step_max=cs.FINE_STEP)
-        q = system.nominal_q.copy()   # the crouch, moved so both toes sit at the edge ± 1 cm
-        q[x_pelvis] += par.step_x + offset - contact_points(system, q)["left_toe"][0]
-        pts = contact_points(system, q)
-        assert abs(pts["left_toe"][0] - pts["right_toe"][0]) < 1e-9
-        assert abs(pts["left_heel"][0] - par.step_x) > cs.EDGE_MARGIN   # heels off the band
+        q = system.nominal_q.copy()
+        q[n.index("pelvis_z")] += lift
         prob.program.set_guess("q", np.tile(q, (prob.n_knots, 1)))
         added = cs.clear_the_edge(prob)
         rows = sorted(g for g in prob.program.groups if g.startswith("edge_"))
         expected = []
         for j, m in enumerate(prob.modes):
-            free = [t for t in ("left_toe", "right_toe") if t not in m.active]
             nxt = prob.modes[j + 1].active if j + 1 < len(prob.modes) else ()
-            for k in prob.knots(j):
-                expected += [f"edge_{kind}:{t}:{k}" for t in free
-                             if not (k == prob.knots(j)[-1] and t in nxt)]
-        assert added == len(rows) == len(expected) > 20
+            for point in cs.LEFT + cs.RIGHT:
+                if any(a.split("/")[0] == point for a in m.active):
+                    continue
+                landing = any(a.split("/")[0] == point for a in nxt)
+                expected += [f"edge_{kind}:{point}:{k}" for k in prob.knots(j)
+                             if not (landing and k == prob.knots(j)[-1])]
+        assert added == len(rows) == len(expected) > 60
         assert rows == sorted(expected)
-        bound = par.step_height + cs.EDGE_LIFT if kind == "above" else par.step_x
+        bound = par.step_height if kind == "above" else par.step_x
+        lo, up = (bound, np.inf) if kind == "above" else (-np.inf, bound)
         for name in rows:
             g = prob.program.groups[name]
-            lo, up = (bound, np.inf) if kind == "above" else (-np.inf, bound)
             assert g.lower == pytest.approx([lo]) and g.upper == pytest.approx([up])

@@ -158,13 +158,6 @@ ACCEL_MAX = 100.0
 # iterations, J 287.9, worst one-step error 0.115) and climb-step-tracked --quick tracked it
 # to 0.019 (measured)
 KNEE_MAX = 2.4
-# m: a swing foot's toe or heel that the seed places over the step's edge band (within
-# EDGE_MARGIN of it, below the clearance height) stays at that knot either behind the edge
-# (x ≤ step_x) or EDGE_LIFT above the step's top (:func:`clear_the_edge`). The smoothed
-# step has a steep face, not a corner: on FINE_KNOTS the left toe slid across it at a knot
-# (x 4.5 mm past the edge, z 4.3 cm below the top: φ = 0 on the smoothed step, −0.043 on
-# the sharp one; measured), between the swing's lifted-behind and clear-above knots
-EDGE_LIFT = 0.01
 # build_climb's bounds of every refinement stage (the coarse stage has none)
 REFINEMENT_BOUNDS = {"unload": UNLOAD, "accel": ACCEL_MAX, "knee_max": KNEE_MAX}
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
@@ -382,39 +375,46 @@ def unload_liftoffs(prob: DirconProblem, bound: float) -> None:
         prob.program.set_bounds(f"lambda:{j}", None, upper, knots=[prob.knots(j)[-1]])
 
 
-def clear_the_edge(prob: DirconProblem, lift: float = EDGE_LIFT) -> int:
-    """After seeding: at every knot where a foot is free and the seed puts its toe or heel
-    over the step's edge band (|x − step_x| < EDGE_MARGIN, z below the step's top plus
-    CLEARANCE), keep that point on the side of the edge the seed chose: behind it
-    (x ≤ step_x, where the smoothed terrain lies above the sharp one) if the seed's x is,
-    else above the top (z ≥ step_height + ``lift``). Either side is valid on the sharp step;
-    the seed picks the branch of the disjunction, as a warm start keeps its contact modes.
-    Returns how many rows it added."""
+def clear_the_edge(prob: DirconProblem) -> int:
+    """After seeding: every free toe and heel stays, at each knot of its swing, on one side
+    of the step's edge — behind it (x ≤ step_x, where the smoothed terrain lies above the
+    sharp one) until the first knot at which the seed has it at or above the step's top,
+    on or above the top (z ≥ step_height) from there to its touchdown knot (left out: the
+    point lands beyond the edge, ``beyond_edge``). Either side is valid on the sharp step;
+    the seed picks where the swing crosses, as a warm start keeps its contact modes.
+    Returns how many rows it added.
+
+    Why: the smoothed step has a steep face, not a corner. Between a swing's lifted-behind
+    and clear-above knots (:func:`swing_knots`) a fine mesh has knots that nothing else
+    keeps off it: on FINE_KNOTS the left toe sat on the face at one (x 4.5 mm past the
+    edge, z 4.3 cm below the top: φ = 0 on the smoothed step, −0.043 on the sharp one), and
+    rows at only the knots the seed put near the edge moved the toe onto the face at
+    another (measured)."""
     system, p = prob.system, prob.program
     par = system.parameters
     names = LEFT + RIGHT
     pts = point_function(system, names)
     guess = np.asarray(p.block("q").guess).reshape(prob.n_knots, -1)
     added = 0
-    for j in range(len(prob.modes)):
-        held = {r.source for r in prob.sets[j].rows}
-        free = [i for i, n in enumerate(names) if n not in held]
-        landing = {r.source for r in prob.sets[j + 1].rows} if j + 1 < len(prob.modes) else set()
-        for k in prob.knots(j) if free else ():
-            seed = pts(guess[k]).full()
-            P = pts(p.var("q", k))
-            for i in free:
-                if k == prob.knots(j)[-1] and names[i] in landing:
-                    continue   # the touchdown knot: the point lands beyond the edge
-                x, z = seed[0, i], seed[2, i]
-                if abs(x - par.step_x) >= EDGE_MARGIN or z >= par.step_height + CLEARANCE:
+    for i, name in enumerate(names):
+        above = False    # along the knots in order: a swing starts behind the edge
+        for j in range(len(prob.modes)):
+            if name in {r.source for r in prob.sets[j].rows}:
+                above = False
+                continue
+            landing = j + 1 < len(prob.modes) and name in {r.source
+                                                          for r in prob.sets[j + 1].rows}
+            for k in prob.knots(j):
+                if landing and k == prob.knots(j)[-1]:
                     continue
-                if x <= par.step_x:
-                    p.add_constraint(f"edge_behind:{names[i]}:{k}", P[0, i], lower=-np.inf,
-                                     upper=par.step_x, knots=0)
+                above = above or float(pts(guess[k])[2, i]) >= par.step_height
+                P = pts(p.var("q", k))
+                if above:
+                    p.add_constraint(f"edge_above:{name}:{k}", P[2, i],
+                                     lower=par.step_height, upper=np.inf, knots=0)
                 else:
-                    p.add_constraint(f"edge_above:{names[i]}:{k}", P[2, i],
-                                     lower=par.step_height + lift, upper=np.inf, knots=0)
+                    p.add_constraint(f"edge_behind:{name}:{k}", P[0, i], lower=-np.inf,
+                                     upper=par.step_x, knots=0)
                 added += 1
     return added
 
