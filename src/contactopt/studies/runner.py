@@ -766,8 +766,9 @@ def _log_metric(log) -> list:
 
 
 def end_state_gap(gait, result, kind) -> tuple[float, float, float]:
-    """max |state − the gait's state one stride on (z moved with the ground)| at the
-    stride's end, over the whole state (but x), the pose and the rates."""
+    """max |state − the gait's first state (z moved with the ground)| at the variant's
+    end (the gait's state any whole number of strides on: x excluded), over the whole
+    state, the pose and the rates."""
     _, (_, dz) = variant_terrain(kind, gait.system, gait)
     dq = result.q[-1, 1:] - gait.q[0, 1:] - np.r_[dz, np.zeros(gait.system.nq - 2)]
     dv = result.v[-1] - gait.v[0]
