@@ -357,21 +357,29 @@ def test_fine_meshes_bound_the_steps():
 
 
 def test_swing_points_keep_one_side_of_the_edge():
-    """clear_the_edge: at every knot of a swing each free toe and heel is held behind the
-    edge (x ≤ step_x) until the seed first has it at or above the step's top, and on or
-    above the top (z ≥ step_height) from there; held feet and touchdown knots get no
-    row. Here the seed is one pose for all knots, on the ground (all behind) or lifted
-    above the top (all above)."""
+    """clear_the_edge: at every knot of a swing each free toe and heel is held EDGE_GAP
+    behind the edge until the seed first has it at or above the step's top, on or above
+    the top from there, and where it crosses the corner must lie EDGE_GAP below the
+    chord from its last knot behind; held feet and touchdown knots get no row. The seed
+    is one pose for all knots, on the ground (all behind), lifted above the top (all
+    above, no chord: no knot behind before) or lifted from a knot of the left swing on
+    (a crossing there for the left toe and heel)."""
     from contactopt.studies import climb_step as cs
 
     system = cs.planning_model()
     par = system.parameters
     n = system.q_names
-    for lift, kind in ((0.0, "behind"), (0.5, "above")):
+    probe = cs.build_climb(system, cs.FINE_KNOTS, step_max=cs.FINE_STEP)
+    K = probe.knots(probe.mode_index("left_swing"))[8]
+    for lift, kind, start in ((0.0, "behind", None), (0.5, "above", None),
+                              (0.5, "behind", K)):
         prob = cs.build_climb(system, cs.FINE_KNOTS, step_max=cs.FINE_STEP)
-        q = system.nominal_q.copy()
-        q[n.index("pelvis_z")] += lift
-        prob.program.set_guess("q", np.tile(q, (prob.n_knots, 1)))
+        ground, lifted = system.nominal_q.copy(), system.nominal_q.copy()
+        lifted[n.index("pelvis_z")] += lift
+        guess = np.tile(lifted if start is None else ground, (prob.n_knots, 1))
+        if start is not None:
+            guess[start:] = lifted
+        prob.program.set_guess("q", guess)
         added = cs.clear_the_edge(prob)
         rows = sorted(g for g in prob.program.groups if g.startswith("edge_"))
         expected = []
@@ -381,12 +389,22 @@ def test_swing_points_keep_one_side_of_the_edge():
                 if any(a.split("/")[0] == point for a in m.active):
                     continue
                 landing = any(a.split("/")[0] == point for a in nxt)
-                expected += [f"edge_{kind}:{point}:{k}" for k in prob.knots(j)
-                             if not (landing and k == prob.knots(j)[-1])]
+                for k in prob.knots(j):
+                    if landing and k == prob.knots(j)[-1]:
+                        continue
+                    side = "above" if (start is None and kind == "above") or \
+                        (start is not None and k >= start) else "behind"
+                    expected.append(f"edge_{side}:{point}:{k}")
+                    if start is not None and k == start:
+                        expected.append(f"edge_cross:{point}:{k}")
         assert added == len(rows) == len(expected) > 60
         assert rows == sorted(expected)
-        bound = par.step_height if kind == "above" else par.step_x
-        lo, up = (bound, np.inf) if kind == "above" else (-np.inf, bound)
+        crossings = [r for r in rows if r.startswith("edge_cross")]
+        assert crossings == ([] if start is None else
+                             [f"edge_cross:left_heel:{K}", f"edge_cross:left_toe:{K}"])
         for name in rows:
             g = prob.program.groups[name]
+            lo, up = {"above": (par.step_height, np.inf),
+                      "behind": (-np.inf, par.step_x - cs.EDGE_GAP),
+                      "cross": (0.0, np.inf)}[name.split(":")[0][5:]]
             assert g.lower == pytest.approx([lo]) and g.upper == pytest.approx([up])

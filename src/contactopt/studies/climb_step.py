@@ -65,7 +65,8 @@ from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, pl
                                stance_pose)
 from ..trajopt.dircon import DirconProblem, Mode
 from ..trajopt.dircon_result import DirconResult
-from ._dircon import check_integration, record_check, record_seed, seed_from_result
+from ._dircon import (check_integration, piece_state, record_check, record_seed,
+                      seed_from_result)
 from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)              # MODELS.md's published schedule
@@ -76,10 +77,10 @@ COARSE_KNOTS = (4, 3, 3, 4, 4)
 # few-knot crouch instead (from the refined plan onto (4, 9, 5, (3, 9, 3), 4): crouch
 # h 0.13 → 0.27 s, one-step error 2.9 there). The refined plan's remaining errors sat in
 # the left swing's first interval (0.115, h = 0.089 s, the swing leg kicked off at
-# |v̇| ≈ 140 inside it); on FINE_KNOTS (left swing h 0.042 s) the worst is 0.020 (the
-# right swing's last, h 0.07 s; 260 iterations), on FULL_KNOTS (left swing h 0.029 s)
-# 0.0049 (the same interval at h 0.05 s; 347 iterations; measured by scripts wrapping
-# build_climb)
+# |v̇| ≈ 140 inside it); on FINE_KNOTS (left swing h 0.037 s) the worst is 0.021 (the
+# right swing's last, h 0.07 s; 441 iterations), on FULL_KNOTS (left swing h 0.025 s)
+# 0.0044 (the right swing's last, h 0.05 s; 310 iterations; measured, with
+# clear_the_edge)
 FINE_KNOTS = (6, 12, 5, (0, 20, 3), 5)
 FINE_STEP = 0.07
 FULL_KNOTS = (8, 16, 5, (0, 28, 3), 6)
@@ -158,6 +159,16 @@ ACCEL_MAX = 100.0
 # iterations, J 287.9, worst one-step error 0.115) and climb-step-tracked --quick tracked it
 # to 0.019 (measured)
 KNEE_MAX = 2.4
+# m: how far an inactive contact's spline may dip below the sharp step between the knots
+# (the guards hold at the knots only; a landing heel's cubic dips ~1e-4 m before its
+# touchdown knot, measured); a swing foot that cuts the edge's corner between two knots
+# fails the check (the full plan's toe did by 1.9 cm, and its tracked execution struck
+# the edge there)
+SPLINE_DIP = 1e-3
+# m: the fine stages keep a swing's toe and heel this far behind the step's edge until
+# they cross, and the edge's corner this far below their crossing chord
+# (:func:`clear_the_edge`)
+EDGE_GAP = 0.01
 # build_climb's bounds of every refinement stage (the coarse stage has none)
 REFINEMENT_BOUNDS = {"unload": UNLOAD, "accel": ACCEL_MAX, "knee_max": KNEE_MAX}
 DURATION_GUESS = (0.5, 0.5, 0.3, 0.6, 0.5)   # s per contact mode: the white-noise seeds'
@@ -177,19 +188,25 @@ def planning_model(**options):
     return planar_humanoid(HumanoidParams(step_smoothing=SMOOTHING), **options)
 
 
-def sharp_step_gaps(sharp, result) -> tuple[float, float]:
+def sharp_step_gaps(sharp, result, samples: int = 20) -> tuple[float, float, float]:
     """On the sharp-step model: the worst |φ| of the active contacts and the most
-    negative φ of the inactive ones, over the knots of ``result``."""
+    negative φ of the inactive ones, over the knots of ``result``; and the most negative φ
+    of the inactive ones along each mode's cubic splines (``samples`` points per
+    interval), where the plan is executed between the knots."""
     index = {c.name: c.index for c in sharp.contacts}
-    active_gap, inactive_gap = 0.0, np.inf
-    for piece in result.pieces:
+    active_gap, inactive_gap, spline_gap = 0.0, np.inf, np.inf
+    for j, piece in enumerate(result.pieces):
         rows = [index[a.split("/")[0]] for a in piece.active]
         others = [c.index for c in sharp.contacts if c.index not in rows]
         for k in piece.knots:
             phi = sharp.phi(result.q[k])
             active_gap = max(active_gap, float(np.abs(phi[rows]).max(initial=0.0)))
             inactive_gap = min(inactive_gap, float(phi[others].min(initial=np.inf)))
-    return active_gap, inactive_gap
+        t = np.linspace(result.t[piece.knots[0]], result.t[piece.knots[-1]],
+                        samples * (len(piece.knots) - 1) + 1)
+        for q in piece_state(result, j, t)[0]:
+            spline_gap = min(spline_gap, float(sharp.phi(q)[others].min(initial=np.inf)))
+    return active_gap, inactive_gap, spline_gap
 
 
 PHASES = ("crouch", "right_swing", "right_up", "left_swing", "stand")
@@ -375,47 +392,59 @@ def unload_liftoffs(prob: DirconProblem, bound: float) -> None:
         prob.program.set_bounds(f"lambda:{j}", None, upper, knots=[prob.knots(j)[-1]])
 
 
-def clear_the_edge(prob: DirconProblem) -> int:
+def clear_the_edge(prob: DirconProblem, gap: float = EDGE_GAP) -> int:
     """After seeding: every free toe and heel stays, at each knot of its swing, on one side
-    of the step's edge — behind it (x ≤ step_x, where the smoothed terrain lies above the
-    sharp one) until the first knot at which the seed has it at or above the step's top,
-    on or above the top (z ≥ step_height) from there to its touchdown knot (left out: the
-    point lands beyond the edge, ``beyond_edge``). Either side is valid on the sharp step;
-    the seed picks where the swing crosses, as a warm start keeps its contact modes.
-    Returns how many rows it added.
+    of the step's edge — ``gap`` behind it (x ≤ step_x − gap) until the first knot at which
+    the seed has it at or above the step's top, on or above the top (z ≥ step_height) from
+    there to its touchdown knot (left out: the point lands beyond the edge,
+    ``beyond_edge``) — and crosses with the edge's corner ``gap`` below the chord from its
+    last knot behind to its first above: (z₁ − z_c − gap)(x₂ − x₁) + (z₂ − z₁)(x_c − x₁)
+    ≥ 0. Either side is valid on the sharp step; the seed picks where the swing crosses,
+    as a warm start keeps its contact modes. Returns how many rows it added.
 
     Why: the smoothed step has a steep face, not a corner. Between a swing's lifted-behind
     and clear-above knots (:func:`swing_knots`) a fine mesh has knots that nothing else
     keeps off it: on FINE_KNOTS the left toe sat on the face at one (x 4.5 mm past the
-    edge, z 4.3 cm below the top: φ = 0 on the smoothed step, −0.043 on the sharp one), and
-    rows at only the knots the seed put near the edge moved the toe onto the face at
-    another (measured)."""
+    edge, z 4.3 cm below the top: φ = 0 on the smoothed step, −0.043 on the sharp one).
+    With the sides alone the full plan's toe went from (x_c, z_c − 1.9 cm) to 2.7 cm past
+    the edge in one step, its spline 1.9 cm inside the sharp step between them, and the
+    tracked execution struck the edge there (measured)."""
     system, p = prob.system, prob.program
     par = system.parameters
+    corner = (par.step_x, par.step_height)
     names = LEFT + RIGHT
     pts = point_function(system, names)
     guess = np.asarray(p.block("q").guess).reshape(prob.n_knots, -1)
     added = 0
     for i, name in enumerate(names):
-        above = False    # along the knots in order: a swing starts behind the edge
+        above, last = False, None   # along the knots in order: a swing starts behind
         for j in range(len(prob.modes)):
             if name in {r.source for r in prob.sets[j].rows}:
-                above = False
+                above, last = False, None
                 continue
             landing = j + 1 < len(prob.modes) and name in {r.source
                                                           for r in prob.sets[j + 1].rows}
             for k in prob.knots(j):
                 if landing and k == prob.knots(j)[-1]:
                     continue
-                above = above or float(pts(guess[k])[2, i]) >= par.step_height
-                P = pts(p.var("q", k))
+                P = pts(p.var("q", k))[:, i]
+                crossing = not above and float(pts(guess[k])[2, i]) >= par.step_height
+                if crossing and last is not None:
+                    (x1, z1), (x2, z2) = (last[0], last[2]), (P[0], P[2])
+                    p.add_constraint(f"edge_cross:{name}:{k}",
+                                     (z1 - corner[1] - gap) * (x2 - x1)
+                                     + (z2 - z1) * (corner[0] - x1),
+                                     lower=0.0, upper=np.inf, knots=0)
+                    added += 1
+                above = above or crossing
                 if above:
-                    p.add_constraint(f"edge_above:{name}:{k}", P[2, i],
-                                     lower=par.step_height, upper=np.inf, knots=0)
+                    p.add_constraint(f"edge_above:{name}:{k}", P[2], lower=par.step_height,
+                                     upper=np.inf, knots=0)
                 else:
-                    p.add_constraint(f"edge_behind:{name}:{k}", P[0, i], lower=-np.inf,
-                                     upper=par.step_x, knots=0)
+                    p.add_constraint(f"edge_behind:{name}:{k}", P[0], lower=-np.inf,
+                                     upper=par.step_x - gap, knots=0)
                 added += 1
+                last = P
     return added
 
 
@@ -604,9 +633,10 @@ def run(ctx: StudyRun) -> None:
         ctx.metric(key, value)
     record_check(ctx, best, chk)
     ctx.metric("solve_wall_time_s", wall)
-    active_gap, inactive_gap = sharp_step_gaps(sharp, best)
+    active_gap, inactive_gap, spline_gap = sharp_step_gaps(sharp, best)
     ctx.metric("sharp_step_active_gap_m", active_gap)
     ctx.metric("sharp_step_min_inactive_gap_m", inactive_gap)
+    ctx.metric("sharp_step_min_spline_gap_m", spline_gap)
     ctx.check("solved", best.success, f"IPOPT status {best.status.value}")
     ctx.check("five_modes", contact_modes(best) == 5,
               f"{contact_modes(best)} contact modes ({len(best.pieces)} DIRCON modes)")
@@ -616,9 +646,11 @@ def run(ctx: StudyRun) -> None:
     ctx.check("feet_on_step", summary["feet_on_step"],
               f"final toe/heel x {np.round(summary['final_foot_x'], 3).tolist()}, "
               f"feet raised {summary['feet_height_gain']:.4f} m")
-    ctx.check("valid_on_sharp_step", active_gap < 1e-6 and inactive_gap > -1e-6,
-              f"knots re-evaluated on the sharp step: active |φ| ≤ {active_gap:.1e} m, "
-              f"inactive φ ≥ {inactive_gap:.3f} m")
+    ctx.check("valid_on_sharp_step", active_gap < 1e-6 and inactive_gap > -1e-6
+              and spline_gap > -SPLINE_DIP,
+              f"re-evaluated on the sharp step: at the knots active |φ| ≤ {active_gap:.1e} m, "
+              f"inactive φ ≥ {inactive_gap:.1e} m; along the splines inactive φ ≥ "
+              f"{spline_gap:.1e} m (bound −{SPLINE_DIP:g} m)")
     tol = 5e-2 if ctx.quick else 1e-2
     check_integration(ctx, chk, tol)
     best.save(ctx.out / "climb")
