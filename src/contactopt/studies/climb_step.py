@@ -271,8 +271,9 @@ def point_function(system, names) -> ca.Function:
 def swing_knots(n: int, side: str) -> tuple[list[int], list[int]]:
     """Local knots of a swing mode of ``n`` knots where the foot is lifted and behind the
     edge (early) and clear above the step's top (late). Up to the published schedule's
-    count the rules as written for it; a finer swing (GRADED_KNOTS) places them at the same
-    fractions of the mode as the published schedule does, the late ones every knot between."""
+    count the rules as written for it; a finer swing (FINE_KNOTS, FULL_KNOTS) places them
+    at the same fractions of the mode as the published schedule does, the late ones every
+    knot between."""
     ref = KNOTS[1] if side == "right" else KNOTS[3]
 
     def rule(m):
