@@ -408,3 +408,40 @@ def test_swing_points_keep_one_side_of_the_edge():
                       "behind": (-np.inf, par.step_x - cs.EDGE_GAP),
                       "cross": (0.0, np.inf)}[name.split(":")[0][5:]]
             assert g.lower == pytest.approx([lo]) and g.upper == pytest.approx([up])
+
+
+def test_sharp_step_check_sees_a_spline_cutting_the_corner(humanoid):
+    """sharp_step_gaps samples the splines between the knots: a swing foot whose two knots
+    are valid on the sharp step (2 cm behind the edge and below its top, then past it and
+    above) but whose path between them cuts the corner is caught. The body only
+    translates and rests at both knots, so the left toe moves on the straight segment
+    between its knot positions: just past the edge it is ≈ 2.4 cm inside the step."""
+    from types import SimpleNamespace
+
+    from contactopt.studies import climb_step as cs
+
+    par = humanoid.parameters
+    n = humanoid.q_names
+    base = humanoid.nominal_q
+    toe0 = contact_points(humanoid, base)["left_toe"][[0, 2]]
+
+    def toe_at(x, z):
+        q = base.copy()
+        q[n.index("pelvis_x")] += x - toe0[0]
+        q[n.index("pelvis_z")] += z - toe0[1]
+        return q
+
+    a, b = np.array([par.step_x - 0.03, 0.25]), np.array([par.step_x + 0.05, 0.32])
+    zeros = np.zeros((2, humanoid.nv))
+    result = SimpleNamespace(
+        t=np.array([0.0, 0.1]), q=np.array([toe_at(*a), toe_at(*b)]), v=zeros, vdot=zeros,
+        u=np.zeros((2, humanoid.nu)), system=humanoid,
+        pieces=[SimpleNamespace(knots=[0, 1], h=0.1, lam=np.zeros((2, 5)),
+                                active=cs.foot(cs.RIGHT) + (cs.HAND,))])
+    _, at_knots, along = cs.sharp_step_gaps(humanoid, result, samples=200)
+    assert at_knots > 0.0                      # both knots clear the sharp step
+    # the segment crosses x = step_x at z = 0.25 + 0.07 · 3/8
+    depth = par.step_height - (a[1] + (b[1] - a[1]) * 0.03 / 0.08)
+    assert along == pytest.approx(-depth, abs=1e-3) and along < -cs.SPLINE_DIP
+    _, _, coarse = cs.sharp_step_gaps(humanoid, result, samples=1)   # knots only
+    assert coarse > 0.0

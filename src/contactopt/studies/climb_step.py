@@ -127,13 +127,13 @@ TRANSCRIPTION = {"liftoff_continuity": True, "implied_normal_bounds": False,
 # the quick run's refinement of the coarse plan: the right and left swings and right_up,
 # where the coarse plan's one-step errors sat (right swing 9.7 and 38.4 in two 0.4 s
 # intervals, right_up 1.2 and 2.3, the left swing 17.8, 4.7, 1.4; the crouch and the
-# stand ≤ 0.01 at 0.067 s), cut to steps of ~0.1 s, with a 3-knot end sub-mode (steps in END_STEP) before the
-# left touchdown: with UNLOAD and ACCEL_MAX the left swing's last 0.07 s interval missed the
-# touchdown knot by 0.36 (left ankle rate) on (4, 9, 5, 9, 4); with the sub-mode the
-# refinement solved (433 iterations) with the worst interval 0.085 (the right swing's 4th,
-# h = 0.1 s at the mode's duration bound), the left swing's first 0.066, the rest ≤ 0.06
-# (measured, scripts; finer right or left swings (11, 10 knots) reached 0.060 but stopped
-# at 3000 iterations)
+# stand ≤ 0.01 at 0.067 s), cut to steps of ~0.1 s, with a 3-knot end sub-mode (steps in
+# END_STEP) before the left touchdown: with UNLOAD and ACCEL_MAX the left swing's last
+# 0.07 s interval missed the touchdown knot by 0.36 (left ankle rate) on (4, 9, 5, 9, 4);
+# with the sub-mode the refinement solved (433 iterations) with the worst interval 0.085
+# (the right swing's 4th, h = 0.1 s at the mode's duration bound), the left swing's first
+# 0.066, the rest ≤ 0.06 (measured, scripts; finer right or left swings (11, 10 knots)
+# reached 0.060 but stopped at 3000 iterations)
 REFINED_KNOTS = (4, 9, 5, (0, 9, 3), 4)
 # N: the refinement stages unload every contact a lift-off leaves, λ_N ≤ UNLOAD at the
 # last knot before it (about 1e-3 of the weight: a bound, not a fixed value, so no row of
@@ -389,7 +389,8 @@ def unload_liftoffs(prob: DirconProblem, bound: float) -> None:
         if not leaving:
             continue
         upper = np.full(len(rows), np.inf)
-        upper[[i for i, r in enumerate(rows) if r.source in leaving and r.kind == "normal"]] = bound
+        upper[[i for i, r in enumerate(rows)
+               if r.source in leaving and r.kind == "normal"]] = bound
         prob.program.set_bounds(f"lambda:{j}", None, upper, knots=[prob.knots(j)[-1]])
 
 
@@ -416,20 +417,20 @@ def clear_the_edge(prob: DirconProblem, gap: float = EDGE_GAP) -> int:
     names = LEFT + RIGHT
     pts = point_function(system, names)
     guess = np.asarray(p.block("q").guess).reshape(prob.n_knots, -1)
+    seed_z = np.array([pts(q).full()[2] for q in guess])       # (knots, points)
+    held = [{r.source for r in a.rows} for a in prob.sets] + [set()]
     added = 0
     for i, name in enumerate(names):
         above, last = False, None   # along the knots in order: a swing starts behind
         for j in range(len(prob.modes)):
-            if name in {r.source for r in prob.sets[j].rows}:
+            if name in held[j]:
                 above, last = False, None
                 continue
-            landing = j + 1 < len(prob.modes) and name in {r.source
-                                                          for r in prob.sets[j + 1].rows}
             for k in prob.knots(j):
-                if landing and k == prob.knots(j)[-1]:
+                if name in held[j + 1] and k == prob.knots(j)[-1]:
                     continue
                 P = pts(p.var("q", k))[:, i]
-                crossing = not above and float(pts(guess[k])[2, i]) >= par.step_height
+                crossing = not above and seed_z[k, i] >= par.step_height
                 if crossing and last is not None:
                     (x1, z1), (x2, z2) = (last[0], last[2]), (P[0], P[2])
                     p.add_constraint(f"edge_cross:{name}:{k}",
@@ -649,9 +650,9 @@ def run(ctx: StudyRun) -> None:
               f"feet raised {summary['feet_height_gain']:.4f} m")
     ctx.check("valid_on_sharp_step", active_gap < 1e-6 and inactive_gap > -1e-6
               and spline_gap > -SPLINE_DIP,
-              f"re-evaluated on the sharp step: at the knots active |φ| ≤ {active_gap:.1e} m, "
-              f"inactive φ ≥ {inactive_gap:.1e} m; along the splines inactive φ ≥ "
-              f"{spline_gap:.1e} m (bound −{SPLINE_DIP:g} m)")
+              f"re-evaluated on the sharp step: at the knots active |φ| ≤ "
+              f"{active_gap:.1e} m, inactive φ ≥ {inactive_gap:.1e} m; along the splines "
+              f"inactive φ ≥ {spline_gap:.1e} m (bound −{SPLINE_DIP:g} m)")
     tol = 5e-2 if ctx.quick else 1e-2
     check_integration(ctx, chk, tol)
     best.save(ctx.out / "climb")

@@ -25,8 +25,8 @@ Stages:
    :func:`continue_gap`), each starting exactly at the optimized gait's first state,
    covering at least one stride (the gap 0.4 m more) at ≥ 9 m/s, its final state free
    (``VARIANT_BUILD``), then brought back onto the gait as the thesis's strides are
-   (:func:`rejoin_gait`: the end penalized on one stride, then two strides whose whole
-   final state is the gait's; ``*_rejoins_gait``), warm started from the optimized gait
+   (:func:`rejoin_gait`: two strides whose whole final state is the gait's, the end
+   penalized on one stride first only as a fallback; ``*_rejoins_gait``), warm started from the optimized gait
    and its mirror image and staying near it (:func:`solve_variant`). On flat ground
    that guess is an exact solution (each half's own (4.20) pairs,
    ``pair_segment``; the (4.26) slacks set, :func:`set_clutch_guess`). A variant
@@ -847,7 +847,7 @@ def rejoin_gait(kind, n_steps, speed, duration, gait, options, good, **build):
         return ok, attempt
 
     ok, attempt = two_strides("")
-    if not ok and REJOIN_WEIGHTS:
+    if not ok:
         for w in REJOIN_WEIGHTS:
             done, penalized = solve(f"rejoin 1 stride w {w:g}", kept, one[0], end="free",
                                     end_weight=w)
@@ -951,7 +951,7 @@ INITIAL_GRID = (10, (0.18, 0.26))
 
 def run(ctx: StudyRun) -> None:
     speed, stance = 9.0, 0.45
-    n_steps, duration = (10, (0.18, 0.26)) if ctx.quick else (16, (0.16, 0.30))
+    n_steps, duration = INITIAL_GRID if ctx.quick else (16, (0.16, 0.30))
     ctx.parameters.update(n_steps=n_steps, min_speed_mps=speed, duration_bounds_s=duration,
                           max_speed_mps=MAX_SPEED_FACTOR * speed, initial_grid=INITIAL_GRID,
                           model="FastRunner-class runner built here (no public model)")

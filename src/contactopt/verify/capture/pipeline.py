@@ -46,6 +46,20 @@ class StageReport:
     notes: list = field(default_factory=list)
 
 
+def _per_step(name: str, options, cls) -> list:
+    """``options`` (one ``cls`` for every N, or a non-empty sequence of them, one per N)
+    as a list; ``_at(list, N)`` picks N's (the last one repeats)."""
+    per_n = [options] if isinstance(options, cls) else list(options)
+    if not per_n or not all(isinstance(o, cls) for o in per_n):
+        raise ModelError(f"run_chain: {name} must be an {cls.__name__} or a non-empty "
+                         f"sequence of them, got {options!r}")
+    return per_n
+
+
+def _at(per_n: list, N: int):
+    return per_n[min(N, len(per_n) - 1)]
+
+
 def run_chain(model: CaptureModel, steps: int, inner: InnerOptions | Sequence[InnerOptions],
               outer: OuterOptions | Sequence[OuterOptions], out: Path | None = None, log=print,
               inner_steps: int | None = None) -> tuple[list, list]:
@@ -57,18 +71,12 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions | Sequence[In
     goal) ends the inner chain; the reason is logged and the chain is shorter (callers
     report it as a failed check)."""
     inner_steps = steps if inner_steps is None else inner_steps
-    per_n = [outer] if isinstance(outer, OuterOptions) else list(outer)
-    if not per_n or not all(isinstance(o, OuterOptions) for o in per_n):
-        raise ModelError(f"run_chain: outer must be an OuterOptions or a non-empty sequence "
-                         f"of them, got {outer!r}")
-    inner_n = [inner] if isinstance(inner, InnerOptions) else list(inner)
-    if not inner_n or not all(isinstance(o, InnerOptions) for o in inner_n):
-        raise ModelError(f"run_chain: inner must be an InnerOptions or a non-empty sequence "
-                         f"of them, got {inner!r}")
+    per_n = _per_step("outer", outer, OuterOptions)
+    inner_n = _per_step("inner", inner, InnerOptions)
     outs, ins, goals = [], [], {}
     for N in range(steps + 1):
         t0 = time.perf_counter()
-        opts_n = per_n[min(N, len(per_n) - 1)]
+        opts_n = _at(per_n, N)
         previous = outs[-1] if outs else None
         if N and opts_n.goal_degree is not None:
             previous = _goal_basin(model, N - 1, opts_n.goal_degree, per_n, goals, out, log)
@@ -78,7 +86,7 @@ def run_chain(model: CaptureModel, steps: int, inner: InnerOptions | Sequence[In
         if N > inner_steps:
             continue
         t0 = time.perf_counter()
-        inner_opts = inner_n[min(N, len(inner_n) - 1)]
+        inner_opts = _at(inner_n, N)
         opts = replace(inner_opts, frame=inertia_frame(ob))
         if inner_opts.checkpoint_dir:
             opts = replace(opts, checkpoint_dir=str(Path(inner_opts.checkpoint_dir)
@@ -127,7 +135,7 @@ def _goal_basin(model: CaptureModel, k: int, degree: int, per_n: list, goals: di
     goal basin does not verify (an (O2) on it would certify nothing)."""
     if (k, degree) in goals:
         return goals[(k, degree)]
-    opts = replace(per_n[min(k, len(per_n) - 1)], degree=degree, goal_degree=None,
+    opts = replace(_at(per_n, k), degree=degree, goal_degree=None,
                    time_degree=None)
     prev = None if k == 0 else _goal_basin(model, k - 1, degree, per_n, goals, out, log)
     t0 = time.perf_counter()
