@@ -10,7 +10,7 @@ import pytest
 from contactopt.cli import main
 from contactopt.trajopt import ContactImplicitResult
 from contactopt.trajopt.costs import symmetry_map
-from contactopt.studies.runner import SWAP
+from contactopt.studies.runner_gait import SWAP
 
 from contactopt.model.validation import passive_energy_drift, without_dampers
 from contactopt.robots import build_model
@@ -149,7 +149,8 @@ def _variant_checks(out, m, best, kind, stride, dx, dz):
     its final state is the gait's last half-gait state under the symmetry map (4.23)
     (the next stride's start, computed from the gait's other end), z moved with the
     ground."""
-    from contactopt.studies.runner import REJOIN_TOL, variant_terrain
+    from contactopt.studies.runner_rejoin import REJOIN_TOL
+    from contactopt.studies.runner_variants import variant_terrain
 
     ground, _ = variant_terrain(kind, SYSTEM, best)
     res = ContactImplicitResult.load(out / f"runner_{kind}", system=runner(terrain=ground))
@@ -283,7 +284,7 @@ def test_gait_problem_pins_x0_and_caps_the_speed_of_the_cost_of_transport():
     cost of transport divides by (uncapped, IPOPT diverged to 1.5e5 m/s)."""
     import casadi as ca
 
-    from contactopt.studies.runner import gait_problem
+    from contactopt.studies.runner_gait import gait_problem
 
     prob, _ = gait_problem(SYSTEM, 4, 9.0, (0.1, 0.2), max_speed=9.9)
     q = prob.program.block("q")
@@ -304,7 +305,7 @@ def test_gait_problem_pins_x0_and_caps_the_speed_of_the_cost_of_transport():
 
 def test_rolling_force_guess_moves_the_weight_from_back_to_front_toe():
     from contactopt.errors import ModelError
-    from contactopt.studies.runner import gait_problem, guess_from_poses, kinematic_half_step
+    from contactopt.studies.runner_gait import gait_problem, guess_from_poses, kinematic_half_step
 
     prob, _ = gait_problem(SYSTEM, 10, 9.0, (0.18, 0.26))
     q_nom = kinematic_half_step(SYSTEM, 10, 2.0)
@@ -356,7 +357,7 @@ def test_flat_stride_guess_from_the_gait_is_exactly_feasible(quick_run):
     """The variants' guess (the gait and its mirror image, clutch slacks set) on flat
     ground satisfies every group of the stride program: pairing per half and the
     (4.26) slacks s_l = |l|, s_c = |Δc| (left at 0 they violated s_l ≥ |l| by 1.6)."""
-    from contactopt.studies.runner import build_variant
+    from contactopt.studies.runner_variants import build_variant
     from contactopt.trajopt import Relaxation
     from contactopt.trajopt.solve import assemble, group_residuals
 
@@ -380,7 +381,8 @@ def test_two_stride_guess_appending_the_gait_is_exactly_feasible(quick_run):
     import casadi as ca
 
     from contactopt.errors import ModelError
-    from contactopt.studies.runner import append_gait_stride, build_variant, gait_strides
+    from contactopt.studies.runner_rejoin import append_gait_stride
+    from contactopt.studies.runner_variants import build_variant, gait_strides
     from contactopt.trajopt import Relaxation
     from contactopt.trajopt.solve import assemble, group_residuals
 
@@ -424,8 +426,8 @@ def test_gap_phases_and_end_subsets_pose_the_rows_they_name(quick_run):
     final-state subsets of ``build_variant(end_rows=)``: q_N (but x) always, v_N all
     (``state``), none (``pose``) or the torso's and hips' (``actuated``)."""
     from contactopt.errors import ModelError
-    from contactopt.studies.runner import (GAP_STRETCH, GAP_WIDTH, build_variant,
-                                           variant_terrain)
+    from contactopt.studies.runner_variants import (GAP_STRETCH, GAP_WIDTH, build_variant,
+                                                    variant_terrain)
 
     out, _, m = quick_run
     gait = ContactImplicitResult.load(out / "runner_min_cot", system=SYSTEM)
