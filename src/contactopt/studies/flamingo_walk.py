@@ -26,6 +26,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..errors import ModelError
 from ..robots import spring_flamingo
 from ..trajopt import ContactImplicitProblem, Relaxation
 from ..trajopt.costs import add_cost_of_transport, cost_of_transport, symmetry_map
@@ -162,19 +163,46 @@ def solve_efficient(system, n_steps, stride, duration, nominal, options, contact
 
 def discretization_energy(system, traj) -> float:
     """Energy the backward-Euler steps create on their own: Σ_k [E(x_k) − E(x_{k−1})
-    − h_k v_kᵀ (B u_k + J_Nᵀ λ_N + J_Dᵀ λ_D)] (J). Positive values mean the integration
-    error, not the actuators, powers part of the gait (chapter 5's motivation)."""
+    − h_k v_kᵀ (B u_k + J_Nᵀ λ_N + J_Dᵀ λ_D) + h_k Σ_j b_j v_k,j²] (J), where the last term
+    adds back what the joint dampers b_j of C (3.1) dissipate. Positive values mean the
+    integration error, not the actuators, powers part of the gait (chapter 5's
+    motivation); negative values, that the steps dissipate energy of their own."""
     from ..trajopt.trajectory import Layout
 
     layout = Layout.of(system)
+    damping = np.zeros(system.nv)
+    for i, body in enumerate(system.tree.bodies):
+        if body.joint.nv == 1:
+            damping[system.index.v_start[i]] = body.joint.damping
     total = 0.0
     for k in range(1, traj.N + 1):
         q1, v1 = traj.q[k], traj.v[k]
         force = system.B @ traj.u[k - 1] + system.J_n(q1).T @ traj.lambda_n[k - 1] + \
             layout.friction_jacobian(system.J_t(q1), system.nv).T @ traj.lambda_d[k - 1]
         total += (system.energy(q1, v1) - system.energy(traj.q[k - 1], traj.v[k - 1])
-                  - traj.h[k - 1] * v1 @ force)
+                  - traj.h[k - 1] * (v1 @ force - damping @ v1 ** 2))
     return float(total)
+
+
+def vertical_impulse_ratio(system, traj, coordinate: str = "torso_z") -> float:
+    """Σ_k h_k (J_Nᵀ λ_N + J_Dᵀ λ_D)_z / (m g Σ_k h_k): the ground's vertical impulse over
+    the weight's. On a periodic gait the total vertical momentum returns, so in continuous
+    time this is 1; the backward-Euler step (4.2) balances momentum only to first order
+    (Σ (H_k+1 − H_k)(v_k+1 − v_k) is left over), and the departure from 1 is the share of
+    the weight that the integration error, not the ground, carries."""
+    from ..trajopt.costs import total_mass
+    from ..trajopt.trajectory import Layout
+
+    layout = Layout.of(system)
+    if coordinate not in system.v_names:
+        raise ModelError(f"model {system.name!r} has no velocity coordinate {coordinate!r}; "
+                         f"its velocities are {', '.join(system.v_names)}")
+    z = system.v_names.index(coordinate)
+    impulse = sum(traj.h[k - 1] * (
+        system.J_n(traj.q[k]).T @ traj.lambda_n[k - 1]
+        + layout.friction_jacobian(system.J_t(traj.q[k]), system.nv).T
+        @ traj.lambda_d[k - 1])[z] for k in range(1, traj.N + 1))
+    return float(impulse / (total_mass(system) * system.tree.gravity * np.sum(traj.h)))
 
 
 def contact_work(system, traj) -> float:
@@ -259,6 +287,7 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("mode_changes_vs_initial", modes_changed)
     ctx.metric("discretization_energy_J", discretization_energy(system, best))
     ctx.metric("initial_discretization_energy_J", discretization_energy(system, nominal))
+    ctx.metric("vertical_impulse_ratio", vertical_impulse_ratio(system, best))
     ctx.metric("contact_work_J", contact_work(system, best))
     ctx.metric("contact_positive_work_cost",
                best.program.costs.get("cost_of_transport:contact_work", 0.0))

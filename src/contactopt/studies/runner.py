@@ -41,7 +41,8 @@ from ..trajopt.costs import cost_of_transport, symmetry_map
 from ..trajopt.solve import IPOPT_WARM
 from ..trajopt.trajectory import worst_check_metrics
 from .contract import Study, StudyRun
-from .flamingo_walk import check_cost_of_transport
+from .flamingo_walk import check_cost_of_transport, discretization_energy, \
+    vertical_impulse_ratio
 from .runner_gait import (GUESSES, MAX_SPEED_FACTOR, SWAP, active_modes,
                           clutch_cycle_residual, cycle_modes, solve_efficient,
                           solve_initial, touching_modes)
@@ -283,6 +284,11 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("possible_modes", 2 ** system.n_contacts)
     ctx.metric("contact_positive_work_cost",
                best.program.costs.get("cost_of_transport:contact_work", 0.0))
+    # the integration error of (4.2) on the gait (chapter 5's motivation): the energy the
+    # steps remove or add on their own, and the share of the weight the ground carries
+    for label, r in (("", best), ("initial_", initial)):
+        ctx.metric(f"{label}discretization_energy_J", discretization_energy(system, r))
+        ctx.metric(f"{label}vertical_impulse_ratio", vertical_impulse_ratio(system, r))
     ctx.metric("clutch_engaged_steps", {c.joint: int(np.sum(clutch_state(c, best) > 0.5))
                                         for c in clutches2})
     iterations += best.program.iterations
