@@ -1,6 +1,7 @@
 """biped-walk-tracked --quick: the 5.4.1 toe/heel gait tracked over two steps by the QP
-controller on the constrained/jump LQR in the time stepper (67 s at load 7: the graded-mesh
-gait solve and the LQR design), hence slow. The model itself is tested cheaply in
+controller on the constrained/jump LQR in the time stepper (53 s at load 2: the
+graded-mesh gait solve and the LQR design; in the default suite). The model itself is
+tested cheaply in
 tests/trajopt_dircon/test_biped_walk.py."""
 import json
 
@@ -11,7 +12,6 @@ from contactopt.studies import biped_walk_tracked as bwt
 from contactopt.studies.contract import StudyRun
 
 
-@pytest.mark.slow
 def test_biped_walk_tracked_quick(tmp_path):
     run = StudyRun(study=bwt.STUDY.name, out=tmp_path / "track", quick=True)
     bwt.STUDY.run(run)

@@ -11,7 +11,6 @@ def test_biped_stand_push_quick(run_study):
     assert (out / "push_tracking.png").exists()
 
 
-@pytest.mark.slow
 def test_five_link_walk_tracked_quick(run_study):
     """Hybrid DIRCON gait + tracking over two steps (a few minutes: the gait solve)."""
     code, metrics, _ = run_study("five-link-walk-tracked")

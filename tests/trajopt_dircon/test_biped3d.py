@@ -2,8 +2,9 @@
 
 The fast tests transcribe a tumbling free rigid body (q̇ = N(q) v with a quaternion):
 the Hermite–Simpson end point converges to DOP853's at fourth order, and the quaternion
-norm, pinned only at the first knot, drifts by the scheme's local error only. The slow
-tests run the biped3d-walk and biped3d-halt studies (--quick) through the CLI.
+norm, pinned only at the first knot, drifts by the scheme's local error only. The
+biped3d-walk study (--quick, about 64 s) runs in the default suite; biped3d-halt
+(--quick, about 190 s) is slow-marked. Both go through the CLI.
 """
 import json
 
@@ -96,7 +97,6 @@ def _run_quick(name, tmp_path):
     return status, json.loads((out / "metrics.json").read_text()), out
 
 
-@pytest.mark.slow
 def test_biped3d_walk_quick(tmp_path):
     """The flat-footed 3D gait (rank-6 stance Jacobians of 12 rows) solves from a constant
     pose with white-noise inputs; its residuals are recomputed and re-integrated."""

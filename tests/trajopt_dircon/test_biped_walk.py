@@ -3,7 +3,8 @@
 Cheap model tests (default suite): passive ankle spring and damper torques against k, b;
 energy conserved with the dampers off and, with them on, dissipated exactly by ∫ b θ̇²;
 contact Jacobians and J̇v against finite differences; the left/right map a symmetry of the
-dynamics. The quick study (hybrid DIRCON from white-noise seeds) is slow.
+dynamics. The quick study (hybrid DIRCON from white-noise seeds, about 61 s) runs in
+the default suite; the full-mesh integration check is slow.
 """
 import json
 
@@ -134,7 +135,6 @@ def test_graded_single_support_modes():
         bw.modes((4, 12, 5))
 
 
-@pytest.mark.slow
 def test_biped_walk_quick(tmp_path):
     """Hybrid DIRCON toe/heel gait: the coarse two-mode gait from the stride guess, the
     graded four-mode mesh seeded from it, one white-noise seed (measured 73 s at load 7)."""

@@ -1,5 +1,7 @@
 """The capture studies of the extended models (7.4.2–7.4.4) end to end through the CLI:
---quick variants (slow: each takes minutes on 2 shared cores)."""
+--quick variants. capture-height-inertia (about 2 min on 2 shared cores) runs in the
+default suite; variable height and impacts (3–4.5 min each there) are slow-marked, as
+CI's 20 minutes hold them only with little margin."""
 import json
 
 import pytest
@@ -7,9 +9,10 @@ import pytest
 from contactopt.cli import main
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("study", ["capture-variable-height", "capture-impacts",
-                                   "capture-height-inertia"])
+@pytest.mark.parametrize("study", [
+    pytest.param("capture-variable-height", marks=pytest.mark.slow),
+    pytest.param("capture-impacts", marks=pytest.mark.slow),
+    "capture-height-inertia"])
 def test_quick_capture_study_passes_its_checks(study, tmp_path):
     code = main(["run", study, "--quick", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())

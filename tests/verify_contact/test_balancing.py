@@ -46,7 +46,6 @@ def test_u_bound_limits_the_designed_gains():
     assert np.abs(res.u[0].const).max() <= 1.2 + 1e-6
 
 
-@pytest.mark.slow
 def test_balancing_robot_quick(run_study):
     code, m, _ = run_study("balancing-robot-control")
     assert m["checks"]["controller_certificate"]

@@ -33,7 +33,6 @@ def test_contact_scaling_quick(tmp_path):
     assert m["psd_blocks_exponent"] <= 2.5
 
 
-@pytest.mark.slow
 def test_glider_safety_quick(tmp_path):
     code, m = _run("glider-safety", tmp_path)
     assert code == 0 and m["success"]
