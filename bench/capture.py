@@ -22,13 +22,13 @@ import argparse
 import json
 import tempfile
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from _table import report
 from contactopt.robots.capture_models import (height_inertia_capture, impact_capture,
                                               lipm_capture, variable_height_capture)
-from contactopt.studies.capture_common import FUNNEL_2_4, rest_slice
+from contactopt.studies.capture_common import FUNNEL_2_4, rest_slice, with_funnel
 from contactopt.verify.capture.basin import Basin
 from contactopt.verify.capture.inner import InnerOptions
 from contactopt.verify.capture.outer import OuterOptions
@@ -54,12 +54,6 @@ _LIPM_INNER = InnerOptions(radius=10.0, max_iters=12, time_degree=4, rel_tol=1e-
                            linkage_degree=8, bisection_rel_tol=2e-3)
 
 
-def _funnel_2_4(base: InnerOptions) -> tuple:
-    """The full studies' inner options: ``base`` at N = 0, the 2 + 4 funnel in τ
-    warm-started from the 2 + 2 one (FUNNEL_2_4) at N = 1."""
-    return base, replace(base, **FUNNEL_2_4)
-
-
 def cases(full: bool) -> dict:
     """The bench's cases (bounded) or, with ``full``, the full studies' settings."""
     if full:
@@ -70,15 +64,15 @@ def cases(full: bool) -> dict:
                                                   relax=(60, "sdsos")),
                                      OuterOptions(degree=6, radius=1.5, margin=1e-5,
                                                   kind="sdsos")),
-                                    _funnel_2_4(InnerOptions(radius=3.0, max_iters=4,
-                                                             homogeneous=True))),
+                                    with_funnel(InnerOptions(radius=3.0, max_iters=4,
+                                                             homogeneous=True), FUNNEL_2_4)),
             "impacts": Case(impact_capture,
                             (OuterOptions(degree=6, radius=1.5, margin=1e-5,
                                           relax=(60, "sdsos")),
                              OuterOptions(degree=6, radius=1.5, margin=1e-5, kind="sdsos",
                                           step_discount=_OMEGA, goal_degree=2)),
-                            _funnel_2_4(InnerOptions(radius=3.0, max_iters=4,
-                                                     homogeneous=True))),
+                            with_funnel(InnerOptions(radius=3.0, max_iters=4,
+                                                     homogeneous=True), FUNNEL_2_4)),
             "height-inertia": Case(height_inertia_capture,
                                    (OuterOptions(degree=4, radius=1.5, kind="sdsos",
                                                  margin=1e-5),),

@@ -131,6 +131,14 @@ FUNNEL_2_4 = {"time_degree": 4, "unit_time": True, "max_iters": 1, "bisection_re
               "warm_options": {"unit_time": False, "max_iters": 4, "bisection_rel_tol": 1e-2}}
 
 
+def with_funnel(inner, funnel_options: dict) -> list:
+    """Per-N inner options for ``run_chain``: ``inner`` at N = 0, ``inner`` changed by
+    ``funnel_options`` (e.g. FUNNEL_2_4) for the funnels N ≥ 1."""
+    from dataclasses import replace
+
+    return [inner, replace(inner, **funnel_options)]
+
+
 def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_degree: int,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
                          full_outer_margin=0.0, degree_target: int = 6,
@@ -159,8 +167,6 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     in --quick), warm-started from the funnel of degree ``inner_warm_time_degree`` in t (full
     run; ``InnerOptions.warm_time_degree``); ``funnel_options``: InnerOptions fields that the full run
     changes for N ≥ 1 (e.g. fewer alternation iterations than N = 0's 4)."""
-    from dataclasses import replace
-
     from ..verify.capture.inner import InnerOptions
     from ..verify.capture.outer import OuterOptions
 
@@ -173,7 +179,7 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
                          homogeneous=inner_homogeneous, unit_time=inner_unit_time,
                          warm_time_degree=None if ctx.quick else inner_warm_time_degree)
     if not ctx.quick and funnel_options:
-        inner = [inner, replace(inner, **funnel_options)]
+        inner = with_funnel(inner, funnel_options)
     kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)
     relaxes = outer_relax if isinstance(outer_relax, list) else [outer_relax]
     degrees = outer_degree if isinstance(outer_degree, (tuple, list)) else (outer_degree,)

@@ -161,26 +161,34 @@ def solve_efficient(system, n_steps, stride, duration, nominal, options, contact
     return prob.solve(with_strategy(options))
 
 
+def contact_forces(system, traj) -> np.ndarray:
+    """Per step k = 1…N, the generalized force of the contact and limit rows at knot k,
+    J_Nᵀ λ_N + J_Dᵀ λ_D (N × nv), as the backward-Euler step (4.2) applies it."""
+    from ..trajopt.trajectory import Layout
+
+    layout = Layout.of(system)
+    return np.array([system.J_n(traj.q[k]).T @ traj.lambda_n[k - 1]
+                     + layout.friction_jacobian(system.J_t(traj.q[k]), system.nv).T
+                     @ traj.lambda_d[k - 1] for k in range(1, traj.N + 1)]).reshape(
+                         traj.N, system.nv)
+
+
 def discretization_energy(system, traj) -> float:
     """Energy the backward-Euler steps create on their own: Σ_k [E(x_k) − E(x_{k−1})
     − h_k v_kᵀ (B u_k + J_Nᵀ λ_N + J_Dᵀ λ_D) + h_k Σ_j b_j v_k,j²] (J), where the last term
     adds back what the joint dampers b_j of C (3.1) dissipate. Positive values mean the
     integration error, not the actuators, powers part of the gait (chapter 5's
     motivation); negative values, that the steps dissipate energy of their own."""
-    from ..trajopt.trajectory import Layout
-
-    layout = Layout.of(system)
     damping = np.zeros(system.nv)
     for i, body in enumerate(system.tree.bodies):
         if body.joint.nv == 1:
             damping[system.index.v_start[i]] = body.joint.damping
+    force = traj.u @ system.B.T + contact_forces(system, traj)
     total = 0.0
     for k in range(1, traj.N + 1):
-        q1, v1 = traj.q[k], traj.v[k]
-        force = system.B @ traj.u[k - 1] + system.J_n(q1).T @ traj.lambda_n[k - 1] + \
-            layout.friction_jacobian(system.J_t(q1), system.nv).T @ traj.lambda_d[k - 1]
-        total += (system.energy(q1, v1) - system.energy(traj.q[k - 1], traj.v[k - 1])
-                  - traj.h[k - 1] * (v1 @ force - damping @ v1 ** 2))
+        v1 = traj.v[k]
+        total += (system.energy(traj.q[k], v1) - system.energy(traj.q[k - 1], traj.v[k - 1])
+                  - traj.h[k - 1] * (v1 @ force[k - 1] - damping @ v1 ** 2))
     return float(total)
 
 
@@ -188,32 +196,22 @@ def vertical_impulse_ratio(system, traj, coordinate: str = "torso_z") -> float:
     """Σ_k h_k (J_Nᵀ λ_N + J_Dᵀ λ_D)_z / (m g Σ_k h_k): the ground's vertical impulse over
     the weight's. On a periodic gait the total vertical momentum returns, so in continuous
     time this is 1; the backward-Euler step (4.2) balances momentum only to first order
-    (Σ (H_k+1 − H_k)(v_k+1 − v_k) is left over), and the departure from 1 is the share of
-    the weight that the integration error, not the ground, carries."""
+    (about Σ (H_k+1 − H_k)(v_k+1 − v_k) is left over), and the departure from 1 is the
+    share of the weight that the integration error, not the ground, carries (or, above 1,
+    the ground's impulse the error takes away)."""
     from ..trajopt.costs import total_mass
-    from ..trajopt.trajectory import Layout
 
-    layout = Layout.of(system)
     if coordinate not in system.v_names:
         raise ModelError(f"model {system.name!r} has no velocity coordinate {coordinate!r}; "
                          f"its velocities are {', '.join(system.v_names)}")
     z = system.v_names.index(coordinate)
-    impulse = sum(traj.h[k - 1] * (
-        system.J_n(traj.q[k]).T @ traj.lambda_n[k - 1]
-        + layout.friction_jacobian(system.J_t(traj.q[k]), system.nv).T
-        @ traj.lambda_d[k - 1])[z] for k in range(1, traj.N + 1))
+    impulse = traj.h @ contact_forces(system, traj)[:, z]
     return float(impulse / (total_mass(system) * system.tree.gravity * np.sum(traj.h)))
 
 
 def contact_work(system, traj) -> float:
     """Σ_k h_k v_kᵀ (J_Nᵀ λ_N + J_Dᵀ λ_D) (J): the work of the contact and limit forces."""
-    from ..trajopt.trajectory import Layout
-
-    layout = Layout.of(system)
-    return float(sum(traj.h[k - 1] * traj.v[k] @ (
-        system.J_n(traj.q[k]).T @ traj.lambda_n[k - 1]
-        + layout.friction_jacobian(system.J_t(traj.q[k]), system.nv).T @ traj.lambda_d[k - 1])
-        for k in range(1, traj.N + 1)))
+    return float(traj.h @ np.sum(traj.v[1:] * contact_forces(system, traj), axis=1))
 
 
 def contact_pattern(result, n_feet: int = 4) -> np.ndarray:
