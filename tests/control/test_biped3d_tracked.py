@@ -2,7 +2,8 @@
 
 The linearization is taken in tangent coordinates x̃ = (q ⊖ q₀, v − v₀)
 (contactopt.control.tangent); every block is checked against finite differences of the
-nonlinear quantities it linearizes, computed through the chart's retraction only.
+nonlinear quantities it linearizes, computed through the chart's retraction only. The
+biped3d-tracked study's --quick run is tested in test_biped3d_quick_chain.py.
 """
 import numpy as np
 import pytest
@@ -105,59 +106,3 @@ def test_impact_map_tangent_derivative(biped, dyn):
     fd = (dyn.impact_map(retract(q0, eps * d), v0 + eps * dv, rows)[0]
           - dyn.impact_map(retract(q0, -eps * d), v0 - eps * dv, rows)[0]) / (2 * eps)
     np.testing.assert_allclose(D @ np.r_[d, dv], fd, rtol=1e-5, atol=1e-6)
-
-
-@pytest.mark.slow
-def test_biped3d_tracked_quick(run_study):
-    """--quick (two steps, the halt, 3 pushes; 4–7 minutes under load), gait and halt
-    with swing guards at the collocation points, unplanned contacts "best", the
-    one-sided swing-height term and the swing-placement term in the QP (the push trials
-    span the next stance, as in the full run): the steps are executed within 4 % of the
-    nominal cost of transport (R = 0.1; measured +0.41 %), the halt plan re-integrates
-    within 0.1 of its knots (0.019) and, held at its rest pose afterwards, comes to rest
-    (R = 0.01; 0.0063 m/s), the cost-to-go falls over the step after a push in at least
-    2 of 3 (measured 3 of 3, median 4.16 → 0.65; it was 0 of 3 with guards at knots
-    only and R = 1)."""
-    code, metrics, _ = run_study("biped3d-tracked")
-    assert code == 0 and metrics["success"], metrics["checks"]
-    ratio = metrics["executed_cost_of_transport"] / metrics["nominal_cost_of_transport"]
-    assert abs(ratio - 1) <= 0.04
-    assert metrics["max_position_error"] < 0.05 and metrics["qp_failures"] == 0
-    assert metrics["halt_final_speed_mps"] < 0.05
-    assert metrics["halt_plan_integration_error"] < 0.1
-    assert metrics["push_fraction_reduced"] >= 0.5
-    assert metrics["push_span_s"] > 0.3      # one whole step (0.340 s), not cut at its end
-    assert metrics["push_lowest_pelvis_height_m"] > 0.6
-
-
-@pytest.mark.slow
-def test_midpoint_guards_keep_the_second_step_on_plan(biped):
-    """The quick gait with φ ≥ 0 also at the collocation points: every swing corner is
-    above ground at every interval's midpoint of the solved plan (recomputed here), and
-    two chained steps track within the 4 % of 5.4.3 (measured +0.15 %; +8.15 % with
-    knot guards only, the second step landing ~70 ms early)."""
-    from contactopt.control import (QPController, cost_of_transport, design_lqr,
-                                    run_closed_loop, state_weight)
-    from contactopt.studies import biped3d_tracked as bt, biped3d_walk as walk
-    from contactopt.trajopt.collocation import hermite
-
-    gait, _ = walk.solve_walk(biped, np.random.default_rng(0), knots=walk.QUICK_KNOTS,
-                              guess="stepping", midpoint_guards=True)
-    assert gait.success
-    worst = 0.0
-    for piece in gait.pieces:
-        swing = [c.index for c in biped.contacts if c.name not in piece.active]
-        for k in piece.knots[:-1]:
-            q0, q1, v0, v1 = gait.q[k], gait.q[k + 1], gait.v[k], gait.v[k + 1]
-            qc = hermite(0.5, q0, q1, biped.qdot(q0, v0), biped.qdot(q1, v1), piece.h)[0][0]
-            worst = max(worst, -float(np.min(biped.phi(qc)[swing])))
-    assert worst < 1e-6, worst
-    nominal = bt.chain(biped, gait, 2)
-    lqr = design_lqr(biped, nominal, state_weight(biped, bt.Q_POS, bt.Q_VEL), bt.R_U)
-    res = run_closed_loop(biped, QPController(biped, lqr), nominal, control_rate=bt.RATE,
-                          h=bt.H)
-    plan = cost_of_transport(biped, nominal.t, nominal.q, nominal.v, nominal.u[:-1])
-    executed = cost_of_transport(biped, res.t, res.sim.q, res.sim.v, res.sim.u)
-    assert abs(executed / plan - 1.0) <= 0.04, (plan, executed)
-    assert res.sim.q[:, 2].min() > 0.9
-    assert int(np.sum(res.stats["qp_unplanned"] > 0)) == 0

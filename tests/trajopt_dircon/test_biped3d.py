@@ -3,11 +3,9 @@
 The fast tests transcribe a tumbling free rigid body (q̇ = N(q) v with a quaternion):
 the Hermite–Simpson end point converges to DOP853's at fourth order, and the quaternion
 norm, pinned only at the first knot, drifts by the scheme's local error only. The
-biped3d-walk study (--quick, about 64 s) runs in the default suite; biped3d-halt
-(--quick, about 190 s) is slow-marked. Both go through the CLI.
+biped3d-walk and biped3d-halt studies' --quick runs are tested in
+tests/control/test_biped3d_quick_chain.py (one chain with biped3d-tracked).
 """
-import json
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -87,33 +85,3 @@ def test_free_body_fixed_start_matches_pinned_norm():
     np.testing.assert_allclose(a.v, b.v, atol=1e-8)
     chk = a.check()
     assert chk.passed and chk.integration_error < 1e-4
-
-
-def _run_quick(name, tmp_path):
-    from contactopt.cli import main
-
-    out = tmp_path / name
-    status = main(["run", name, "--quick", "--out", str(out)])
-    return status, json.loads((out / "metrics.json").read_text()), out
-
-
-def test_biped3d_walk_quick(tmp_path):
-    """The flat-footed 3D gait (rank-6 stance Jacobians of 12 rows) solves from a constant
-    pose with white-noise inputs; its residuals are recomputed and re-integrated."""
-    status, m, out = _run_quick("biped3d-walk", tmp_path)
-    assert status == 0 and m["success"], m["checks"]
-    assert m["speed_mps"] >= 1.1 - 1e-6
-    assert m["seeds_converged"] == 1
-    assert m["max_manifold_violation"] < 1e-6 and m["quaternion_norm_error"] < 1e-5
-    assert 0.1 < m["cost_of_transport"] < 2.0
-    assert (out / "gait.json").exists()
-
-
-@pytest.mark.slow
-def test_biped3d_halt_quick(tmp_path):
-    """From the gait's mid-swing, at rest (v = v̇ = 0) within the gait's half-period."""
-    status, m, _ = _run_quick("biped3d-halt", tmp_path)
-    assert status == 0 and m["success"], m["checks"]
-    assert m["halt_duration_s"] <= m["gait_half_period_s"] + 1e-9
-    assert m["final_speed_mps"] < 1e-6 and m["final_acceleration"] < 1e-6
-    assert m["integration_error"] < 0.1

@@ -13,10 +13,17 @@ without adding rows the manifold already implies. The whole motion must take at 
 gait's half-period: half a stride. Cost as for the walk (effort, a small joint-acceleration
 penalty, force regularization); the initial guess is the constant start pose with
 white-noise inputs.
+
+``--quick`` plans the gait and the halt with φ ≥ 0 also at the collocation points (as
+biped3d-walk's ``QUICK_MIDPOINT_GUARDS``; the plan biped3d-tracked executes). Both are
+checkpointed in ``<out>/checkpoints`` (:func:`planned_halt`); with ``--resume`` in a
+folder holding an earlier run's checkpoints (biped3d-walk's gait, or this study's gait
+and halt) they are reloaded instead of solved, and every check is still made here.
 """
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -86,22 +93,45 @@ def solve_halt(system, gait, rng, *, knots=KNOTS, options=None,
     return result, (time.perf_counter() - t0, time.process_time() - c0)
 
 
+def planned_halt(system, gait, seed: int, *, gait_name: str, knots=KNOTS,
+                 midpoint_guards: bool = False, checkpoints=None, resume: bool = False):
+    """:func:`solve_halt` from ``gait`` (generator seeded with ``seed``), checkpointed as
+    :func:`biped3d_walk.planned_gait` is; ``gait_name`` (the gait's checkpoint stem) is
+    part of the halt's, since the halt starts from that gait's mid-swing."""
+    path = None if checkpoints is None else Path(checkpoints) / (
+        walk.checkpoint_name("halt", seed, knots, midpoint_guards) + "_from_" + gait_name)
+    return walk.load_or_solve(path, system, lambda: solve_halt(
+        system, gait, np.random.default_rng(seed), knots=knots,
+        midpoint_guards=midpoint_guards), resume)
+
+
 def run(ctx: StudyRun) -> None:
     system = build_model("biped3d")
     gait_knots = walk.QUICK_KNOTS if ctx.quick else walk.KNOTS
     knots = QUICK_KNOTS if ctx.quick else KNOTS
+    mid = walk.QUICK_MIDPOINT_GUARDS and ctx.quick
     ctx.parameters.update(gait_knots=list(gait_knots), knots_per_mode=list(knots),
+                          midpoint_guards=mid,
                           start="the gait's mid-swing knot",
                           end="joint rates and accelerations zero, forward foot flat and "
                           "rear toe down", limit="total duration ≤ the gait's half-period")
-    gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=gait_knots,
-                              guess="stepping")
+    # with --resume, the gait (and the halt) an earlier biped3d run checkpointed in the
+    # folder are reloaded instead of solved (biped3d-walk --quick saves this gait)
+    gait, _ = walk.planned_gait(system, ctx.seed, knots=gait_knots, midpoint_guards=mid,
+                                checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
     ctx.metric("gait_status", gait.status.value)
     ctx.metric("gait_half_period_s", gait.duration)
     ctx.check("gait_solved", gait.success, f"the walking gait: {gait.status.value}")
     _, q0, v0 = mid_swing(gait)
     ctx.metric("start_speed_mps", float(np.linalg.norm(v0[:3])))
-    halt, wall = solve_halt(system, gait, np.random.default_rng(ctx.seed + 100), knots=knots)
+    halt, wall = planned_halt(
+        system, gait, ctx.seed + 100, knots=knots, midpoint_guards=mid,
+        gait_name=walk.checkpoint_name("gait", ctx.seed, gait_knots, mid),
+        checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
+    if wall is None:
+        wall = (halt.program.build_time_s + halt.program.solve_time_s, float("nan"))
+        ctx.notes.append("the halt was loaded from the checkpoints; its times are those "
+                         "of the run that solved it")
     chk = halt.check()
     ctx.metric("halt_status", halt.status.value)
     ctx.metric("halt_duration_s", halt.duration)

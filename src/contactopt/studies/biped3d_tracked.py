@@ -150,6 +150,12 @@ At R = 1 the swing foot lands 13–18 mm behind its foothold at each touchdown (
 on a light foot) and the errors add up; re-anchoring the plan at each foothold did not
 help (docs/control.md).
 
+Checkpoints: the gait and the halt are saved in ``<out>/checkpoints``
+(:func:`biped3d_walk.planned_gait`, :func:`biped3d_halt.planned_halt`); with
+``--resume`` in a folder holding the checkpoints of biped3d-walk --quick and
+biped3d-halt --quick (which plan with the same midpoint guards) both are reloaded, and
+the run only designs, executes and pushes.
+
 Status: measured in docs/control.md ("Quaternion bases").
 """
 from __future__ import annotations
@@ -371,27 +377,32 @@ def run(ctx: StudyRun) -> None:
     system = build_model("biped3d", jit=True)
     knots = walk.QUICK_KNOTS if ctx.quick else walk.KNOTS
     steps = QUICK_STEPS if ctx.quick else STEPS
+    halt_knots = halt_study.QUICK_KNOTS if ctx.quick else HALT_KNOTS
     ctx.parameters.update(gait_knots=list(knots), steps=steps, dt=DT, h=H,
                           control_rate_hz=RATE, Q=f"{Q_POS} (q), {Q_VEL} (v)", R=R_U,
                           midpoint_guards=True,
-                          R_halt=R_HALT, halt_knots=list(halt_study.QUICK_KNOTS
-                                                         if ctx.quick else HALT_KNOTS),
+                          R_halt=R_HALT, halt_knots=list(halt_knots),
                           halt_hold_s=HOLD, unplanned_contacts=UNPLANNED,
                           swing_height={k: list(v) if isinstance(v, tuple) else v
                                         for k, v in SWING.items()},
                           swing_placement=STEP,
                           push_N_s=PUSH)
-    # the swing corners stay above ground at the collocation points too (docstring)
-    gait, _ = walk.solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
-                              guess="stepping", midpoint_guards=True)
+    # the swing corners stay above ground at the collocation points too (docstring);
+    # with --resume the gait and the halt an earlier biped3d run checkpointed in the
+    # folder are reloaded (biped3d-walk --quick and biped3d-halt --quick save these)
+    gait, _ = walk.planned_gait(system, ctx.seed, knots=knots, midpoint_guards=True,
+                                checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
     ctx.check("gait_solved", gait.success, f"walking gait: {gait.status.value}")
+    gait.save(ctx.out / "gait")
     # the halt is planned before any LQR design; a (12, 8)-knot halt's IPOPT did not fit
     # in a 6 GB address space after the gait's solve (std::bad_alloc, measured; alone: yes)
     gc.collect()
-    halt, _ = halt_study.solve_halt(system, gait, np.random.default_rng(ctx.seed + 100),
-                                    knots=halt_study.QUICK_KNOTS if ctx.quick
-                                    else HALT_KNOTS, midpoint_guards=True)
+    halt, _ = halt_study.planned_halt(
+        system, gait, ctx.seed + 100, knots=halt_knots, midpoint_guards=True,
+        gait_name=walk.checkpoint_name("gait", ctx.seed, knots, True),
+        checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
     ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
+    halt.save(ctx.out / "halt")
     ctx.metric("halt_plan_integration_error", float(halt.check().integration_error))
     nominal = chain(system, gait, steps)
     lqr, res = _execute(system, nominal)

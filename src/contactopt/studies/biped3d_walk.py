@@ -32,10 +32,18 @@ indeterminate corner-force distributions of a flat foot.
 Initial guesses: the reported gait starts from a kinematic stepping guess
 (:func:`stepping_guess`); robustness (5.5) is measured separately from the constant
 standing pose with white-noise inputs (``seeds_converged`` of 1 quick, 5 full seeds).
+
+``--quick`` (8 + 4 knots) also guards φ ≥ 0 at every collocation point
+(``QUICK_MIDPOINT_GUARDS``): that is the gait biped3d-tracked executes (its cubic
+nominal put the swing corners 1–4 mm below the ground with knot guards only), so the
+quick walk, halt and tracked runs share one gait. The stepping-guess gait is saved in
+``<out>/checkpoints`` (:func:`planned_gait`); biped3d-halt and biped3d-tracked run with
+``--resume`` in a folder holding those checkpoints reload it instead of solving it.
 """
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -44,6 +52,7 @@ from ..control.closed_loop import cost_of_transport
 from ..robots import build_model
 from ..robots.biped3d import corner_contacts, mirror_maps
 from ..trajopt.dircon import DirconProblem, Mode
+from ..trajopt.dircon_result import DirconResult
 from ..trajopt.quaternion import add_unit_quaternion, quaternion_norm_error
 from ._dircon import check_integration, record_check, record_seed
 from .contract import Study, StudyRun
@@ -52,6 +61,9 @@ SPEED = 1.1            # m/s, lower bound on the average forward speed
 CLEARANCE = 0.03       # m, swing-foot corners at mid-swing
 KNOTS = (10, 5)        # knots per mode (full run)
 QUICK_KNOTS = (8, 4)
+# --quick guards φ ≥ 0 at the collocation points too (add_guards(midpoints=True)): the
+# plan biped3d-tracked executes, so the quick walk, halt and tracked runs share one gait
+QUICK_MIDPOINT_GUARDS = True
 FORCE_REG = 1e-4
 ACCEL_PENALTY = 1e-2
 JOINT_RATE_LIMIT = 8.0   # rad/s
@@ -258,6 +270,38 @@ def solve_walk(system, rng, *, knots=KNOTS, options=None, speed: float = SPEED,
     return result, (time.perf_counter() - t0, time.process_time() - c0)
 
 
+def checkpoint_name(kind: str, seed: int, knots, midpoint_guards: bool) -> str:
+    """The checkpoint stem of a biped3d plan: what was solved (seed, knots per mode, guard
+    placement) is in the name, so a run reloads only the program it would solve."""
+    return (f"biped3d_{kind}_seed{seed}_{'x'.join(str(k) for k in knots)}"
+            f"{'_midpoint_guards' if midpoint_guards else ''}")
+
+
+def load_or_solve(path, system, solve, resume: bool):
+    """``solve()`` → (result, (wall, CPU) s), saved at ``path`` (a stem) when given; with
+    ``resume`` and ``path`` saved by an earlier run, the result is loaded instead and the
+    times are None."""
+    if resume and path is not None and Path(path).with_suffix(".json").exists():
+        return DirconResult.load(path, system), None
+    result, wall = solve()
+    if path is not None:
+        result.save(path)
+    return result, wall
+
+
+def planned_gait(system, seed: int, *, knots=KNOTS, midpoint_guards: bool = False,
+                 checkpoints=None, resume: bool = False):
+    """The gait from the kinematic stepping guess (:func:`solve_walk`, generator seeded
+    with ``seed``). With ``checkpoints`` (a folder) it is saved there; with ``resume`` a
+    gait an earlier biped3d run saved there for the same seed, knots and guards is loaded
+    instead of solved. Returns (result, (wall, CPU) s, or None when loaded)."""
+    path = None if checkpoints is None else Path(checkpoints) / checkpoint_name(
+        "gait", seed, knots, midpoint_guards)
+    return load_or_solve(path, system, lambda: solve_walk(
+        system, np.random.default_rng(seed), knots=knots, guess="stepping",
+        midpoint_guards=midpoint_guards), resume)
+
+
 def gait_numbers(system, result, samples: int = 400) -> dict:
     """Speed and the mechanical cost of transport (5.4.1: ∫|work| dt / (M g d)) on the
     cubic interpolation, and the quaternion norm error at the knots."""
@@ -275,16 +319,25 @@ def run(ctx: StudyRun) -> None:
     system = build_model("biped3d")
     n_seeds = 1 if ctx.quick else 5
     knots = QUICK_KNOTS if ctx.quick else KNOTS
+    mid = QUICK_MIDPOINT_GUARDS and ctx.quick
     ctx.parameters.update(knots_per_mode=list(knots), min_speed_mps=SPEED, seeds=n_seeds,
+                          midpoint_guards=mid,
                           cost="∫ uᵀu + 1e-2 ‖v̇_joints‖² dt + 1e-4 ∫ ‖λ‖² dt",
                           friction="polyhedral, 4 directions, μ = 1",
                           clearance_m=CLEARANCE, modes="left flat stance; right flat + "
                           "left toe double support; mirrored")
-    best, wall = solve_walk(system, np.random.default_rng(ctx.seed), knots=knots,
-                            guess="stepping")
+    # the stepping-guess gait is checkpointed: biped3d-halt and biped3d-tracked reload it
+    # with --resume from a folder holding this run's checkpoints
+    best, wall = planned_gait(system, ctx.seed, knots=knots, midpoint_guards=mid,
+                              checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
+    if wall is None:
+        wall = (best.program.build_time_s + best.program.solve_time_s, float("nan"))
+        ctx.notes.append("the stepping-guess gait was loaded from the checkpoints; its "
+                         "times are those of the run that solved it")
     results = [(best, wall)]
     for seed in range(n_seeds):
-        r, w = solve_walk(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots)
+        r, w = solve_walk(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots,
+                          midpoint_guards=mid)
         results.append((r, w))
         record_seed(ctx, seed, r)
     converged = [r for r, _ in results[1:] if r.success]
