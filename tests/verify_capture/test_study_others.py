@@ -1,7 +1,8 @@
 """The capture studies of the extended models (7.4.2–7.4.4) end to end through the CLI:
---quick variants. capture-height-inertia (about 2 min on 2 shared cores) runs in the
-default suite; variable height and impacts (3–4.5 min each there) are slow-marked, as
-CI's 20 minutes hold them only with little margin."""
+--quick variants, all three in the default suite (capture-height-inertia about 2 min on 2
+shared cores; variable height about 26 s and impacts about 100 s of CPU since --quick
+bisects c* to 10 % and solves the variable-height model's 1-step outer basin at degree 2,
+its 0-step one at 4)."""
 import json
 
 import pytest
@@ -10,9 +11,7 @@ from contactopt.cli import main
 
 
 @pytest.mark.parametrize("study", [
-    pytest.param("capture-variable-height", marks=pytest.mark.slow),
-    pytest.param("capture-impacts", marks=pytest.mark.slow),
-    "capture-height-inertia"])
+    "capture-variable-height", "capture-impacts", "capture-height-inertia"])
 def test_quick_capture_study_passes_its_checks(study, tmp_path):
     code = main(["run", study, "--quick", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())
@@ -26,7 +25,8 @@ def test_quick_capture_study_passes_its_checks(study, tmp_path):
     assert (tmp_path / "inner0.cert.json").exists() and (tmp_path / "outer1.cert.json").exists()
     # issue 9's degree target is recorded against what --quick used (below it)
     assert metrics["degree_target"] == (4 if study == "capture-height-inertia" else 6)
-    assert metrics["outer_degree_max"] == metrics["degrees_1"]["outer"]["V"]
+    assert metrics["outer_degree_max"] == max(metrics[f"degrees_{N}"]["outer"]["V"]
+                                              for N in (0, 1))
     assert not metrics["degree_target_met"]
     if study == "capture-impacts":
         # the inner 1-step basin through program (R) (impulse eliminated), certified

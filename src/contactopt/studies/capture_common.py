@@ -122,6 +122,11 @@ def rest_slice(states, box, rows: int) -> Slice:
     return Slice(axes, tuple(box[0]), tuple(box[1]), fixed, rows=rows)
 
 
+# --quick's bisection on c* in the inner alternation's step (B) (Algorithm 7.1): 10 %,
+# as the full runs' funnels use, instead of the base 1 % (measured: capture-impacts
+# --quick spent 112 of 168 s in 34 bisection probes)
+QUICK_BISECTION_REL_TOL = 0.1
+
 # The full runs' 1-step funnel of degree 2 + 4 (ninth session): solved in τ = t/T, one
 # alternation iteration with a 10 % bisection on c*, warm-started from the 2 + 2 funnel
 # solved in t with the base options (four iterations, 1 % bisection); for
@@ -139,7 +144,8 @@ def with_funnel(inner, funnel_options: dict) -> list:
     return [inner, replace(inner, **funnel_options)]
 
 
-def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_degree: int,
+def run_centroidal_study(ctx, model, *, slice_box, outer_degree,
+                         quick_outer_degree: int | tuple,
                          inner_steps: int = 1, quick_inner_steps: int | None = None,
                          full_outer_margin=0.0, degree_target: int = 6,
                          outer_kind: str = "sos", outer_relax: tuple | None = None,
@@ -153,8 +159,9 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     """0- and 1-step basins of a centroidal model of 7.4 on the (x, ẋ) slice with every other
     state at 0 (Figures 7-4, 7-6, 7-8). An outer basin whose certificate fails is
     re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
-    the outer programs off by ``full_outer_margin`` from the start, uses the Gram cone
-    ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
+    the outer programs off by ``full_outer_margin`` from the start (--quick solves them
+    at ``quick_outer_degree``, unbacked, dense SOS; a tuple gives one degree per N), uses
+    the Gram cone ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
     only for their Gram blocks of at least ``size`` monomials; a tuple of kinds / a list of
     relaxes / a tuple of degrees or margins gives one per N), the (O2) programs' discount β
     (``outer_step_discount``), linkage goal degree (``outer_goal_degree``) and impulse
@@ -174,6 +181,8 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
     if ctx.quick and quick_inner_steps is not None:
         inner_steps = quick_inner_steps
     inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4,
+                         bisection_rel_tol=QUICK_BISECTION_REL_TOL if ctx.quick
+                         else InnerOptions.bisection_rel_tol,
                          time_degree=2 if ctx.quick else inner_time_degree,
                          linkage_degree=2 if ctx.quick else inner_linkage_degree,
                          homogeneous=inner_homogeneous, unit_time=inner_unit_time,
@@ -182,11 +191,11 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree, quick_outer_deg
         inner = with_funnel(inner, funnel_options)
     kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)
     relaxes = outer_relax if isinstance(outer_relax, list) else [outer_relax]
-    degrees = outer_degree if isinstance(outer_degree, (tuple, list)) else (outer_degree,)
+    degree = quick_outer_degree if ctx.quick else outer_degree
+    degrees = degree if isinstance(degree, (tuple, list)) else (degree,)
     margins = (full_outer_margin if isinstance(full_outer_margin, (tuple, list))
                else (full_outer_margin,))
-    outer = [OuterOptions(degree=quick_outer_degree if ctx.quick
-                          else degrees[min(N, len(degrees) - 1)], radius=1.5,
+    outer = [OuterOptions(degree=degrees[min(N, len(degrees) - 1)], radius=1.5,
                           margin=0.0 if ctx.quick else margins[min(N, len(margins) - 1)],
                           kind="sos" if ctx.quick else kinds[min(N, len(kinds) - 1)],
                           relax=None if ctx.quick else relaxes[min(N, len(relaxes) - 1)],

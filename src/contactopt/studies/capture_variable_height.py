@@ -19,9 +19,12 @@ def run(ctx: StudyRun) -> None:
     # alternation iteration (10 % bisection on c*), warm-started from the 2 + 2 funnel
     # (solved in t, four iterations: the seventh session's committed funnel). Before: the
     # free 2 + 4 funnel was certified but empty (min V_1 = 1.46), the homogeneous 2 + 4 one
-    # in t did not finish in 20 min. --quick: outer degree 4 SOS, N = 0
+    # in t did not finish in 20 min. --quick: outer degree 4 SOS at N = 0, 2 at N = 1
+    # (measured at load 2-3.5: with 4 at N = 1 too, 227 s of CPU, 290 s in that (O2),
+    # outer area 5.33 of the box's 12; now 26 s, the degree-2 N = 1 basin the whole
+    # box), inner N = 0
     run_centroidal_study(ctx, variable_height_capture(), slice_box=((-1.0, -3.0), (1.0, 3.0)),
-                         outer_degree=6, quick_outer_degree=4, inner_steps=1,
+                         outer_degree=6, quick_outer_degree=(4, 2), inner_steps=1,
                          quick_inner_steps=0, full_outer_margin=1e-5,
                          outer_kind=("sos", "sdsos"), outer_relax=[(60, "sdsos"), None],
                          inner_time_degree=2, inner_homogeneous=True,
