@@ -1,13 +1,18 @@
-"""The planar humanoid of 5.4.2 (cheap model checks) and the climb-step study.
+"""The planar humanoid of 5.4.2 (cheap model checks) and the climb-step studies.
 
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
-The study's quick variant solves a hybrid DIRCON problem of 18 knots and 22 states (2082
-IPOPT iterations, ~190 s), refines it onto 34 knots (747 iterations) and then onto the
-fine mesh of 51 knots (89 iterations, 7 s), so it is marked slow; the fine plan meets the
-5e-2 one-step bound (0.011; docs/dircon.md).
+Studies (slow): one ``climb-step --quick`` run (the module fixture ``quick_climb``) serves
+its own test and climb-step-tracked's, which plans the same climb by ``plan_climb`` and,
+given the run's checkpoints and ``--resume``, only tracks it here. The quick plan solves a
+hybrid DIRCON problem of 18 knots and 22 states (2082 IPOPT iterations), refines it onto
+34 knots (747) and then onto the fine mesh of 51 knots (706); the fine plan meets the
+5e-2 one-step bound (0.0215; docs/dircon.md). Eleventh session, `-n 0` at load 2.0–3.8:
+the fixture's climb-step run 361 s, the tracked study on its checkpoints 47 s (the two
+separate runs took 400 s and 429 s); over CI's room of about 250 s, so both stay slow.
 """
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -94,11 +99,20 @@ def test_energy_conserved_and_crouch_on_the_manifold(humanoid):
     assert contact_points(humanoid, q)["hand"][0] > p.step_x
 
 
-@pytest.mark.slow
-def test_climb_step_quick(tmp_path):
-    out = tmp_path / "climb"
+@pytest.fixture(scope="module")
+def quick_climb(tmp_path_factory):
+    """One ``climb-step --quick`` run, shared by its test and the tracked study's: (exit
+    code, metrics, folder). climb-step-tracked plans the same climb by ``plan_climb``, so
+    with this run's checkpoints copied into its folder ``--resume`` loads every stage
+    instead of solving it again (``--dist loadfile`` keeps both tests on one worker)."""
+    out = tmp_path_factory.mktemp("climb_step") / "climb"
     code = main(["run", "climb-step", "--quick", "--out", str(out)])
-    m = json.loads((out / "metrics.json").read_text())
+    return code, json.loads((out / "metrics.json").read_text()), out
+
+
+@pytest.mark.slow
+def test_climb_step_quick(quick_climb):
+    code, m, _ = quick_climb
     assert code == 0 and m["success"], m["checks"]
     assert m["modes"] == 5 and m["duration_s"] < 3.0
     assert m["seeds_tried"] == 0                     # the 5.5 seeds run in the full study only
@@ -106,6 +120,26 @@ def test_climb_step_quick(tmp_path):
     assert m["final_height_gain"] > 0.3
     assert m["dynamics_residual"] < 1e-6 and m["max_manifold_violation"] < 1e-6
     assert m["integration_error"] < 5e-2
+
+
+@pytest.mark.slow
+def test_climb_step_tracked_quick(quick_climb, tmp_path):
+    """climb-step-tracked --quick on the quick climb (its checkpoints, ``--resume``): the
+    plan tracked by the constrained/jump LQR + QP controller in the time stepper (measured:
+    pelvis +0.4365 m of +0.4368 m planned, max tracking error 0.038, no QP failure)."""
+    _, planned, folder = quick_climb
+    out = tmp_path / "climb_tracked"
+    shutil.copytree(folder / "checkpoints", out / "checkpoints")
+    code = main(["run", "climb-step-tracked", "--quick", "--resume", str(out)])
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["plan_solve_wall_time_s"] == 0.0        # every stage loaded, none solved again
+    assert m["plan_duration_s"] == pytest.approx(planned["duration_s"], abs=1e-12)  # same plan
+    assert m["checks"]["plan_feasible"], m["checks"]
+    assert m["lqr_jumps"] >= 1                       # the left touchdown's impact
+    assert m["final_height_gain"] > 0.9 * m["nominal_height_gain"] > 0.27
+    assert m["feet_on_step"] and m["max_tracking_error"] < 0.1
+    assert m["qp_failures"] == 0 and m["qp_solve_time_median_s"] < 1e-3
+    assert code == (0 if m["success"] else 1)
 
 
 def test_swing_constraint_knots():
