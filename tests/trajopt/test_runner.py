@@ -185,10 +185,10 @@ def _variant_checks(out, m, best, kind, stride, dx, dz):
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """The quick study, run once: 3 gait solves (about 3 min under today's load) and up
-    to 16 continuation solves per variant, each with a polish, of a 13-DOF, 22-row
-    program 20 steps long (measured in scripts: 885 s for the gap's 9; the whole study
-    not timed since), hence the tests are slow."""
+    """The quick study, run once (the default suite's longest module; measured alone
+    before the rejoin cap: 277 s of CPU, of which 126 s building the 22 IPOPT solvers'
+    derivatives): 3 gait solves, 4 continuation solves per variant, and each variant's
+    rejoin of two strides."""
     out = tmp_path_factory.mktemp("runner")
     code, m = _run(out)
     return out, code, m
@@ -197,7 +197,6 @@ def quick_run(tmp_path_factory):
 GAIT_CHECKS = ("initial gait", "optimized gait", "cost of transport")
 
 
-@pytest.mark.slow
 def test_runner_quick_gait(quick_run):
     """The quick study's two periodic gaits pass every check, (4.26) across the cycle
     boundary included, and the saved answer passes the independent checks below."""
@@ -211,7 +210,6 @@ def test_runner_quick_gait(quick_run):
     _independent_checks(out, m)
 
 
-@pytest.mark.slow
 def test_runner_quick_variants(quick_run):
     """All three variants reach the full change (0.2 m up, 0.2 m down, a 0.3 m gap under
     the nominal foothold), strictly feasible, starting on the gait, and rejoin it: two
@@ -352,7 +350,6 @@ def test_pairing_within_segments_leaves_each_segments_last_pair_free():
         ContactImplicitProblem(SYSTEM, 20, time_steps="per_step", pair_segment=0)
 
 
-@pytest.mark.slow
 def test_flat_stride_guess_from_the_gait_is_exactly_feasible(quick_run):
     """The variants' guess (the gait and its mirror image, clutch slacks set) on flat
     ground satisfies every group of the stride program: pairing per half and the
@@ -369,7 +366,6 @@ def test_flat_stride_guess_from_the_gait_is_exactly_feasible(quick_run):
     assert max(res.values()) <= 1e-9, {k: v for k, v in res.items() if v > 1e-9}
 
 
-@pytest.mark.slow
 def test_two_stride_guess_appending_the_gait_is_exactly_feasible(quick_run):
     """``append_gait_stride``: a flat stride that ends on the gait (the gait and its
     mirror image) followed by the gait's stride satisfies every group of the two-stride
@@ -419,7 +415,6 @@ def test_two_stride_guess_appending_the_gait_is_exactly_feasible(quick_run):
         build_variant("down", 10, 9.0, (0.18, 0.26), gait, duration_factor=0.9)
 
 
-@pytest.mark.slow
 def test_gap_phases_and_end_subsets_pose_the_rows_they_name(quick_run):
     """The gap's two phases (``continue_gap``): the stretch on unbroken ground (two
     blocks touching at the gap's near edge), then the gap at the full stretch; and the

@@ -53,13 +53,14 @@ from .runner_variants import (CONTINUATION, GAP_BUILD, GAP_WIDTH, RESIM_TOL, VAR
 
 
 def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuation,
-                 reports) -> tuple[int, float]:
+                 reports, rejoin=None) -> tuple[int, float]:
     """The step up, step down and gap strides of ``run`` from the optimized gait
     ``best``: the continuation over the terrain change (:func:`continue_variant`, the
     stride's end free, ``VARIANT_BUILD``), then back onto the gait (:func:`rejoin_gait`:
     two strides ending on the gait's whole state, checked as ``*_rejoins_gait``; when it
     fails the one-stride answer is reported, with ``*_end_state_gap``), checks, metrics
-    (``*_success``: the full change strictly feasible, whether or not it rejoins),
+    (``*_success``: the full change strictly feasible, whether or not it rejoins;
+    ``rejoin``: the options of :func:`rejoin_gait`, ``variant``'s if None),
     figures; their CheckReports go into ``reports``. Returns (iterations, solve time
     in s)."""
     iterations, solve_time = 0, 0.0
@@ -76,7 +77,7 @@ def run_variants(ctx, system, best, n_steps, speed, duration, variant, continuat
         end = VARIANT_BUILD["end"]
         if done == 1.0:         # then back onto the gait
             ok, two, one, rlog = rejoin_gait(
-                kind, n_steps, speed, duration, best, variant, last,
+                kind, n_steps, speed, duration, best, rejoin or variant, last,
                 **VARIANT_BUILD, **(GAP_BUILD if kind == "gap" else {}))
             log += rlog
             ctx.metric(f"{kind}_free_end_state_gap", end_state_gap(best, good, kind)[0])
@@ -202,6 +203,7 @@ def _log_metric(log) -> list:
 
 # knots and half-period bounds of the initial gait, the quick study's grid in both runs
 INITIAL_GRID = (10, (0.18, 0.26))
+QUICK_REJOIN_MAX_ITER = 100
 
 
 def run(ctx: StudyRun) -> None:
@@ -293,8 +295,13 @@ def run(ctx: StudyRun) -> None:
                                         for c in clutches2})
     iterations += best.program.iterations
     solve_time += best.program.solve_time_s
+    # --quick caps the rejoin's two strides at QUICK_REJOIN_MAX_ITER iterations: it only
+    # has to be strictly feasible, which the quick strides are well before 300 (measured,
+    # load 1-3: down and gap stop at the cap of 100 with end gaps 1.2e-12, as at 300, in
+    # 6-16 s of solve instead of 43-54 s; up solves in 62)
+    rejoin = {**variant, "max_iter": QUICK_REJOIN_MAX_ITER} if ctx.quick else variant
     it, secs = run_variants(ctx, system, best, n_steps, speed, duration, variant,
-                            continuation, reports)
+                            continuation, reports, rejoin)
     iterations, solve_time = iterations + it, solve_time + secs
     for name, value in worst_check_metrics(reports.values()).items():
         ctx.metric(name, value)
