@@ -2,14 +2,15 @@
 
 Model: contact positions and gaps against a hand computation by trigonometry, J_N and
 J_T against finite differences, passive energy conservation, the crouch on its manifold.
-Studies (slow): one ``climb-step --quick`` run (the module fixture ``quick_climb``) serves
+Studies: one ``climb-step --quick`` run (the module fixture ``quick_climb``) serves
 its own test and climb-step-tracked's, which plans the same climb by ``plan_climb`` and,
 given the run's checkpoints and ``--resume``, only tracks it here. The quick plan solves a
 hybrid DIRCON problem of 18 knots and 22 states (2082 IPOPT iterations), refines it onto
 34 knots (747) and then onto the fine mesh of 51 knots (706); the fine plan meets the
 5e-2 one-step bound (0.0215; docs/dircon.md). Eleventh session, `-n 0` at load 2.0–3.8:
 the fixture's climb-step run 361 s, the tracked study on its checkpoints 47 s (the two
-separate runs took 400 s and 429 s); over CI's room of about 250 s, so both stay slow.
+separate runs took 400 s and 429 s). Both run in the default suite (measured with the
+rest of it: see docs/architecture.md, eleventh session).
 """
 import json
 import shutil
@@ -110,7 +111,6 @@ def quick_climb(tmp_path_factory):
     return code, json.loads((out / "metrics.json").read_text()), out
 
 
-@pytest.mark.slow
 def test_climb_step_quick(quick_climb):
     code, m, _ = quick_climb
     assert code == 0 and m["success"], m["checks"]
@@ -122,7 +122,6 @@ def test_climb_step_quick(quick_climb):
     assert m["integration_error"] < 5e-2
 
 
-@pytest.mark.slow
 def test_climb_step_tracked_quick(quick_climb, tmp_path):
     """climb-step-tracked --quick on the quick climb (its checkpoints, ``--resume``): the
     plan tracked by the constrained/jump LQR + QP controller in the time stepper (measured:
