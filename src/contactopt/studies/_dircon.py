@@ -1,13 +1,28 @@
-"""What every DIRCON study records from its solve and its independent check, and the
-mesh refinement that seeds a finer problem from a solved one (one place)."""
+"""What every DIRCON study records from its solve and its independent check, the mesh
+refinement that seeds a finer problem from a solved one, and a plan's checkpoint (loaded
+on ``--resume``, else solved and saved) (one place)."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 
 from ..errors import DimensionError, ModelError
 from ..trajopt.collocation import hermite
+from ..trajopt.dircon_result import DirconResult
+
+
+def load_or_solve(path, system, solve, resume: bool):
+    """``solve()`` → (result, its times), saved at ``path`` (a stem) when given; with
+    ``resume`` and ``path`` saved by an earlier run, the result is loaded instead and the
+    times are None."""
+    if resume and path is not None and Path(path).with_suffix(".json").exists():
+        return DirconResult.load(path, system), None
+    result, wall = solve()
+    if path is not None:
+        result.save(path)
+    return result, wall
 
 
 def record_seed(ctx, seed: int, result) -> None:

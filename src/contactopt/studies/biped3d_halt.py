@@ -31,7 +31,7 @@ from ..robots import build_model
 from ..robots.biped3d import corner_contacts
 from ..trajopt.dircon import DirconProblem, Mode
 from . import biped3d_walk as walk
-from ._dircon import check_integration, record_check
+from ._dircon import check_integration, load_or_solve, record_check
 from .contract import Study, StudyRun
 
 KNOTS = (6, 8)
@@ -100,7 +100,7 @@ def planned_halt(system, gait, seed: int, *, gait_name: str, knots=KNOTS,
     part of the halt's, since the halt starts from that gait's mid-swing."""
     path = None if checkpoints is None else Path(checkpoints) / (
         walk.checkpoint_name("halt", seed, knots, midpoint_guards) + "_from_" + gait_name)
-    return walk.load_or_solve(path, system, lambda: solve_halt(
+    return load_or_solve(path, system, lambda: solve_halt(
         system, gait, np.random.default_rng(seed), knots=knots,
         midpoint_guards=midpoint_guards), resume)
 

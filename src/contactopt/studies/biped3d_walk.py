@@ -52,9 +52,8 @@ from ..control.closed_loop import cost_of_transport
 from ..robots import build_model
 from ..robots.biped3d import corner_contacts, mirror_maps
 from ..trajopt.dircon import DirconProblem, Mode
-from ..trajopt.dircon_result import DirconResult
 from ..trajopt.quaternion import add_unit_quaternion, quaternion_norm_error
-from ._dircon import check_integration, record_check, record_seed
+from ._dircon import check_integration, load_or_solve, record_check, record_seed
 from .contract import Study, StudyRun
 
 SPEED = 1.1            # m/s, lower bound on the average forward speed
@@ -275,18 +274,6 @@ def checkpoint_name(kind: str, seed: int, knots, midpoint_guards: bool) -> str:
     placement) is in the name, so a run reloads only the program it would solve."""
     return (f"biped3d_{kind}_seed{seed}_{'x'.join(str(k) for k in knots)}"
             f"{'_midpoint_guards' if midpoint_guards else ''}")
-
-
-def load_or_solve(path, system, solve, resume: bool):
-    """``solve()`` → (result, (wall, CPU) s), saved at ``path`` (a stem) when given; with
-    ``resume`` and ``path`` saved by an earlier run, the result is loaded instead and the
-    times are None."""
-    if resume and path is not None and Path(path).with_suffix(".json").exists():
-        return DirconResult.load(path, system), None
-    result, wall = solve()
-    if path is not None:
-        result.save(path)
-    return result, wall
 
 
 def planned_gait(system, seed: int, *, knots=KNOTS, midpoint_guards: bool = False,

@@ -64,9 +64,8 @@ from ..robots import build_model
 from ..robots.humanoid import (FOOT_CONTACTS, HumanoidParams, contact_points, planar_humanoid,
                                stance_pose)
 from ..trajopt.dircon import DirconProblem, Mode
-from ..trajopt.dircon_result import DirconResult
-from ._dircon import (check_integration, piece_state, record_check, record_seed,
-                      seed_from_result)
+from ._dircon import (check_integration, load_or_solve, piece_state, record_check,
+                      record_seed, seed_from_result)
 from .contract import Study, StudyRun
 
 KNOTS = (5, 4, 4, 6, 5)              # MODELS.md's published schedule
@@ -572,18 +571,13 @@ def plan_climb(system, seed: int, *, quick: bool, checkpoints=None, resume: bool
     previous = None
     for stage in stages(quick):
         path = None if checkpoints is None else Path(checkpoints) / f"climb_{stage.name}"
-        if resume and path is not None and path.with_suffix(".json").exists():
-            result = DirconResult.load(path, system)
-        else:
-            result, w = solve_climb(
-                system, rng, knots=stage.knots, interpolate=previous is None,
-                coarse=previous, transcription=stage.transcription,
-                step_max=stage.step_max, clear_edge=stage.clear_edge,
-                options=stage.ipopt and {"plugin_options": stage.ipopt},
-                **({} if previous is None else REFINEMENT_BOUNDS))
-            wall += w
-            if path is not None:
-                result.save(path)
+        result, w = load_or_solve(path, system, lambda: solve_climb(
+            system, rng, knots=stage.knots, interpolate=previous is None,
+            coarse=previous, transcription=stage.transcription,
+            step_max=stage.step_max, clear_edge=stage.clear_edge,
+            options=stage.ipopt and {"plugin_options": stage.ipopt},
+            **({} if previous is None else REFINEMENT_BOUNDS)), resume)
+        wall += 0.0 if w is None else w
         out[stage.name] = previous = result
     return previous, wall, out
 
