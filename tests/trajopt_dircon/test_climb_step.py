@@ -138,7 +138,7 @@ def test_climb_step_tracked_quick(quick_climb, tmp_path):
     assert m["final_height_gain"] > 0.9 * m["nominal_height_gain"] > 0.27
     assert m["feet_on_step"] and m["max_tracking_error"] < 0.1
     assert m["qp_failures"] == 0 and m["qp_solve_time_median_s"] < 1e-3
-    assert code == (0 if m["success"] else 1)
+    assert code == 0 and m["success"], m["checks"]   # every check of the study
 
 
 def test_swing_constraint_knots():

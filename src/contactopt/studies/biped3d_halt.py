@@ -128,10 +128,7 @@ def run(ctx: StudyRun) -> None:
         system, gait, ctx.seed + 100, knots=knots, midpoint_guards=mid,
         gait_name=walk.checkpoint_name("gait", ctx.seed, gait_knots, mid),
         checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
-    if wall is None:
-        wall = (halt.program.build_time_s + halt.program.solve_time_s, float("nan"))
-        ctx.notes.append("the halt was loaded from the checkpoints; its times are those "
-                         "of the run that solved it")
+    wall = walk.solved_times(ctx, halt, wall, "the halt")
     chk = halt.check()
     ctx.metric("halt_status", halt.status.value)
     ctx.metric("halt_duration_s", halt.duration)

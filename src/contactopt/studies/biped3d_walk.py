@@ -289,6 +289,17 @@ def planned_gait(system, seed: int, *, knots=KNOTS, midpoint_guards: bool = Fals
         midpoint_guards=midpoint_guards), resume)
 
 
+def solved_times(ctx, result, wall, what: str) -> tuple:
+    """``wall`` ((wall, CPU) s of :func:`planned_gait` or ``planned_halt``), or, for a
+    plan loaded from the checkpoints (``wall`` None), the build and solve time the run that
+    solved it recorded (CPU unknown: nan), said in the report's notes."""
+    if wall is not None:
+        return wall
+    ctx.notes.append(f"{what} was loaded from the checkpoints; its times are those of the "
+                     "run that solved it")
+    return result.program.build_time_s + result.program.solve_time_s, float("nan")
+
+
 def gait_numbers(system, result, samples: int = 400) -> dict:
     """Speed and the mechanical cost of transport (5.4.1: ∫|work| dt / (M g d)) on the
     cubic interpolation, and the quaternion norm error at the knots."""
@@ -317,10 +328,7 @@ def run(ctx: StudyRun) -> None:
     # with --resume from a folder holding this run's checkpoints
     best, wall = planned_gait(system, ctx.seed, knots=knots, midpoint_guards=mid,
                               checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
-    if wall is None:
-        wall = (best.program.build_time_s + best.program.solve_time_s, float("nan"))
-        ctx.notes.append("the stepping-guess gait was loaded from the checkpoints; its "
-                         "times are those of the run that solved it")
+    wall = solved_times(ctx, best, wall, "the stepping-guess gait")
     results = [(best, wall)]
     for seed in range(n_seeds):
         r, w = solve_walk(system, np.random.default_rng(ctx.seed + 1 + seed), knots=knots,

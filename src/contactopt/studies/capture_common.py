@@ -161,8 +161,9 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree,
     re-solved by :func:`~..verify.capture.pipeline.outer_fallbacks`; the full run backs
     the outer programs off by ``full_outer_margin`` from the start (--quick solves them
     at ``quick_outer_degree``, unbacked, dense SOS; a tuple gives one degree per N), uses
-    the Gram cone ``outer_kind`` ("sos", "sdsos", "dsos") for them (or, ``outer_relax = (size, kind)``,
-    only for their Gram blocks of at least ``size`` monomials; a tuple of kinds / a list of
+    the Gram cone ``outer_kind`` ("sos", "sdsos", "dsos") for them (or,
+    ``outer_relax = (size, kind)``, only for their Gram blocks of at least ``size``
+    monomials; a tuple of kinds / a list of
     relaxes / a tuple of degrees or margins gives one per N), the (O2) programs' discount β
     (``outer_step_discount``), linkage goal degree (``outer_goal_degree``) and impulse
     elimination (``outer_eliminate``; all
