@@ -151,3 +151,31 @@ def test_end_layer_holds_the_left_limit_of_the_constrained_solution():
     assert np.abs(held.S[-1] - ref.S[k_ref]).max() < 1e-4 * np.abs(ref.S[k_ref]).max()
     np.testing.assert_array_equal(held.S[:-1], exact.S[:-1])      # only the layer changes
     np.testing.assert_allclose(held.K[-1], gains(held.B[-1:], R, held.S[-1:])[0])
+
+
+def test_stiff_sweep_matches_the_closed_form():
+    """Q = 100, R = 0.01 (5.4.1's weights) on a 20 ms grid, the stiff case the sweep's
+    adaptive steps are for, against the LTI closed form: with S∞ the algebraic Riccati
+    solution, A_c = A − GS∞ (G = BR⁻¹Bᵀ) and A_c X + XA_cᵀ = G, the difference
+    Δ = S − S∞ at τ = T − t is Δ = Eᵀ[(Δ_T⁻¹ − X) + E X Eᵀ]⁻¹E with E = exp(A_c τ) (P = Δ⁻¹
+    solves the linear dP/dτ = G − A_c P − P A_cᵀ; only decaying exponentials)."""
+    rng = np.random.default_rng(3)
+    n, m = 6, 2
+    A = rng.normal(size=(n, n))
+    B = rng.normal(size=(n, m))
+    Q, R = 100.0 * np.eye(n), 0.01 * np.eye(m)
+    S_T = np.eye(n)
+    t = np.arange(0.0, 1.0 + 1e-9, 0.02)
+    S = riccati_sweep(t, np.broadcast_to(A, (len(t), n, n)),
+                      np.broadcast_to(B, (len(t), n, m)), Q, R, S_T)
+    S_inf = sla.solve_continuous_are(A, B, Q, R)
+    G = B @ np.linalg.solve(R, B.T)
+    A_c = A - G @ S_inf
+    X = sla.solve_continuous_lyapunov(A_c, G)
+    D_T_inv = np.linalg.inv(S_T - S_inf)
+    worst = 0.0
+    for k in range(len(t) - 1):
+        E = sla.expm(A_c * (t[-1] - t[k]))
+        exact = S_inf + E.T @ np.linalg.solve(D_T_inv - X + E @ X @ E.T, E)
+        worst = max(worst, np.abs(S[k] - exact).max() / np.abs(exact).max())
+    assert worst < 1e-6

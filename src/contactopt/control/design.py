@@ -204,9 +204,10 @@ def design_lqr(system: ContactSystem, nominal: Nominal, Q, R, Qf=None, *,
     """The constrained time-varying LQR of a (hybrid) nominal (5.12)–(5.18) with jumps.
 
     ``Q`` (2n), ``R`` (nu) and ``Qf`` (2n, default Q) are scalars, diagonals or matrices;
-    ``alpha`` regularizes the null-space ODE (5.16); ``substeps`` refines the RK4 sweep;
-    ``end_layer`` (s, default 0: exact) holds S on the last δ of every mode at its value
-    at t_N − δ (module docstring), typically one control period.
+    ``alpha`` regularizes the null-space ODE (5.16); ``substeps`` caps the sweep's steps
+    at 1/substeps of a sample interval; ``end_layer`` (s, default 0: exact) holds S on
+    the last δ of every mode at its value at t_N − δ (module docstring), typically one
+    control period.
     """
     n, nu = system.nv, system.nu
     if nominal.q.shape[1] != system.nq or nominal.u.shape[1] != nu:
