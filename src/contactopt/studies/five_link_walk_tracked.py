@@ -20,7 +20,8 @@ worse (+157 %). Executed in the time-stepping simulator (h = 0.5 ms) with the co
 at 2 kHz. The gait is solved on 12 stance knots from a standing guess and re-solved on 36
 seeded from it (one-interval integration error 5e-6); with the stance duration capped at
 0.6 s it sat on the cap (0.6000 s, CoT 0.087; uncapped 0.78 s, CoT 0.051). ``--quick``
-tracks two steps. Cost of transport (5.4.1): ∫ Σ|u_j q̇_j| dt / (M g d).
+tracks two steps, from a guess with less input noise (``QUICK_NOISE``). Cost of
+transport (5.4.1): ∫ Σ|u_j q̇_j| dt / (M g d).
 """
 from __future__ import annotations
 
@@ -42,6 +43,13 @@ H, RATE = 5e-4, 2000.0
 PUSH = 1.5                            # N·s
 R_WEIGHT = 1.0                        # LQR input weight (module docstring)
 FEET = ("left_foot", "right_foot")
+# --quick: the standing guess's input noise 0.3 N·m rather than 1 (measured: the 12-knot
+# solve reached the same optimum, cost 200.8521787 against 200.8521787, in 810 IPOPT
+# iterations against 2715 (20 s against 63 s CPU); the 36-knot re-solve from it took 42
+# iterations to a nearby optimum, cost 229.1 and stance 0.770 s against 201.4 and 0.784 s
+# after 457: the fine program's IPOPT path is that sensitive to its seed; tracked over
+# two steps: +2.5 % cost of transport, every check passes; the run 88 s → 36 s CPU)
+QUICK_NOISE = 0.3
 
 
 def gait_problem(system, knots: int) -> DirconProblem:
@@ -71,8 +79,9 @@ def gait_problem(system, knots: int) -> DirconProblem:
     return prob
 
 
-def _seed_standing(system, prob) -> None:
-    """Initial guess: a double-support pose moved linearly to its shifted mirror image."""
+def _seed_standing(system, prob, noise: float = 1.0) -> None:
+    """Initial guess: a double-support pose moved linearly to its shifted mirror image,
+    white-noise inputs of standard deviation ``noise`` (N·m)."""
     n, p = system.q_names, prob.program
     qa = system.nominal_q.copy()
     for name, val in (("torso_pitch", 0.0), ("left_hip", 0.25), ("right_hip", -0.25),
@@ -81,17 +90,18 @@ def _seed_standing(system, prob) -> None:
     qa = touch_down(system, qa, FEET, ["torso_z", "right_hip"])
     qb = np.eye(system.nq)[MIRROR] @ qa
     qb[0] += STEP
-    prob.seed(np.random.default_rng(0), q=qa, noise=1.0)
+    prob.seed(np.random.default_rng(0), q=qa, noise=noise)
     p.set_guess("q", np.linspace(qa, qb, prob.n_knots))
 
 
-def solve_gait(system, max_iter: int = 3000, knots: tuple[int, int] = (KNOTS, FINE_KNOTS)):
+def solve_gait(system, max_iter: int = 3000, knots: tuple[int, int] = (KNOTS, FINE_KNOTS),
+               noise: float = 1.0):
     """The half gait by hybrid DIRCON: solved on ``knots[0]`` stance knots from a standing
-    guess, then on ``knots[1]`` seeded from that solution (mesh refinement: the tracked
-    plan's accuracy between knots is what the executed cost of transport pays for).
-    A coarse solve that fails is returned as it is."""
+    guess (input noise ``noise``), then on ``knots[1]`` seeded from that solution (mesh
+    refinement: the tracked plan's accuracy between knots is what the executed cost of
+    transport pays for). A coarse solve that fails is returned as it is."""
     coarse = gait_problem(system, knots[0])
-    _seed_standing(system, coarse)
+    _seed_standing(system, coarse, noise)
     result = coarse.solve({"raise_on_failure": False, "max_iter": max_iter})
     if not result.success or knots[1] == knots[0]:
         return result
@@ -192,7 +202,7 @@ def push_trials(ctx, system, lqr, nominal, trials: int, period: float) -> None:
 
 def run(ctx: StudyRun) -> None:
     system = build_model("five-link-biped", jit=True)
-    gait = solve_gait(system)
+    gait = solve_gait(system, noise=QUICK_NOISE if ctx.quick else 1.0)
     gait.save(ctx.out / "gait")
     worst = max(gait.residuals.values(), default=np.inf)
     ctx.metric("gait_solver_status", str(gait.status.value if hasattr(gait.status, "value")
@@ -203,6 +213,7 @@ def run(ctx: StudyRun) -> None:
               f"worst constraint residual {worst:.2e} (recomputed by the result)")
     steps = 2 if ctx.quick else 4
     ctx.parameters.update(model=system.name, knots=f"{KNOTS} then {FINE_KNOTS}",
+                          guess_input_noise=QUICK_NOISE if ctx.quick else 1.0,
                           step_length=STEP, h=H, control_rate_hz=RATE, Q="100 (q), 1 (v)",
                           R=R_WEIGHT, steps=steps)
     nominal = chain(gait, system, steps)
