@@ -83,8 +83,10 @@ def run(ctx: StudyRun) -> None:
     ctx.metric("dircon_time_s", t_dircon)
     ctx.metric("dircon_status", gait.status.value)
     # residuals are in the model's units: forces here are ~250 N, so 1e-5 N is 4e-8 relative
-    # (the friction cone is posed as μ²λ_N² ≥ λ_T², checked as |λ_T| − μλ_N)
-    check = gait.check(tol=1e-5)
+    # (the friction cone is posed as μ²λ_N² ≥ λ_T², checked as |λ_T| − μλ_N); the
+    # integration error is measured below by the measure both plans share, so the check's
+    # own DOP853 re-integration (reported nowhere here) is not run
+    check = gait.check(tol=1e-5, integrate=False)
     # feasibility is what the controller needs; IPOPT's optimality status is reported
     ctx.check("refined_gait_feasible", check.passed,
               f"status {gait.status.value}, worst recomputed residual "

@@ -54,11 +54,19 @@ def animate(system, t, q, path: str | Path, *, fps: float = 20.0, max_frames: in
         ax.set_title(f"{system.name}   t = {t[idx[k]]:.2f} s")
         return []
 
-    anim = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)
     path = Path(path).with_suffix(".gif")
     written = [path]
-    anim.save(path, writer=animation.PillowWriter(fps=fps))
+    # each frame drawn once and grabbed: Animation.save also redraws the canvas after
+    # every frame (draw_idle) before the writer's savefig draws it again (measured on the
+    # Spring Flamingo walk's 39 frames: 8.3 s → 7.5 s CPU, the same GIF byte for byte)
+    writer = animation.PillowWriter(fps=fps)
+    dpi = matplotlib.rcParams["savefig.dpi"]
+    with writer.saving(fig, path, fig.dpi if dpi == "figure" else dpi):
+        for k in range(len(idx)):
+            draw(k)
+            writer.grab_frame()
     if mp4 and animation.writers.is_available("ffmpeg"):
+        anim = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)
         mp4_path = path.with_suffix(".mp4")
         anim.save(mp4_path, writer=animation.FFMpegWriter(fps=fps))
         written.append(mp4_path)
