@@ -47,7 +47,10 @@ def animate(system, t, q, path: str | Path, *, fps: float = 20.0, max_frames: in
     ylim = (min(e[1][0] for e in extents), max(e[1][1] for e in extents))
 
     def draw(k):
-        ax.clear()
+        # the last frame's artists removed, the axes (and their ticks) kept: ax.clear()
+        # rebuilt every tick of every frame
+        for artist in (*ax.lines, *ax.patches, *ax.collections, *ax.texts, *ax.images):
+            artist.remove()
         draw_model(system, q[idx[k]], ax=ax)
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
