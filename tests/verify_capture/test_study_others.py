@@ -1,8 +1,8 @@
 """The capture studies of the extended models (7.4.2–7.4.4) end to end through the CLI:
---quick variants, all three in the default suite (capture-height-inertia about 2 min on 2
-shared cores; variable height about 26 s and impacts about 100 s of CPU since --quick
-bisects c* to 10 % and solves the variable-height model's 1-step outer basin at degree 2,
-its 0-step one at 4)."""
+--quick variants, all three in the default suite (user CPU on 2 shared cores: variable
+height about 26 s, height + inertia 71 s and impacts 78 s since the quick inner settings
+of capture_common.QUICK_INNER (120 s and 128 s before); --quick bisects c* to 10 % and
+solves the variable-height model's 1-step outer basin at degree 2, its 0-step one at 4)."""
 import json
 
 import pytest

@@ -127,6 +127,17 @@ def rest_slice(states, box, rows: int) -> Slice:
 # --quick spent 112 of 168 s in 34 bisection probes)
 QUICK_BISECTION_REL_TOL = 0.1
 
+# --quick's inner basins (twelfth session; InnerOptions fields): one alternation iteration
+# (QUICK_MAX_ITERS; the full runs' funnels use one too); step (B) finds c₀ = min ∫V with
+# γ ≤ −margin and probes c₀(1 + 5 %) (the bisection's 10 % guarantee in two solves instead
+# of five); no program solved twice (the level search's last probe is the alternation's
+# first step (A)); the certificate first with the multipliers of step (B) (a smaller
+# program; impacts: the free one failed numerically, 12–21 s); program (R)'s bisection on
+# log κ in 3 solves (κ ∈ [1, 64]: its first midpoint, κ = 8, where 6 found 6.17)
+QUICK_MAX_ITERS = 1
+QUICK_INNER = {"volume_search": "direct", "reuse_solves": True, "certify_fixed_first": True,
+               "goal_bisection_evals": 3}
+
 # The full runs' 1-step funnel of degree 2 + 4 (ninth session): solved in τ = t/T, one
 # alternation iteration with a 10 % bisection on c*, warm-started from the 2 + 2 funnel
 # solved in t with the base options (four iterations, 1 % bisection); for
@@ -181,13 +192,14 @@ def run_centroidal_study(ctx, model, *, slice_box, outer_degree,
     steps = 1
     if ctx.quick and quick_inner_steps is not None:
         inner_steps = quick_inner_steps
-    inner = InnerOptions(radius=3.0, max_iters=2 if ctx.quick else 4,
+    inner = InnerOptions(radius=3.0, max_iters=QUICK_MAX_ITERS if ctx.quick else 4,
                          bisection_rel_tol=QUICK_BISECTION_REL_TOL if ctx.quick
                          else InnerOptions.bisection_rel_tol,
                          time_degree=2 if ctx.quick else inner_time_degree,
                          linkage_degree=2 if ctx.quick else inner_linkage_degree,
                          homogeneous=inner_homogeneous, unit_time=inner_unit_time,
-                         warm_time_degree=None if ctx.quick else inner_warm_time_degree)
+                         warm_time_degree=None if ctx.quick else inner_warm_time_degree,
+                         **(QUICK_INNER if ctx.quick else {}))
     if not ctx.quick and funnel_options:
         inner = with_funnel(inner, funnel_options)
     kinds = outer_kind if isinstance(outer_kind, (tuple, list)) else (outer_kind,)

@@ -31,7 +31,7 @@ import itertools
 import math
 import time
 import warnings
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -59,12 +59,22 @@ class InnerOptions(_FromDict):
     linkage_degree: int = 2          # degree of the three step conditions of Appendix 7.A
     linkage_products: bool = False   # add σ·g₁g₂ to the two-condition sets of Appendix 7.A
     goal_degree: int = 4             # program (R) (impact models): S-procedure degree
+    goal_bisection_evals: int | None = None  # program (R)'s bisection on log κ: solves
+                                     # (None: GoalOptions.bisection_evals, 6)
     kind: SosKind = SosKind.SOS      # Gram cone of (A)/(B) and the certificate (not of the
                                      # step condition (7.7) nor (R)): SOS, SDSOS or DSOS
     max_iters: int = 6
     rel_tol: float = 1e-2            # ε of Algorithm 7.1
     bisection_rel_tol: float = 1e-2
     bisection_floor: float = 0.2     # c* is searched in [floor·c, c]
+    volume_search: str = "bisection"  # step (B)'s search for c*: "bisection", or "direct":
+                                     # first min ∫V with γ ≤ −margin (the c₀ the bisection
+                                     # converges to), then its probe at c₀(1 + tol/2)
+    reuse_solves: bool = False       # solve each step (A) state / step (B) probe once
+                                     # (the level search, the alternation's first step (A)
+                                     # and a stalled iteration repeat identical programs)
+    certify_fixed_first: bool = False  # the certificate first tries q_I, σ_{I,i} fixed as in
+                                     # the step (B) that found V (then all multipliers free)
     margin: float = 1e-6             # γ < −margin counts as strictly feasible
     psd_margin: float = 1e-4         # V − ε xᵀx SOS for balancing
     nonnegative_start: bool = True   # V_N(0, x) ≥ 0 (SOS): ∫V then measures {V < 1}
@@ -100,6 +110,9 @@ class InnerOptions(_FromDict):
             raise ModelError(f"InnerOptions.warm_options: {bad} are not InnerOptions fields "
                              "that the warm-start funnel can change")
         object.__setattr__(self, "warm_options", pairs)
+        if self.volume_search not in ("bisection", "direct"):
+            raise ModelError("InnerOptions.volume_search must be 'bisection' or 'direct', "
+                             f"got {self.volume_search!r}")
 
 
 @dataclass
@@ -112,6 +125,7 @@ class _Setup:
     sbasis: np.ndarray
     linkage: StepLinkage | None
     options: InnerOptions
+    memo: dict = field(default_factory=dict)   # options.reuse_solves: solved programs
 
     @property
     def timed(self) -> bool:
@@ -124,9 +138,13 @@ class _Setup:
 
 # ---- the program (A), (B) and the certificate share one builder -------------------------
 def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | None = None,
-             name: str, certify: bool = False, sigma_margin: float = 0.0
+             name: str, certify: bool = False, sigma_margin: float = 0.0,
+             min_volume: bool = False, volume_scale: float = 1.0
              ) -> tuple[SosProgram, dict]:
-    """Build the program with the given fixed pieces (None: a decision polynomial)."""
+    """Build the program with the given fixed pieces (None: a decision polynomial).
+    ``min_volume`` (V free): minimize ∫_E V(0, ·) subject to γ ≤ −margin instead of
+    minimizing γ (the smallest c* that step (B)'s bisection can reach), times
+    ``volume_scale``."""
     m, o, vars = st.model, st.options, st.vars
     xs = m.states
     prog = SosProgram(name)
@@ -182,7 +200,11 @@ def _program(st: _Setup, *, V=None, S=None, q=None, sig=None, bound: float | Non
                          name="V_start_nonnegative")
         if bound is not None:
             prog.add_inequality(bound - _objective(st, V), name="volume_bound")
-    prog.minimize(gamma)
+    if min_volume:
+        prog.add_inequality(-float(o.margin) - gamma, name="strictly_feasible")
+        prog.minimize(_objective(st, V) * float(volume_scale))
+    else:
+        prog.minimize(gamma)
     return prog, {"gamma": gamma, "V": V, "S": S, "q": qs, "sig": sigs}
 
 
@@ -282,7 +304,23 @@ def _solve(prog: SosProgram, st: _Setup):
     return res, ok
 
 
+def _state_key(state: dict) -> tuple:
+    return tuple((k, np.asarray(state[k]).shape, np.asarray(state[k], dtype=float).tobytes())
+                 for k in ("V", "S"))
+
+
 def _step_a(st: _Setup, state: dict):
+    """Step (A) at ``state`` (solved once per state when ``options.reuse_solves``: the
+    programs are deterministic, a repeat would return the same numbers)."""
+    if not st.options.reuse_solves:
+        return _solve_step_a(st, state)
+    key = ("A", _state_key(state))
+    if key not in st.memo:
+        st.memo[key] = _solve_step_a(st, state)
+    return st.memo[key]
+
+
+def _solve_step_a(st: _Setup, state: dict):
     V, S = _unpack(st, state)
     prog, h = _program(st, V=V, S=S, name="inner.A")
     res, ok = _solve(prog, st)
@@ -294,6 +332,62 @@ def _step_a(st: _Setup, state: dict):
 
 
 def _step_b(st: _Setup, fixed, bound: float | None):
+    """Step (B) with the multipliers ``fixed`` (once per (fixed, bound) when
+    ``options.reuse_solves``; ``fixed`` then comes from the memo of step (A), whose
+    objects stay alive there, so their identity is a key)."""
+    if not st.options.reuse_solves:
+        return _solve_step_b(st, fixed, bound)
+    key = ("B", id(fixed), bound)
+    if key not in st.memo:
+        st.memo[key] = (_solve_step_b(st, fixed, bound), fixed)
+    return st.memo[key][0]
+
+
+def _min_volume(st: _Setup, fixed, cost: float) -> float:
+    """min ∫_E V(0, ·) over step (B)'s program with γ ≤ −margin: every c* below it is not
+    strictly feasible with these multipliers (nan when the solve fails). The objective is
+    divided by the current ``cost`` (O(1): unscaled, the funnels' ∫V ~ 10⁵ let the solver
+    stop at a point 2·10⁻⁶ outside γ ≤ −margin with ∫V 40 % too small). Solved once per
+    ``fixed`` when ``options.reuse_solves`` (a stalled iteration repeats it)."""
+    key = ("volume", id(fixed), cost)
+    if st.options.reuse_solves and key in st.memo:
+        return st.memo[key][0]
+    q, sig = fixed
+    prog, h = _program(st, q=q, sig=sig, name="inner.B.volume", min_volume=True,
+                       volume_scale=1.0 / cost)
+    res, ok = _solve(prog, st)
+    c0 = float(res.value(_objective(st, h["V"]))) if ok else math.nan
+    if st.options.reuse_solves:
+        st.memo[key] = (c0, fixed)
+    return c0
+
+
+def _direct_search(st: _Setup, fixed, cost: float, feasible):
+    """``volume_search="direct"``: the payload of a strictly feasible c* at most
+    ``bisection_rel_tol`` above c₀ = :func:`_min_volume` (the bisection's guarantee: a
+    feasible c* within the tolerance of an infeasible one), or None when c₀ is within the
+    tolerance of the current ``cost`` (stalled, as the bisection would end). The probes
+    are the bisection's own programs (min γ with ∫V ≤ c*). When neither c₀(1 + tol/2) nor
+    c₀(1 + tol) is strictly feasible (c₀ inaccurate), the bisection runs between the
+    current cost and the last infeasible probe."""
+    o = st.options
+    c0 = _min_volume(st, fixed, cost)
+    floor = o.bisection_floor * cost
+    c = floor
+    if math.isfinite(c0) and c0 > 0.0:
+        for factor in (1.0 + 0.5 * o.bisection_rel_tol, 1.0 + o.bisection_rel_tol):
+            c = max(c0 * factor, floor)
+            if c >= cost:
+                return None
+            ok, data = feasible(-c)
+            if ok:
+                return data
+    found = bisect(feasible, -cost, -c, rel_tol=o.bisection_rel_tol, check_lo=False,
+                   max_evals=12)
+    return found.payload
+
+
+def _solve_step_b(st: _Setup, fixed, bound: float | None):
     q, sig = fixed
     prog, h = _program(st, q=q, sig=sig, bound=bound, name="inner.B")
     res, ok = _solve(prog, st)
@@ -333,12 +427,16 @@ def _alternation(st: _Setup, initial: dict) -> tuple:
             new, gamma, c = _step_b(st, fixed, -t)
             return (new is not None and gamma < -o.margin), (new, gamma, c)
 
-        found = bisect(feasible, -cost, -o.bisection_floor * cost,
-                       rel_tol=o.bisection_rel_tol, check_lo=False, max_evals=12)
-        if found.payload is None:
+        if o.volume_search == "direct":
+            payload = _direct_search(st, fixed, cost, feasible)
+        else:
+            payload = bisect(feasible, -cost, -o.bisection_floor * cost,
+                             rel_tol=o.bisection_rel_tol, check_lo=False,
+                             max_evals=12).payload
+        if payload is None:
             return StepOutcome(state, _merit(memo["gamma_a"], cost, o), True,
                                "no smaller c* is strictly feasible (stalled)")
-        new, gamma, c = found.payload
+        new, gamma, c = payload
         memo["best"], memo["best_fixed"] = dict(new), fixed
         return StepOutcome(new, _merit(gamma, c, o), True, f"c* {c:.4g}, gamma {gamma:.3g}")
 
@@ -369,13 +467,16 @@ def _cost(st: _Setup, V: Poly) -> float:
 def _certify(st: _Setup, state: dict, kind_steps: int, source: CaptureModel, t0: float,
              message: str, history: tuple, fixed=None) -> Basin:
     """One program with V and S fixed; every multiplier free — or, when that solve is not
-    strictly feasible (numerics), with q_I, σ_{I,i} fixed as in the step (B) that found V."""
+    strictly feasible (numerics), with q_I, σ_{I,i} fixed as in the step (B) that found V
+    (that one first when ``options.certify_fixed_first``: a smaller program, the same
+    conditions, the fixed σ_{I,i} re-checked SOS)."""
     V, S = _unpack(st, state)
     name = f"{st.model.name}.inner{kind_steps}.certificate"
     # the last attempt backs every multiplier off by 1e-4 (its Gram matrix at least
     # 1e-4·I), so that an "inaccurate" solution a little outside the cone still re-checks
-    attempts = [{}] + ([{"q": fixed[0], "sig": fixed[1]}] if fixed is not None else []) \
-        + [{"sigma_margin": 1e-4}]
+    pinned = [{"q": fixed[0], "sig": fixed[1]}] if fixed is not None else []
+    first = pinned + [{}] if st.options.certify_fixed_first else [{}] + pinned
+    attempts = first + [{"sigma_margin": 1e-4}]
     for extra in attempts:
         prog, h = _program(st, V=V, S=S, name=name, certify=True, **extra)
         res = prog.solve(st.options.solve)
@@ -511,9 +612,11 @@ def stepping_inner(model: CaptureModel, previous: Basin, balancing: Basin,
         m = _unit_time(m)
     xs = m.states
     vars = xs + (TIME_VAR,)
+    goal = GoalOptions(degree=options.goal_degree, solve=options.solve)
+    if options.goal_bisection_evals is not None:
+        goal = replace(goal, bisection_evals=int(options.goal_bisection_evals))
     linkage = StepLinkage.build(m, previous, options.linkage_degree, options.linkage_products,
-                                GoalOptions(degree=options.goal_degree,
-                                            solve=options.solve))
+                                goal)
     x_min = 2 if options.homogeneous else 0
     st = _Setup(m, vars, tv_basis(m.n, options.x_degree, options.time_degree, x_min),
                 tv_basis(m.n, options.switching_degree, options.time_degree), linkage, options)
