@@ -41,14 +41,14 @@ def riccati_sweep(t, A, B, Q, R, S_final, *, substeps: int = 1,
     ``A`` (N × n × n), ``B`` (N × n × m) and optionally ``Q`` (n × n or N × n × n) are
     samples at times ``t``; between samples they are linearly interpolated. Each interval
     is integrated by adaptive RK45 (``scipy.integrate.solve_ivp``) to relative tolerance
-    ``rtol`` (absolute: ``rtol`` × (1 + max |S|) at the interval's end), with steps of at
-    most 1/``substeps`` of the interval.
+    ``rtol`` (absolute: ``rtol`` × √(S_ii S_jj) for entry (i, j), from S at the
+    interval's end), with steps of at most 1/``substeps`` of the interval.
 
     Why adaptive: the equation is stiff for stiff weights, and the fixed RK4 this
     replaced sized its sub-steps by h·‖A − B R⁻¹BᵀS‖∞ ≤ 1, a bound far above the step
     stability needs (measured on biped3d-tracked's six sweeps: 178,202 sub-steps, 44 s;
-    adaptive RK45 0.7 s, S within 5e-8 of the old result relative to max |S| and the
-    gains within 3e-5)."""
+    adaptive RK45 1.2 s, S within 1.1e-6 of the old result relative to max |S| and the
+    gains within 2.7e-5; bench/riccati.py)."""
     t = np.asarray(t, float)
     N = len(t)
     A = np.asarray(A, float)
@@ -90,9 +90,15 @@ def _sweep_interval(t0, h, A, B, Q, Rinv, S_end, *, max_step, rtol):
             out -= SB @ Rinv @ SB.T
         return -out.ravel()
 
-    scale = 1.0 + np.abs(S_end).max()
+    # entry (i, j) measured against √(S_ii S_jj), its natural scale in a positive
+    # semidefinite S: with one absolute tolerance for all, the small entries of badly
+    # scaled states (mixed units) lost every digit, S turned indefinite and the Riccati
+    # equation escaped in finite time (measured: bench/riccati.py's rescaled case)
+    d = np.abs(np.diag(S_end))
+    d = np.maximum(d, 1e-6 * (1.0 + d.max()))
+    atol = rtol * np.sqrt(np.outer(d, d)).ravel()
     sol = solve_ivp(minus_sdot, (t0 + h, t0), S_end.ravel(), method="RK45", rtol=rtol,
-                    atol=rtol * scale, max_step=max_step)
+                    atol=atol, max_step=max_step)
     if sol.status != 0:
         return np.full((n, n), np.nan)
     Sk = sol.y[:, -1].reshape(n, n)
