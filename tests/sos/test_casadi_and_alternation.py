@@ -56,6 +56,20 @@ def test_bisection_finds_the_threshold():
     assert res.payload <= 0.37 < res.upper
 
 
+def test_bisection_without_the_known_failing_end_probes_less_for_the_same_answer():
+    seen = []
+
+    def feasible(t):
+        seen.append(t)
+        return t <= 0.37, t
+
+    full = bisect(feasible, 0.0, 1.0, rel_tol=1e-6)
+    n_full, seen[:] = len(seen), []
+    res = bisect(feasible, 0.0, 1.0, rel_tol=1e-6, check_hi=False)
+    assert 1.0 not in seen and len(seen) == n_full - 1
+    assert (res.value, res.payload, res.upper) == (full.value, full.payload, full.upper)
+
+
 def test_alternation_converges_checkpoints_and_resumes(tmp_path):
     # coordinate descent on (a − 2b)² + (b − 1)², a convex function with minimum 0 at (2, 1)
     def f(a, b):

@@ -1,5 +1,6 @@
 """verify_region_bisection's ``check_lo``: lo is solved only when no larger ρ passed, and the
-answer (ρ and its certificate) is the one found with lo checked first."""
+answer (ρ and its certificate) is the one found with lo checked first; ``check_hi=False``:
+hi (known to fail) is not solved."""
 import math
 from types import SimpleNamespace
 
@@ -27,10 +28,11 @@ def stub(monkeypatch):
     return state
 
 
-def _run(check_lo, lo=0.01, hi=1.0):
+def _run(check_lo, lo=0.01, hi=1.0, check_hi=True):
     return programs.verify_region_bisection(SimpleNamespace(name="stub"), degree=2,
-                                            shape=np.eye(2), G_O=None, lo=lo,
-                                            hi=hi, rel_tol=0.05, check_lo=check_lo)
+                                            shape=np.eye(2), G_O=None, lo=lo, hi=hi,
+                                            rel_tol=0.05, check_lo=check_lo,
+                                            check_hi=check_hi)
 
 
 def test_same_answer_with_one_solve_fewer(stub):
@@ -51,3 +53,12 @@ def test_lo_solved_last_when_nothing_larger_passes(stub):
     stub["limit"] = 0.001           # nothing feasible: the answer is "none", as with lo first
     res = _run(False, hi=0.02)
     assert math.isnan(res.rho) and res.V is None
+
+
+def test_known_failing_hi_is_not_solved(stub):
+    first = _run(False)
+    n_first = len(stub["solved"])
+    stub["solved"].clear()
+    res = _run(False, check_hi=False)
+    assert (res.rho, res.V) == (first.rho, first.V)
+    assert 1.0 not in stub["solved"] and len(stub["solved"]) == n_first - 1

@@ -157,8 +157,9 @@ class BisectionResult:
 
 def bisect(feasible: Callable[[float], tuple[bool, object]], lo: float, hi: float, *,
            rel_tol: float = 1e-3, max_evals: int = 40, check_lo: bool = True,
-           verbose: bool = False) -> BisectionResult:
-    """Bisection on a scalar (6.3.2): the largest t in [lo, hi] with ``feasible(t)``."""
+           verbose: bool = False, check_hi: bool = True) -> BisectionResult:
+    """Bisection on a scalar (6.3.2): the largest t in [lo, hi] with ``feasible(t)``;
+    ``check_hi=False`` when ``hi`` is known to fail (it is not evaluated)."""
     if not hi > lo:
         raise ModelError(f"bisection needs lo < hi, got [{lo}, {hi}]")
     history, payload, evals = [], None, 0
@@ -176,9 +177,10 @@ def bisect(feasible: Callable[[float], tuple[bool, object]], lo: float, hi: floa
         ok, payload = probe(lo)
         if not ok:
             return BisectionResult(math.nan, None, lo, evals, tuple(history))
-    ok, data = probe(hi)
-    if ok:
-        return BisectionResult(hi, data, hi, evals, tuple(history))
+    if check_hi:
+        ok, data = probe(hi)
+        if ok:
+            return BisectionResult(hi, data, hi, evals, tuple(history))
     while hi - lo > rel_tol * max(abs(hi), 1e-12) and evals < max_evals:
         mid = 0.5 * (lo + hi)
         ok, data = probe(mid)

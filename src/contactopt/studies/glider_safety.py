@@ -123,16 +123,19 @@ def run(ctx: StudyRun) -> None:
                           tail_length=p.tail_length, shape="2(1-c1) + 2(1-c2) + 0.1|v|^2")
     results = {}
     for degree in (2, 4):
-        # --quick, quartic V: lo is solved only when no larger ρ passes (check_lo=False, the
-        # same answer: of the five quartic SDPs, 13–22 s CPU each, the lo one is spared)
-        # and the bisection stops at a bracket within a factor 2 (rel_tol 0.5: measured,
-        # ρ = 0.0384, first refused 0.0717, after three SDPs; rel_tol 0.25 went on to
-        # 0.0550 with two more); the quadratic V fails at lo and keeps checking it first
+        # --quick, quartic V (five SDPs of 13–22 s CPU each before): lo is solved only when
+        # no larger ρ passes (check_lo=False: the same answer); hi is not solved, as it
+        # cannot pass: hi ≥ the upper bound, so the closure of G_I(hi) holds the local
+        # search's point of an unsafe set in A, where V ≤ 1 and V ≥ 1 + margin would both
+        # have to hold; and the bisection stops at a bracket within a factor 2 (rel_tol
+        # 0.5). Measured: two SDPs, ρ = 0.0384 certified, 0.0717 refused (rel_tol 0.25
+        # went on to 0.0550 with one more). The quadratic V fails at lo: lo first.
         quick_quartic = ctx.quick and degree == 4
         res = verify_safety(form, degree=degree, shape=SHAPE, unsafe=unsafe, lo=0.005,
                             hi=max(upper, 0.05), G_O=G_O, options=VerifyOptions(),
                             rel_tol=(0.5 if degree == 4 else 0.25) if ctx.quick else 0.02,
-                            check_lo=not quick_quartic)
+                            check_lo=not quick_quartic,
+                            check_hi=not (quick_quartic and math.isfinite(upper)))
         name = "quadratic" if degree == 2 else "quartic"
         results[name] = res
         res.save(ctx.out / f"certificate_{name}")

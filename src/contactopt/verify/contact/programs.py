@@ -287,12 +287,13 @@ def verify_region_bisection(form: PolynomialForm, *, degree, shape: np.ndarray,
                             options: VerifyOptions | None = None, unsafe=(),
                             positivity: str | None = "region", rel_tol: float = 1e-2,
                             kind: str = "regional bisection (6.25)",
-                            check_lo: bool = True) -> Verification:
+                            check_lo: bool = True, check_hi: bool = True) -> Verification:
     """The bisection variant (6.3.2): G_O fixed, G_I = shape/ρ, the largest ρ for which
     V ≤ 1 on A ∩ {ξᵀ shape ξ ≤ ρ} with the Lyapunov conditions on G_O is feasible *and*
     its certificate passes the check. With ``unsafe`` sets and ``positivity=None`` this
     is the safety program (6.26). With ``check_lo=False`` ``lo`` is solved only when no
-    larger ρ passed (the same answer, one program fewer when one did)."""
+    larger ρ passed (the same answer, one program fewer when one did); with ``check_hi=False``
+    ``hi`` is known to fail and is not solved."""
     options = VerifyOptions() if options is None else options
     common = dict(epsilon=options.epsilon, degrees=options.degrees, boost=options.boost,
                   unsafe_margin=options.unsafe_margin, positivity=positivity,
@@ -306,7 +307,7 @@ def verify_region_bisection(form: PolynomialForm, *, degree, shape: np.ndarray,
         return check.verified, (built, res, check, build_s)
 
     out = bisect(feasible, lo, hi, rel_tol=rel_tol, verbose=options.verbose,
-                 check_lo=check_lo)
+                 check_lo=check_lo, check_hi=check_hi)
     hist = tuple({"rho": r, "feasible": ok} for r, ok in out.history)
     if out.payload is None and not check_lo:
         ok, data = feasible(lo)
@@ -329,14 +330,15 @@ def verify_region_bisection(form: PolynomialForm, *, degree, shape: np.ndarray,
 def verify_safety(form: PolynomialForm, *, degree, shape: np.ndarray, unsafe,
                   lo: float, hi: float, G_O: np.ndarray | None = None,
                   options: VerifyOptions | None = None, rel_tol: float = 1e-2,
-                  check_lo: bool = True) -> Verification:
+                  check_lo: bool = True, check_hi: bool = True) -> Verification:
     """Safety (6.26): the largest G_I(ρ) = {ξᵀ shape ξ < ρ} from which no trajectory
     reaches the unsafe sets, by bisection on ρ (6.4.3). V need not be positive definite.
     ``degree`` is V's degree, or a tuple of polynomials V ranges over (e.g. (E, 1));
-    ``check_lo`` as in :func:`verify_region_bisection`."""
+    ``check_lo`` and ``check_hi`` as in :func:`verify_region_bisection`."""
     return verify_region_bisection(form, degree=degree, shape=shape, G_O=G_O, lo=lo, hi=hi,
                                    options=options, unsafe=unsafe, positivity=None,
-                                   rel_tol=rel_tol, kind="safety (6.26)", check_lo=check_lo)
+                                   rel_tol=rel_tol, kind="safety (6.26)", check_lo=check_lo,
+                                   check_hi=check_hi)
 
 
 __all__ = ["VerifyOptions", "verify_global", "verify_region", "verify_region_bisection",
