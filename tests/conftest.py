@@ -6,6 +6,19 @@ import pytest
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def pytest_collection_modifyitems(config, items):
+    """Modules marked ``long(seconds)`` (whole ``--quick`` study chains) run first, the
+    longest first, and the rest keep their order: with ``--dist loadfile
+    --no-loadscope-reorder`` the xdist workers take modules in this order, so the long
+    ones start at once and the short tests fill in around them (longest processing time
+    first). Without it xdist ordered modules by their number of tests, and a long module
+    with few tests could start last and run on alone."""
+    def weight(item):
+        mark = item.get_closest_marker("long")
+        return -float(mark.args[0]) if mark else 0.0
+    items.sort(key=weight)     # stable: the collection order within equal weights
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)

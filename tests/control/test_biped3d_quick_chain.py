@@ -16,6 +16,9 @@ import pytest
 
 from contactopt.cli import main
 
+# about 300 s in CI (measured, twelfth session): run first (tests/conftest.py)
+pytestmark = pytest.mark.long(300)
+
 
 def _run(out, name, *flags):
     code = main(["run", name, "--quick", *flags])

@@ -6,6 +6,9 @@ import pytest
 
 from contactopt.cli import main
 
+# about 110 s in CI (measured, twelfth session): run first (tests/conftest.py)
+pytestmark = pytest.mark.long(110)
+
 
 def test_walk_pipeline_quick(tmp_path):
     out = tmp_path / "walk"

@@ -17,6 +17,9 @@ from contactopt.robots import build_model
 from contactopt.robots.runner import (MOTORS, TOES, RunnerParams, SolidGround,
                                       motor_columns, runner)
 
+# about 305 s in CI (measured, twelfth session): run first (tests/conftest.py)
+pytestmark = pytest.mark.long(305)
+
 SYSTEM = build_model("runner")
 P = RunnerParams()
 

@@ -23,6 +23,9 @@ from contactopt.model.validation import passive_energy_drift, without_dampers
 from contactopt.robots import build_model
 from contactopt.robots.humanoid import HumanoidParams, contact_points
 
+# about 510 s in CI (measured, twelfth session): run first (tests/conftest.py)
+pytestmark = pytest.mark.long(510)
+
 
 @pytest.fixture(scope="module")
 def humanoid():

@@ -9,6 +9,9 @@ import pytest
 
 from contactopt.cli import main
 
+# about 180 s in CI (measured, twelfth session): run first (tests/conftest.py)
+pytestmark = pytest.mark.long(180)
+
 
 @pytest.mark.parametrize("study", [
     "capture-variable-height", "capture-impacts", "capture-height-inertia"])
