@@ -65,6 +65,7 @@ def test_biped3d_halt_quick(halt_run):
     gait's half-period."""
     status, m, _ = halt_run
     assert status == 0 and m["success"], m["checks"]
+    assert m["gait_loaded"]           # the walk's gait, reloaded rather than solved again
     assert m["halt_duration_s"] <= m["gait_half_period_s"] + 1e-9
     assert m["final_speed_mps"] < 1e-6 and m["final_acceleration"] < 1e-6
     assert m["integration_error"] < 0.1
@@ -82,6 +83,7 @@ def test_biped3d_tracked_quick(tracked_run):
     knots only and R = 1)."""
     code, metrics, _ = tracked_run
     assert code == 0 and metrics["success"], metrics["checks"]
+    assert metrics["plans_loaded"] == ["gait", "halt"]    # reloaded, not solved again
     ratio = metrics["executed_cost_of_transport"] / metrics["nominal_cost_of_transport"]
     assert abs(ratio - 1) <= 0.04
     assert metrics["max_position_error"] < 0.05 and metrics["qp_failures"] == 0

@@ -117,8 +117,10 @@ def run(ctx: StudyRun) -> None:
                           "rear toe down", limit="total duration ≤ the gait's half-period")
     # with --resume, the gait (and the halt) an earlier biped3d run checkpointed in the
     # folder are reloaded instead of solved (biped3d-walk --quick saves this gait)
-    gait, _ = walk.planned_gait(system, ctx.seed, knots=gait_knots, midpoint_guards=mid,
-                                checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
+    gait, gait_wall = walk.planned_gait(system, ctx.seed, knots=gait_knots,
+                                        midpoint_guards=mid, checkpoints=ctx.checkpoint_dir,
+                                        resume=ctx.resume)
+    ctx.metric("gait_loaded", gait_wall is None)    # from the checkpoints, not solved
     ctx.metric("gait_status", gait.status.value)
     ctx.metric("gait_half_period_s", gait.duration)
     ctx.check("gait_solved", gait.success, f"the walking gait: {gait.status.value}")

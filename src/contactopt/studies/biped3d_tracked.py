@@ -390,17 +390,20 @@ def run(ctx: StudyRun) -> None:
     # the swing corners stay above ground at the collocation points too (docstring);
     # with --resume the gait and the halt an earlier biped3d run checkpointed in the
     # folder are reloaded (biped3d-walk --quick and biped3d-halt --quick save these)
-    gait, _ = walk.planned_gait(system, ctx.seed, knots=knots, midpoint_guards=True,
-                                checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
+    gait, gait_wall = walk.planned_gait(system, ctx.seed, knots=knots, midpoint_guards=True,
+                                        checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
     ctx.check("gait_solved", gait.success, f"walking gait: {gait.status.value}")
     gait.save(ctx.out / "gait")
     # the halt is planned before any LQR design; a (12, 8)-knot halt's IPOPT did not fit
     # in a 6 GB address space after the gait's solve (std::bad_alloc, measured; alone: yes)
     gc.collect()
-    halt, _ = halt_study.planned_halt(
+    halt, halt_wall = halt_study.planned_halt(
         system, gait, ctx.seed + 100, knots=halt_knots, midpoint_guards=True,
         gait_name=walk.checkpoint_name("gait", ctx.seed, knots, True),
         checkpoints=ctx.checkpoint_dir, resume=ctx.resume)
+    # the plans that came from the checkpoints (load_or_solve gives them no time)
+    ctx.metric("plans_loaded", [name for name, w in (("gait", gait_wall), ("halt", halt_wall))
+                                if w is None])
     ctx.check("halt_solved", halt.success, f"halt: {halt.status.value}")
     halt.save(ctx.out / "halt")
     ctx.metric("halt_plan_integration_error", float(halt.check().integration_error))
