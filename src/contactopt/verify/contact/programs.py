@@ -309,13 +309,14 @@ def verify_region_bisection(form: PolynomialForm, *, degree, shape: np.ndarray,
     out = bisect(feasible, lo, hi, rel_tol=rel_tol, verbose=options.verbose,
                  check_lo=check_lo, check_hi=check_hi)
     hist = tuple({"rho": r, "feasible": ok} for r, ok in out.history)
+    at_lo = None                     # (ok, payload) of lo, solved at most once
     if out.payload is None and not check_lo:
-        ok, data = feasible(lo)
-        hist += ({"rho": float(lo), "feasible": bool(ok)},)
-        if ok:
-            out = replace(out, value=lo, payload=data, evaluations=out.evaluations + 1)
+        at_lo = feasible(lo)
+        hist += ({"rho": float(lo), "feasible": bool(at_lo[0])},)
+        if at_lo[0]:
+            out = replace(out, value=lo, payload=at_lo[1], evaluations=out.evaluations + 1)
     if out.payload is None:
-        _, (built, res, check, build_s) = feasible(lo)
+        _, (built, res, check, build_s) = at_lo if at_lo is not None else feasible(lo)
         return Verification(kind, form.name, None, check, rho=math.nan, history=hist,
                             message=f"infeasible already at rho = {lo}")
     built, res, check, build_s = out.payload
